@@ -1,0 +1,82 @@
+cmake_minimum_required(VERSION 3.25)
+project(scanrig VERSION 0.1.0 LANGUAGES CXX)
+
+# ---- Options -------------------------------------------------------------------------------
+option(SCANRIG_WERROR "Treat compiler warnings as errors in scanrig's own targets" ON)
+option(SCANRIG_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(SCANRIG_BUILD_TESTS "Build the unit and integration tests" ON)
+option(SCANRIG_BUILD_BENCHMARKS "Build the benchmark executables (tests/bench)" ON)
+set(SCANRIG_SHARED_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data"
+    CACHE PATH "Real test data (statue scans, MakeHuman base model, BVH); tests skip where absent")
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  # Release: the geometry tests run real fits and maps, which are slow at -O0.
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+
+find_program(CCACHE_PROGRAM ccache)
+if(CCACHE_PROGRAM)
+  set(CMAKE_CXX_COMPILER_LAUNCHER "${CCACHE_PROGRAM}")
+endif()
+
+if(SCANRIG_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# ---- Dependencies (all Debian 12 packages; see deploy/install-deps.sh) ------------------------
+find_package(absl CONFIG REQUIRED)
+find_package(Eigen3 3.4 CONFIG REQUIRED)
+find_package(OpenMesh CONFIG REQUIRED)  # no version file on Debian: do not ask for one
+find_package(draco CONFIG REQUIRED)
+find_package(spdlog CONFIG REQUIRED)
+find_package(nlohmann_json 3.11 CONFIG REQUIRED)
+find_package(nanoflann 1.4 CONFIG REQUIRED)
+find_package(Ceres 2.1 CONFIG REQUIRED)
+find_package(embree 3 CONFIG REQUIRED)
+find_package(TinyGLTF 2.7 CONFIG REQUIRED)
+find_package(SQLite3 REQUIRED)
+find_package(PostgreSQL REQUIRED)
+find_package(CLI11 2.1 CONFIG REQUIRED)
+find_package(Protobuf REQUIRED)
+find_package(gRPC CONFIG REQUIRED)
+find_package(Threads REQUIRED)
+find_package(PkgConfig REQUIRED)
+# OpenImageIO's CMake config is broken on Debian 12 (missing tools, opencv4 include): pkg-config.
+pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+
+# ---- Per-target conventions ----------------------------------------------------------------
+# Warnings are per target so that third-party code and generated protos keep their own.
+function(scanrig_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wshadow -Wnon-virtual-dtor -Wpedantic)
+  if(SCANRIG_WERROR)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
+endfunction()
+
+# scanrig_library(NAME SOURCES ... DEPS ...): one static library per module, includes by path
+# from worker/geometry (e.g. #include "mesh/triangle_mesh.h").
+function(scanrig_library name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS;PRIVATE_DEPS" ${ARGN})
+  add_library(${name} STATIC ${ARG_SOURCES})
+  target_link_libraries(${name} PUBLIC ${ARG_DEPS} PRIVATE ${ARG_PRIVATE_DEPS})
+  scanrig_warnings(${name})
+endfunction()
+
+add_subdirectory(proto)
+add_subdirectory(worker)
+add_subdirectory(server)
+add_subdirectory(client)
+
+if(SCANRIG_BUILD_TESTS)
+  enable_testing()
+  find_package(GTest CONFIG REQUIRED)
+  include(GoogleTest)
+  add_subdirectory(tests)
+endif()

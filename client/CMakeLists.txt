@@ -1,0 +1,11 @@
+# The `scanrig` CLI. CLI11 is the slowest header we have (5-7 s): only the command files include
+# it; the work is in libraries (worker/geometry, proto) that the commands call.
+add_executable(scanrig
+  main.cpp
+  synth_command.cpp     # scanrig synth
+  template_command.cpp  # scanrig template
+  run_command.cpp       # scanrig run / animate (local pipeline)
+  service_commands.cpp) # scanrig submit / status / watch / list / cancel / fetch
+target_include_directories(scanrig PRIVATE ${CMAKE_SOURCE_DIR})
+target_link_libraries(scanrig PRIVATE scanrig_core CLI11::CLI11 spdlog::spdlog)
+scanrig_warnings(scanrig)

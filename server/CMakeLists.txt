@@ -1,0 +1,1 @@
+# The front end: services, job store, blob store, auth, scheduler.

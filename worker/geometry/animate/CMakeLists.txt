@@ -1,0 +1,1 @@
+# Module animate: see DESIGN.md section 2.

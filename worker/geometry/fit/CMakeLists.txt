@@ -1,0 +1,1 @@
+# Module fit: see DESIGN.md section 2.

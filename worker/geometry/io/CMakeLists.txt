@@ -1,0 +1,1 @@
+# Module io: see DESIGN.md section 2.

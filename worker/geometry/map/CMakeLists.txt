@@ -1,0 +1,1 @@
+# Module map: see DESIGN.md section 2.

@@ -1,0 +1,3 @@
+scanrig_library(scanrig_mesh
+  SOURCES validate.cpp
+  DEPS scanrig_core absl::strings)

@@ -1,0 +1,1 @@
+# Module metrics: see DESIGN.md section 2.

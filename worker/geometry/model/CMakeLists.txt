@@ -1,0 +1,1 @@
+# Module model: see DESIGN.md section 2.

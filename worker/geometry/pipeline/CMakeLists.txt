@@ -1,0 +1,1 @@
+# Module pipeline: see DESIGN.md section 2.

@@ -1,0 +1,1 @@
+# Module reconstruct: see DESIGN.md section 2.

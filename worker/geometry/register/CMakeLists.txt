@@ -1,0 +1,1 @@
+# Module register: see DESIGN.md section 2.

@@ -1,0 +1,1 @@
+# Module synth: see DESIGN.md section 2.
