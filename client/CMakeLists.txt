@@ -4,7 +4,10 @@ add_executable(scanrig
   main.cpp
   synth_command.cpp     # scanrig synth
   template_command.cpp  # scanrig template
-  run_command.cpp       # scanrig run / animate (local pipeline)
+  run_command.cpp       # scanrig run (the local pipeline, also the worker's child process)
+  fit_command.cpp       # scanrig fit (one fit from files, for comparisons)
+  evaluate_command.cpp  # scanrig evaluate (surface distances between two meshes)
+  animate_command.cpp   # scanrig animate (BVH motion capture onto a result)
   service_commands.cpp) # scanrig submit / status / watch / list / cancel / fetch
 target_include_directories(scanrig PRIVATE ${CMAKE_SOURCE_DIR})
 target_link_libraries(scanrig PRIVATE scanrig_core CLI11::CLI11 spdlog::spdlog)

@@ -26,6 +26,9 @@ struct CommandResult {
 void add_synth_command(CLI::App& app, CommandResult& result);     // client/synth_command.cpp
 void add_template_command(CLI::App& app, CommandResult& result);  // client/template_command.cpp
 void add_run_command(CLI::App& app, CommandResult& result);       // client/run_command.cpp
+void add_fit_command(CLI::App& app, CommandResult& result);       // client/fit_command.cpp
+void add_evaluate_command(CLI::App& app, CommandResult& result);  // client/evaluate_command.cpp
+void add_animate_command(CLI::App& app, CommandResult& result);   // client/animate_command.cpp
 void add_service_commands(CLI::App& app, CommandResult& result);  // client/service_commands.cpp
 
 }  // namespace scanrig::cli

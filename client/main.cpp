@@ -28,6 +28,9 @@ int main(int argc, char** argv) {
   add_synth_command(app, result);
   add_template_command(app, result);
   add_run_command(app, result);
+  add_fit_command(app, result);
+  add_evaluate_command(app, result);
+  add_animate_command(app, result);
   add_service_commands(app, result);
 
   try {
