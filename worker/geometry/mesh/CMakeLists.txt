@@ -1,3 +1,7 @@
+# Module mesh: the surface types and the basic geometry/topology every stage uses.
 scanrig_library(scanrig_mesh
-  SOURCES validate.cpp
-  DEPS scanrig_core absl::strings)
+  SOURCES validate.cpp triangle_geometry.cpp normals.cpp measure.cpp topology.cpp subdivide.cpp
+          sample.cpp primitives.cpp openmesh_adapter.cpp
+          pelt_uv.cpp
+  DEPS scanrig_core absl::strings OpenMeshCore
+  PRIVATE_DEPS Eigen3::Eigen)
