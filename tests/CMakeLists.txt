@@ -28,7 +28,7 @@ function(scanrig_benchmark name)
   endif()
 endfunction()
 
-foreach(module core mesh io model synth register fit map reconstruct metrics animate pipeline
-               integration fuzz bench)
+foreach(module core mesh io model synth register fit map reconstruct metrics render animate pipeline
+               server worker integration fuzz bench)
   add_subdirectory(${module})
 endforeach()

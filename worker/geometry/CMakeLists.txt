@@ -13,5 +13,6 @@ add_subdirectory(fit)          # paper section 4: shape-constrained deformable m
 add_subdirectory(map)          # paper section 5: normal-volume mapping, displacement image
 add_subdirectory(reconstruct)  # paper section 5 end: levels 0-4 and adaptive subdivision
 add_subdirectory(metrics)      # paper section 6.1: Metro-style surface distances
+add_subdirectory(render)       # headless software rasteriser: report pictures (PNG)
 add_subdirectory(animate)      # paper section 6.2: BVH motion capture, glTF export
 add_subdirectory(pipeline)     # the stages chained: what `scanrig run` and the worker execute

@@ -1,0 +1,1 @@
+scanrig_test(render_test SOURCES render_test.cpp LIBS scanrig_render)
