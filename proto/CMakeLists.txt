@@ -1,1 +1,15 @@
 # Wire formats (scanrig/v1/*.proto) and their generated library: see issue 7.
+# One library, built once: the generated gRPC code is slow to compile (6 s per .grpc.pb.cc).
+# protobuf_generate puts -I and the outputs relative to this folder (notes/deps.md), so the
+# generated headers are included as "scanrig/v1/job.pb.h".
+add_library(scanrig_proto STATIC
+  scanrig/v1/job.proto
+  scanrig/v1/job_service.proto
+  scanrig/v1/worker_service.proto)
+target_link_libraries(scanrig_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)
+# SYSTEM: the generated code keeps its own warnings out of our -Werror targets.
+target_include_directories(scanrig_proto SYSTEM PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
+protobuf_generate(TARGET scanrig_proto LANGUAGE cpp)
+protobuf_generate(TARGET scanrig_proto LANGUAGE grpc
+                  GENERATE_EXTENSIONS .grpc.pb.h .grpc.pb.cc
+                  PLUGIN "protoc-gen-grpc=$<TARGET_FILE:gRPC::grpc_cpp_plugin>")

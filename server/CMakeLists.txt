@@ -1,1 +1,15 @@
-# The front end: services, job store, blob store, auth, scheduler.
+# The front end: services, job store, blob store, auth, scheduler (issue 7, DESIGN.md 4).
+#
+# scanrig_service_core: the plain C++ core (no gRPC): job store, blob store, queue logic,
+# auth and config. Tests drive it without a network; the worker and the CLI use its ids and
+# SHA-256 helper.
+add_library(scanrig_service_core STATIC
+  job_record.cpp
+  sha256.cpp
+  sqlite_job_store.cpp
+  blob_store.cpp)
+target_include_directories(scanrig_service_core PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(scanrig_service_core
+  PUBLIC scanrig_core
+  PRIVATE SQLite::SQLite3 OpenSSL::Crypto nlohmann_json::nlohmann_json spdlog::spdlog)
+scanrig_warnings(scanrig_service_core)

@@ -1,0 +1,206 @@
+#include "server/blob_store.h"
+
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <filesystem>
+#include <system_error>
+
+#include "server/sha256.h"
+
+namespace scanrig::service {
+namespace fs = std::filesystem;
+namespace {
+
+std::string errno_text() { return std::strerror(errno); }
+
+Status fsync_dir(const std::string& dir) {
+  const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
+  if (fd < 0) return absl::InternalError("cannot open folder " + dir + ": " + errno_text());
+  const int rc = fsync(fd);
+  close(fd);
+  if (rc != 0) return absl::InternalError("fsync of folder " + dir + ": " + errno_text());
+  return absl::OkStatus();
+}
+
+class FileBlobWriter final : public BlobWriter {
+ public:
+  FileBlobWriter(const BlobStore& store, std::string temp_path, int fd, int64_t expected_size)
+      : store_(store), temp_path_(std::move(temp_path)), fd_(fd), expected_size_(expected_size) {}
+  ~FileBlobWriter() override {
+    if (fd_ >= 0) close(fd_);
+    if (!committed_) ::unlink(temp_path_.c_str());
+  }
+
+  Status append(std::string_view bytes) override {
+    if (committed_ || fd_ < 0) return absl::FailedPreconditionError("blob writer is closed");
+    if (written_ + static_cast<int64_t>(bytes.size()) > expected_size_) {
+      return absl::ResourceExhaustedError("upload is larger than its declared size of " +
+                                          std::to_string(expected_size_) + " bytes");
+    }
+    hash_.update(bytes);
+    size_t done = 0;
+    while (done < bytes.size()) {
+      const ssize_t n = ::write(fd_, bytes.data() + done, bytes.size() - done);
+      if (n < 0) {
+        if (errno == EINTR) continue;
+        if (errno == ENOSPC) return absl::ResourceExhaustedError("blob store disk is full");
+        return absl::InternalError("writing " + temp_path_ + ": " + errno_text());
+      }
+      done += static_cast<size_t>(n);
+    }
+    written_ += static_cast<int64_t>(bytes.size());
+    return absl::OkStatus();
+  }
+
+  StatusOr<BlobWriteResult> commit(const BlobDigest& expected) override {
+    if (committed_ || fd_ < 0) return absl::FailedPreconditionError("blob writer is closed");
+    if (written_ != expected_size_) {
+      return absl::InvalidArgumentError("upload ended after " + std::to_string(written_) +
+                                        " bytes, but " + std::to_string(expected_size_) +
+                                        " were declared");
+    }
+    const BlobDigest actual = hash_.finish();
+    if (actual != expected) {
+      return absl::InvalidArgumentError("content SHA-256 is " + actual.value() +
+                                        " but the declared one is " + expected.value());
+    }
+    if (fsync(fd_) != 0) return absl::InternalError("fsync " + temp_path_ + ": " + errno_text());
+    close(fd_);
+    fd_ = -1;
+    BlobWriteResult result{actual, written_, false};
+    const std::string final_path = store_.path_of(actual);
+    if (store_.contains(actual)) {
+      result.already_stored = true;
+      return result;  // the destructor removes the temporary file
+    }
+    const std::string dir = fs::path(final_path).parent_path().string();
+    std::error_code ec;
+    fs::create_directories(dir, ec);
+    if (ec) return absl::InternalError("cannot create " + dir + ": " + ec.message());
+    if (::rename(temp_path_.c_str(), final_path.c_str()) != 0) {
+      return absl::InternalError("rename to " + final_path + ": " + errno_text());
+    }
+    committed_ = true;
+    SCANRIG_RETURN_IF_ERROR(fsync_dir(dir));
+    return result;
+  }
+
+  int64_t bytes_written() const override { return written_; }
+
+ private:
+  const BlobStore& store_;
+  std::string temp_path_;
+  int fd_;
+  int64_t expected_size_;
+  int64_t written_ = 0;
+  bool committed_ = false;
+  Sha256 hash_;
+};
+
+class FileBlobReader final : public BlobReader {
+ public:
+  explicit FileBlobReader(int fd) : fd_(fd) {}
+  ~FileBlobReader() override { close(fd_); }
+  StatusOr<std::string> read(size_t max_bytes) override {
+    std::string out(max_bytes, '\0');
+    while (true) {
+      const ssize_t n = ::read(fd_, out.data(), max_bytes);
+      if (n < 0) {
+        if (errno == EINTR) continue;
+        return absl::InternalError("reading blob: " + errno_text());
+      }
+      out.resize(static_cast<size_t>(n));
+      return out;
+    }
+  }
+  Status seek(int64_t offset) override {
+    if (::lseek(fd_, offset, SEEK_SET) < 0) {
+      return absl::OutOfRangeError("cannot seek blob to " + std::to_string(offset));
+    }
+    return absl::OkStatus();
+  }
+
+ private:
+  int fd_;
+};
+
+}  // namespace
+
+BlobStore::BlobStore(std::string root) : root_(std::move(root)) {}
+
+Status BlobStore::init() {
+  std::error_code ec;
+  fs::create_directories(root_ + "/sha256", ec);
+  if (!ec) fs::create_directories(root_ + "/tmp", ec);
+  if (ec)
+    return absl::FailedPreconditionError("cannot create blob store " + root_ + ": " + ec.message());
+  for (const auto& entry : fs::directory_iterator(root_ + "/tmp", ec)) {
+    fs::remove(entry.path(), ec);
+  }
+  return absl::OkStatus();
+}
+
+StatusOr<std::unique_ptr<BlobWriter>> BlobStore::begin_write(int64_t expected_size) {
+  if (expected_size < 0) return absl::InvalidArgumentError("negative blob size");
+  std::string path = root_ + "/tmp/upload-" + random_hex(8);
+  const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
+  if (fd < 0) return absl::InternalError("cannot create " + path + ": " + errno_text());
+  return std::unique_ptr<BlobWriter>(
+      std::make_unique<FileBlobWriter>(*this, std::move(path), fd, expected_size));
+}
+
+StatusOr<BlobWriteResult> BlobStore::put(std::string_view bytes) {
+  SCANRIG_ASSIGN_OR_RETURN(auto writer, begin_write(static_cast<int64_t>(bytes.size())));
+  SCANRIG_RETURN_IF_ERROR(writer->append(bytes));
+  return writer->commit(sha256_of(bytes));
+}
+
+std::string BlobStore::path_of(const BlobDigest& digest) const {
+  const std::string& d = digest.value();
+  return root_ + "/sha256/" + (d.size() >= 2 ? d.substr(0, 2) : std::string("__")) + "/" + d;
+}
+
+bool BlobStore::contains(const BlobDigest& digest) const {
+  if (!digest.well_formed()) return false;
+  std::error_code ec;
+  return fs::is_regular_file(path_of(digest), ec);
+}
+
+StatusOr<int64_t> BlobStore::size_of(const BlobDigest& digest) const {
+  if (!digest.well_formed()) return absl::InvalidArgumentError("malformed digest");
+  std::error_code ec;
+  const auto size = fs::file_size(path_of(digest), ec);
+  if (ec) return absl::NotFoundError("blob " + digest.value() + " is not stored");
+  return static_cast<int64_t>(size);
+}
+
+StatusOr<std::unique_ptr<BlobReader>> BlobStore::open(const BlobDigest& digest) const {
+  if (!digest.well_formed()) return absl::InvalidArgumentError("malformed digest");
+  const int fd = ::open(path_of(digest).c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return absl::NotFoundError("blob " + digest.value() + " is not stored");
+  return std::unique_ptr<BlobReader>(std::make_unique<FileBlobReader>(fd));
+}
+
+int64_t BlobStore::count_blobs() const {
+  int64_t n = 0;
+  std::error_code ec;
+  for (const auto& e : fs::recursive_directory_iterator(root_ + "/sha256", ec)) {
+    if (e.is_regular_file()) ++n;
+  }
+  return n;
+}
+
+int64_t BlobStore::count_temporary() const {
+  int64_t n = 0;
+  std::error_code ec;
+  for (const auto& e : fs::directory_iterator(root_ + "/tmp", ec)) {
+    (void)e;
+    ++n;
+  }
+  return n;
+}
+
+}  // namespace scanrig::service

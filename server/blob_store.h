@@ -1,0 +1,75 @@
+#pragma once
+// Content-addressed files: a blob's name is the SHA-256 of its bytes. Writes go to a temporary
+// file, are fsynced, verified against the declared digest and size, renamed into place and the
+// folder is fsynced, so a blob that exists is complete and correct even after a crash, and a
+// crash mid-upload leaves only a temporary file (removed at the next start).
+//
+//   BlobStore blobs("/var/lib/scanrig/blobs");
+//   SCANRIG_RETURN_IF_ERROR(blobs.init());
+//   SCANRIG_ASSIGN_OR_RETURN(auto writer, blobs.begin_write(expected_size));
+//   for (chunk : stream) SCANRIG_RETURN_IF_ERROR(writer->append(chunk));
+//   SCANRIG_ASSIGN_OR_RETURN(BlobWriteResult stored, writer->commit(expected_digest));
+//   // dropping an uncommitted writer deletes its temporary file
+//
+// Thread-safe: writers are independent; the same digest committed twice at once is harmless
+// (rename is atomic and both contents are identical).
+#include <cstdint>
+#include <memory>
+#include <string>
+#include <string_view>
+
+#include "core/status.h"
+#include "server/ids.h"
+
+namespace scanrig::service {
+
+struct BlobWriteResult {
+  BlobDigest digest;
+  int64_t size = 0;
+  bool already_stored = false;  ///< the content existed; nothing new was written
+};
+
+class BlobWriter {
+ public:
+  virtual ~BlobWriter() = default;
+  /// Appends bytes; ResourceExhausted past the size declared to begin_write().
+  virtual Status append(std::string_view bytes) = 0;
+  /// Verifies the size and digest (InvalidArgument naming the mismatch) and stores the blob.
+  virtual StatusOr<BlobWriteResult> commit(const BlobDigest& expected) = 0;
+  virtual int64_t bytes_written() const = 0;
+};
+
+class BlobReader {
+ public:
+  virtual ~BlobReader() = default;
+  /// Up to `max_bytes` from the current position; empty at the end.
+  virtual StatusOr<std::string> read(size_t max_bytes) = 0;
+  virtual Status seek(int64_t offset) = 0;
+};
+
+class BlobStore {
+ public:
+  explicit BlobStore(std::string root);
+
+  /// Creates the folders and deletes temporary files a crash left behind.
+  Status init();
+  /// A writer for a blob of exactly `expected_size` bytes.
+  StatusOr<std::unique_ptr<BlobWriter>> begin_write(int64_t expected_size);
+  /// Stores `bytes` (small blobs, tests).
+  StatusOr<BlobWriteResult> put(std::string_view bytes);
+  bool contains(const BlobDigest& digest) const;
+  StatusOr<int64_t> size_of(const BlobDigest& digest) const;
+  StatusOr<std::unique_ptr<BlobReader>> open(const BlobDigest& digest) const;
+  /// The file holding a blob (it may not exist).
+  std::string path_of(const BlobDigest& digest) const;
+  /// Number of stored blobs and of temporary files (tests: "nothing was stored").
+  int64_t count_blobs() const;
+  int64_t count_temporary() const;
+
+  const std::string& root() const { return root_; }
+
+ private:
+  std::string root_;
+};
+
+}  // namespace scanrig::service
