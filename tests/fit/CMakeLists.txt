@@ -1,1 +1,2 @@
-# Tests of fit.
+# Tests of fit (paper section 4).
+scanrig_test(fit_shape_model_test SOURCES shape_model_test.cpp LIBS scanrig_fit)

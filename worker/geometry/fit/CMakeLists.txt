@@ -1,1 +1,6 @@
-# Module fit: see DESIGN.md section 2.
+# Module fit: paper section 4 (DESIGN.md 2.3-2.4): the shape-constrained deformable model in
+# face-based frames and robust point matching with deterministic annealing.
+scanrig_library(scanrig_fit
+  SOURCES fit.cpp shape_model.cpp mesh_quality.cpp
+  DEPS scanrig_mesh scanrig_core
+  PRIVATE_DEPS Eigen3::Eigen nanoflann::nanoflann spdlog::spdlog Threads::Threads)

@@ -1,0 +1,672 @@
+#include "fit/fit.h"
+
+#include <spdlog/spdlog.h>
+
+#include <Eigen/Eigenvalues>
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <memory>
+#include <nanoflann.hpp>
+#include <thread>
+#include <utility>
+
+#include "fit/shape_model.h"
+
+namespace scanrig {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+double seconds_since(Clock::time_point t0) {
+  return std::chrono::duration<double>(Clock::now() - t0).count();
+}
+
+// ---- Scan levels: points, normals and a kd-tree each --------------------------------------
+
+// Float storage halves memory and cache traffic for the kd-tree; 1e-7 relative precision is
+// 0.1 um over a 1 m body, far below any tolerance here.
+struct ScanLevel {
+  std::vector<float> xyz;     // 3 per point
+  std::vector<float> normal;  // 3 per point, unit (or zero: unknown)
+  std::vector<float> weight;  // scan points merged into this one (1 at level 0)
+  double spacing_m = 0;       // typical distance between neighbouring points
+
+  size_t size() const { return weight.size(); }
+  Vec3 point(size_t j) const { return {xyz[3 * j], xyz[3 * j + 1], xyz[3 * j + 2]}; }
+  Vec3 point_normal(size_t j) const {
+    return {normal[3 * j], normal[3 * j + 1], normal[3 * j + 2]};
+  }
+
+  // nanoflann dataset adaptor (1.4 API).
+  size_t kdtree_get_point_count() const { return size(); }
+  float kdtree_get_pt(size_t idx, size_t dim) const { return xyz[3 * idx + dim]; }
+  template <class BBox>
+  bool kdtree_get_bbox(BBox&) const {
+    return false;
+  }
+};
+
+using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, ScanLevel>,
+                                                   ScanLevel, 3, uint32_t>;
+
+struct IndexedLevel {
+  std::unique_ptr<ScanLevel> level;  // stable address: the tree keeps a reference
+  std::unique_ptr<KdTree> tree;
+};
+
+void build_tree(IndexedLevel& l) {
+  l.tree = std::make_unique<KdTree>(3, *l.level, nanoflann::KDTreeSingleIndexAdaptorParams(16));
+}
+
+// Runs fn(begin, end) over [0, n) on up to `threads` threads (the caller's thread included).
+template <typename Fn>
+void parallel_for(size_t n, int threads, Fn&& fn) {
+  if (threads <= 1 || n < 256) {
+    fn(size_t{0}, n);
+    return;
+  }
+  const size_t half = n / 2;
+  std::thread worker([&] { fn(half, n); });
+  fn(size_t{0}, half);
+  worker.join();
+}
+
+// Median distance from a sample of points to their nearest other point.
+double estimate_spacing(const IndexedLevel& l) {
+  const size_t n = l.level->size();
+  if (n < 2) return 0;
+  const size_t samples = std::min<size_t>(n, 1000);
+  std::vector<double> d;
+  d.reserve(samples);
+  for (size_t s = 0; s < samples; ++s) {
+    const size_t j = s * n / samples;
+    uint32_t idx[2];
+    float dist[2];
+    const size_t found = l.tree->knnSearch(&l.level->xyz[3 * j], 2, idx, dist);
+    if (found == 2) d.push_back(std::sqrt(static_cast<double>(dist[1])));
+  }
+  if (d.empty()) return 0;
+  std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2), d.end());
+  return d[d.size() / 2];
+}
+
+// Voxel-averages `fine` into cells of `voxel` m. Points with normals in different octants stay
+// apart, so the front and back of a thin part (an arm against the torso, a finger) are not
+// merged into a point between them.
+std::unique_ptr<ScanLevel> coarsen(const ScanLevel& fine, double voxel, Vec3 origin) {
+  const size_t n = fine.size();
+  std::vector<std::pair<uint64_t, uint32_t>> keyed(n);
+  for (size_t j = 0; j < n; ++j) {
+    const Vec3 p = fine.point(j);
+    const auto ix = static_cast<uint64_t>(std::max(0.0, std::floor((p.x - origin.x) / voxel)));
+    const auto iy = static_cast<uint64_t>(std::max(0.0, std::floor((p.y - origin.y) / voxel)));
+    const auto iz = static_cast<uint64_t>(std::max(0.0, std::floor((p.z - origin.z) / voxel)));
+    const uint64_t oct = (fine.normal[3 * j] < 0 ? 1u : 0u) |
+                         (fine.normal[3 * j + 1] < 0 ? 2u : 0u) |
+                         (fine.normal[3 * j + 2] < 0 ? 4u : 0u);
+    const uint64_t key =
+        ((ix & 0xFFFFF) << 43) | ((iy & 0xFFFFF) << 23) | ((iz & 0xFFFFF) << 3) | oct;
+    keyed[j] = {key, static_cast<uint32_t>(j)};
+  }
+  std::sort(keyed.begin(), keyed.end());
+  auto out = std::make_unique<ScanLevel>();
+  for (size_t a = 0; a < n;) {
+    size_t b = a;
+    Vec3 p{}, nn{};
+    double w = 0;
+    while (b < n && keyed[b].first == keyed[a].first) {
+      const size_t j = keyed[b].second;
+      const double wj = fine.weight[j];
+      p += wj * fine.point(j);
+      nn += wj * fine.point_normal(j);
+      w += wj;
+      ++b;
+    }
+    p = p / w;
+    nn = normalized(nn);
+    for (int c = 0; c < 3; ++c) {
+      out->xyz.push_back(static_cast<float>(p[c]));
+      out->normal.push_back(static_cast<float>(nn[c]));
+    }
+    out->weight.push_back(static_cast<float>(w));
+    a = b;
+  }
+  out->spacing_m = voxel;
+  return out;
+}
+
+// PCA normals over 10 neighbours, oriented away from the centroid (an approximation for clouds
+// that come without normals; meshes and most scanners give real ones).
+void estimate_normals(IndexedLevel& l) {
+  ScanLevel& s = *l.level;
+  const size_t n = s.size();
+  Vec3 centroid{};
+  for (size_t j = 0; j < n; ++j) centroid += s.point(j);
+  centroid = centroid / static_cast<double>(n);
+  constexpr size_t kK = 10;
+  for (size_t j = 0; j < n; ++j) {
+    uint32_t idx[kK];
+    float dist[kK];
+    const size_t found = l.tree->knnSearch(&s.xyz[3 * j], kK, idx, dist);
+    Vec3 mean{};
+    for (size_t a = 0; a < found; ++a) mean += s.point(idx[a]);
+    mean = mean / static_cast<double>(std::max<size_t>(found, 1));
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (size_t a = 0; a < found; ++a) {
+      const Vec3 d = s.point(idx[a]) - mean;
+      const Eigen::Vector3d e(d.x, d.y, d.z);
+      cov += e * e.transpose();
+    }
+    Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> solver(cov);
+    const Eigen::Vector3d ev = solver.eigenvectors().col(0);
+    Vec3 nn{ev.x(), ev.y(), ev.z()};
+    if (dot(nn, s.point(j) - centroid) < 0) nn = -nn;
+    for (int c = 0; c < 3; ++c)
+      s.normal[3 * j + static_cast<size_t>(c)] = static_cast<float>(nn[c]);
+  }
+}
+
+// ---- Mesh helpers ----------------------------------------------------------------------------
+
+void vertex_normals(const std::vector<Face>& faces, const std::vector<Vec3>& x,
+                    std::vector<Vec3>& n) {
+  std::fill(n.begin(), n.end(), Vec3{});
+  for (const Face& f : faces) {
+    const Vec3 a = x[static_cast<size_t>(f[0])], b = x[static_cast<size_t>(f[1])],
+               c = x[static_cast<size_t>(f[2])];
+    const Vec3 fn = cross(b - a, c - a);
+    for (int32_t v : f) n[static_cast<size_t>(v)] += fn;
+  }
+  for (Vec3& v : n) v = normalized(v);
+}
+
+FitDistances vertex_distances(const IndexedLevel& full, const std::vector<Vec3>& x) {
+  FitDistances d;
+  if (x.empty()) return d;
+  double sum = 0, sum2 = 0, mx = 0;
+  for (const Vec3& p : x) {
+    const float q[3] = {static_cast<float>(p.x), static_cast<float>(p.y), static_cast<float>(p.z)};
+    uint32_t idx;
+    float dist;
+    full.tree->knnSearch(q, 1, &idx, &dist);
+    const double e = distance(p, full.level->point(idx));
+    sum += e;
+    sum2 += e * e;
+    mx = std::max(mx, e);
+  }
+  d.mean_m = sum / static_cast<double>(x.size());
+  d.rms_m = std::sqrt(sum2 / static_cast<double>(x.size()));
+  d.max_m = mx;
+  return d;
+}
+
+// ---- The matcher: cached k-nearest candidates and Sinkhorn-balanced matches ------------------
+
+class Matcher {
+ public:
+  Matcher(size_t vertices, int k, int threads)
+      : k_(static_cast<size_t>(k)),
+        kq_(2 * static_cast<size_t>(k)),
+        threads_(threads),
+        raw_idx_(vertices * kq_),
+        raw_count_(vertices, 0),
+        query_pos_(vertices),
+        query_radius_(vertices, 0),
+        cand_(vertices * k_),
+        m_(vertices * k_),
+        count_(vertices, 0),
+        slack_(vertices, 1) {}
+
+  void set_level(const IndexedLevel* level) {
+    level_ = level;
+    std::fill(raw_count_.begin(), raw_count_.end(), 0);  // invalidate the caches
+    column_.assign(level->level->size(), 0.0);
+  }
+
+  // Candidates: the k nearest raw neighbours that pass the half-space test. The cache of 2k
+  // raw neighbours around the last query position q is exact as long as the k-th kept
+  // distance d_k <= R - |x - q| (R: the distance from q to its 2k-th neighbour): every point
+  // outside the cache is at least that far from x.
+  void update_candidates(const std::vector<Vec3>& x, const std::vector<Vec3>& vn,
+                         double min_normal_dot, bool use_normals) {
+    const ScanLevel& s = *level_->level;
+    parallel_for(x.size(), threads_, [&](size_t begin, size_t end) {
+      std::vector<float> dist(kq_);
+      std::vector<std::pair<double, uint32_t>> tmp(kq_);
+      for (size_t i = begin; i < end; ++i) {
+        for (int attempt = 0; attempt < 2; ++attempt) {
+          const bool cached = raw_count_[i] > 0;
+          if (!cached || attempt == 1) {
+            const float q[3] = {static_cast<float>(x[i].x), static_cast<float>(x[i].y),
+                                static_cast<float>(x[i].z)};
+            const size_t found = level_->tree->knnSearch(q, kq_, &raw_idx_[i * kq_], dist.data());
+            raw_count_[i] = static_cast<uint32_t>(found);
+            query_pos_[i] = x[i];
+            query_radius_[i] = (found == kq_ && found < s.size())
+                                   ? std::sqrt(static_cast<double>(dist[found - 1]))
+                                   : std::numeric_limits<double>::infinity();
+          }
+          size_t kept = 0;
+          for (size_t a = 0; a < raw_count_[i]; ++a) {
+            const uint32_t j = raw_idx_[i * kq_ + a];
+            if (use_normals && dot(s.point_normal(j), vn[i]) <= min_normal_dot) continue;
+            tmp[kept++] = {squared_norm(s.point(j) - x[i]), j};
+          }
+          const size_t keep = std::min(kept, k_);
+          std::partial_sort(tmp.begin(), tmp.begin() + static_cast<std::ptrdiff_t>(keep),
+                            tmp.begin() + static_cast<std::ptrdiff_t>(kept));
+          const double moved = distance(x[i], query_pos_[i]);
+          const double dk =
+              keep == k_ ? std::sqrt(tmp[keep - 1].first) : std::numeric_limits<double>::infinity();
+          const bool exact = dk <= query_radius_[i] - moved ||
+                             query_radius_[i] == std::numeric_limits<double>::infinity();
+          if (exact || attempt == 1) {
+            count_[i] = static_cast<uint32_t>(keep);
+            for (size_t a = 0; a < keep; ++a) {
+              cand_[i * k_ + a] = tmp[a].second;
+              m_[i * k_ + a] = tmp[a].first;  // squared distance until weights are computed
+            }
+            break;
+          }
+        }
+      }
+    });
+  }
+
+  // ICP: the nearest candidate with weight 1 (or none).
+  void nearest_weights() {
+    for (size_t i = 0; i < count_.size(); ++i) {
+      if (count_[i] > 0) {
+        count_[i] = 1;
+        m_[i * k_] = 1;
+        slack_[i] = 0;
+      } else {
+        slack_[i] = 1;
+      }
+    }
+  }
+
+  // Eq. 17 weights, then Sinkhorn balancing (Eq. 14). Rows (vertices) are normalised with
+  // their slack entry: sum_j m_ij + slack_i = 1. Columns (scan points) have the inequality
+  // sum_i m_ij <= 1, i.e. a slack row entry that takes 1 - sum_i m_ij: a column is scaled only
+  // when it is over-subscribed. The last sweep is a row normalisation, so the vertex
+  // constraint holds exactly. Returns the entropy term T sum m (log m - 1).
+  double rpm_weights(double temperature, double slack_distance2, int sweeps) {
+    const size_t n = count_.size();
+    for (size_t i = 0; i < n; ++i) {
+      const size_t c = count_[i];
+      if (c == 0) {
+        slack_[i] = 1;
+        continue;
+      }
+      // Rows are scale invariant under Sinkhorn: subtract the smallest distance so exp()
+      // cannot underflow to 0/0 at low temperature.
+      const double d0 = m_[i * k_];
+      for (size_t a = 0; a < c; ++a)
+        m_[i * k_ + a] = std::exp(-(m_[i * k_ + a] - d0) / temperature);
+      slack_[i] = std::exp(std::clamp(-(slack_distance2 - d0) / temperature, -700.0, 700.0));
+    }
+    for (int sweep = 0; sweep < sweeps; ++sweep) {
+      normalise_rows();
+      // Columns.
+      for (size_t i = 0; i < n; ++i)
+        for (size_t a = 0; a < count_[i]; ++a) column_[cand_[i * k_ + a]] += m_[i * k_ + a];
+      for (size_t i = 0; i < n; ++i)
+        for (size_t a = 0; a < count_[i]; ++a) {
+          const double cs = column_[cand_[i * k_ + a]];
+          if (cs > 1) m_[i * k_ + a] /= cs;
+        }
+      for (size_t i = 0; i < n; ++i)
+        for (size_t a = 0; a < count_[i]; ++a) column_[cand_[i * k_ + a]] = 0;
+    }
+    normalise_rows();
+    double entropy = 0;
+    for (size_t i = 0; i < n; ++i)
+      for (size_t a = 0; a < count_[i]; ++a) {
+        const double m = m_[i * k_ + a];
+        if (m > 0) entropy += m * (std::log(m) - 1);
+      }
+    return temperature * entropy;
+  }
+
+  // Eq. 18 data force sum_j m_ij (y_j - x_i); returns sum m_ij |y_j - x_i|^2.
+  double data_force(const std::vector<Vec3>& x, std::vector<Vec3>& force) const {
+    const ScanLevel& s = *level_->level;
+    double energy = 0;
+    for (size_t i = 0; i < x.size(); ++i) {
+      Vec3 f{};
+      for (size_t a = 0; a < count_[i]; ++a) {
+        const Vec3 d = s.point(cand_[i * k_ + a]) - x[i];
+        f += m_[i * k_ + a] * d;
+        energy += m_[i * k_ + a] * squared_norm(d);
+      }
+      force[i] = f;
+    }
+    return energy;
+  }
+
+  double matched_fraction() const {
+    double sum = 0;
+    for (double s : slack_) sum += 1 - s;
+    return slack_.empty() ? 0 : sum / static_cast<double>(slack_.size());
+  }
+
+ private:
+  void normalise_rows() {
+    for (size_t i = 0; i < count_.size(); ++i) {
+      const size_t c = count_[i];
+      if (c == 0) continue;
+      double z = slack_[i];
+      for (size_t a = 0; a < c; ++a) z += m_[i * k_ + a];
+      const double inv = 1 / z;
+      for (size_t a = 0; a < c; ++a) m_[i * k_ + a] *= inv;
+      slack_[i] *= inv;
+    }
+  }
+
+  size_t k_, kq_;
+  int threads_;
+  const IndexedLevel* level_ = nullptr;
+  std::vector<uint32_t> raw_idx_;
+  std::vector<uint32_t> raw_count_;
+  std::vector<Vec3> query_pos_;
+  std::vector<double> query_radius_;
+  std::vector<uint32_t> cand_;
+  std::vector<double> m_;
+  std::vector<uint32_t> count_;
+  std::vector<double> slack_;
+  std::vector<double> column_;
+};
+
+}  // namespace
+
+const char* fit_mode_name(FitMode mode) {
+  switch (mode) {
+    case FitMode::kRpm:
+      return "rpm";
+    case FitMode::kIcp:
+      return "icp";
+    case FitMode::kConstrainedIcp:
+      return "cicp";
+  }
+  return "?";
+}
+
+StatusOr<FitMode> parse_fit_mode(const std::string& name) {
+  if (name == "rpm") return FitMode::kRpm;
+  if (name == "icp") return FitMode::kIcp;
+  if (name == "cicp") return FitMode::kConstrainedIcp;
+  return absl::InvalidArgumentError("unknown fit mode '" + name + "' (expected rpm, icp or cicp)");
+}
+
+const char* fit_termination_name(FitTermination t) {
+  switch (t) {
+    case FitTermination::kConverged:
+      return "converged";
+    case FitTermination::kIterationLimit:
+      return "iteration_limit";
+    case FitTermination::kTimeLimit:
+      return "time_limit";
+    case FitTermination::kCancelled:
+      return "cancelled";
+  }
+  return "?";
+}
+
+Status FitSettings::validate() const {
+  auto bad = [](const std::string& m) { return absl::InvalidArgumentError("fit settings: " + m); };
+  if (!(lambda >= 0) || !std::isfinite(lambda)) return bad("lambda must be finite and >= 0");
+  if (k_nearest < 1 || k_nearest > 64) return bad("k_nearest must be in [1, 64]");
+  if (!(step_size > 0 && step_size <= 1)) return bad("step_size must be in (0, 1]");
+  if (!(annealing_rate > 0 && annealing_rate < 1)) return bad("annealing_rate must be in (0, 1)");
+  if (!(initial_temperature_m2 >= 0) || !std::isfinite(initial_temperature_m2))
+    return bad("initial_temperature_m2 must be >= 0 (0 = automatic)");
+  if (!(max_initial_temperature_m2 > 0) || !std::isfinite(max_initial_temperature_m2))
+    return bad("max_initial_temperature_m2 must be > 0");
+  if (!(final_temperature_m2 > 0) || !std::isfinite(final_temperature_m2))
+    return bad("final_temperature_m2 must be > 0");
+  if (!(convergence_fraction > 0 && convergence_fraction <= 1))
+    return bad("convergence_fraction must be in (0, 1]");
+  if (!(slack_distance_factor > 0) || !std::isfinite(slack_distance_factor))
+    return bad("slack_distance_factor must be > 0");
+  if (sinkhorn_iterations < 0 || sinkhorn_iterations > 100)
+    return bad("sinkhorn_iterations must be in [0, 100]");
+  if (!(min_normal_dot >= -1 && min_normal_dot < 1))
+    return bad("min_normal_dot must be in [-1, 1)");
+  if (max_iterations_per_temperature < 1) return bad("max_iterations_per_temperature must be >= 1");
+  if (max_iterations < 1) return bad("max_iterations must be >= 1");
+  if (!(time_limit_s >= 0)) return bad("time_limit_s must be >= 0 (0 = none)");
+  if (threads < 1 || threads > 64) return bad("threads must be in [1, 64]");
+  if (!(poor_fit_distance_m > 0)) return bad("poor_fit_distance_m must be > 0");
+  return absl::OkStatus();
+}
+
+PointCloud scan_from_mesh(const TriangleMesh& scan_mesh) {
+  PointCloud cloud;
+  cloud.positions = scan_mesh.positions;
+  cloud.normals.resize(cloud.positions.size());
+  vertex_normals(scan_mesh.faces, scan_mesh.positions, cloud.normals);
+  cloud.colors = scan_mesh.colors;
+  return cloud;
+}
+
+StatusOr<FitResult> fit(const TriangleMesh& model, const PointCloud& scan,
+                        const FitSettings& settings, const StageControl& control) {
+  const auto t0 = Clock::now();
+  SCANRIG_RETURN_IF_ERROR(settings.validate());
+  if (model.positions.empty() || model.faces.empty()) {
+    return absl::InvalidArgumentError("fit: the model mesh is empty");
+  }
+  if (scan.positions.empty()) return absl::InvalidArgumentError("fit: the scan has no points");
+  if (scan.has_normals() && scan.normals.size() != scan.positions.size()) {
+    return absl::InvalidArgumentError("fit: the scan has " + std::to_string(scan.normals.size()) +
+                                      " normals for " + std::to_string(scan.positions.size()) +
+                                      " points");
+  }
+  if (scan.positions.size() > std::numeric_limits<uint32_t>::max() / 2) {
+    return absl::InvalidArgumentError("fit: the scan has too many points");
+  }
+  for (size_t j = 0; j < scan.positions.size(); ++j) {
+    if (!is_finite(scan.positions[j])) {
+      return absl::InvalidArgumentError("fit: scan point " + std::to_string(j) + " is not finite");
+    }
+  }
+  for (size_t i = 0; i < model.positions.size(); ++i) {
+    if (!is_finite(model.positions[i])) {
+      return absl::InvalidArgumentError("fit: model vertex " + std::to_string(i) +
+                                        " is not finite");
+    }
+  }
+  const bool constrained = settings.mode != FitMode::kIcp;
+  SCANRIG_ASSIGN_OR_RETURN(ShapeModel shape, ShapeModel::build(model));
+
+  FitResult result;
+  FitReport& report = result.report;
+  report.mode = settings.mode;
+  report.scan_points = static_cast<int>(scan.positions.size());
+  report.faces_with_substitute_frame = shape.stats().faces_with_substitute_frame;
+  report.faces_without_frame = shape.stats().faces_without_frame;
+
+  // Level 0: the full scan.
+  std::vector<IndexedLevel> levels(1);
+  {
+    auto full = std::make_unique<ScanLevel>();
+    const size_t n = scan.positions.size();
+    full->xyz.resize(3 * n);
+    full->normal.assign(3 * n, 0.f);
+    full->weight.assign(n, 1.f);
+    for (size_t j = 0; j < n; ++j) {
+      for (int c = 0; c < 3; ++c) {
+        full->xyz[3 * j + static_cast<size_t>(c)] = static_cast<float>(scan.positions[j][c]);
+        if (scan.has_normals()) {
+          full->normal[3 * j + static_cast<size_t>(c)] = static_cast<float>(scan.normals[j][c]);
+        }
+      }
+    }
+    levels[0].level = std::move(full);
+    build_tree(levels[0]);
+    if (!scan.has_normals() && scan.positions.size() >= 3) estimate_normals(levels[0]);
+    levels[0].level->spacing_m = estimate_spacing(levels[0]);
+  }
+  const bool use_normals = scan.has_normals() || scan.positions.size() >= 3;
+  const double spacing0 = levels[0].level->spacing_m;
+  report.scan_spacing_m = spacing0;
+
+  std::vector<Vec3> x = model.positions;
+  report.initial_distances = vertex_distances(levels[0], x);
+
+  // Temperatures.
+  const bool rpm = settings.mode == FitMode::kRpm;
+  double t_init = settings.initial_temperature_m2;
+  if (t_init == 0) {
+    t_init = std::min(report.initial_distances.max_m * report.initial_distances.max_m,
+                      settings.max_initial_temperature_m2);
+  }
+  const double t_final = settings.final_temperature_m2;
+  t_init = std::max(t_init, t_final);
+  report.initial_temperature_m2 = rpm ? t_init : t_final;
+
+  // Coarse levels: voxel sizes spacing0 * 2^l up to what sqrt(T_init) asks for.
+  constexpr double kLevelSpacingPerSqrtT = 1.25;  // k = 8 candidates then span ~2 sqrt(T)
+  if (rpm && settings.coarse_to_fine && spacing0 > 0) {
+    Vec3 origin = levels[0].level->point(0);
+    for (size_t j = 0; j < levels[0].level->size(); ++j) {
+      const Vec3 p = levels[0].level->point(j);
+      origin = {std::min(origin.x, p.x), std::min(origin.y, p.y), std::min(origin.z, p.z)};
+    }
+    origin = origin - Vec3{1e-3, 1e-3, 1e-3};
+    double voxel = 2 * spacing0;
+    while (voxel <= kLevelSpacingPerSqrtT * std::sqrt(t_init) &&
+           levels.back().level->size() > 4 * x.size()) {
+      IndexedLevel next;
+      next.level = coarsen(*levels.back().level, voxel, origin);
+      if (next.level->size() < 16) break;
+      build_tree(next);
+      levels.push_back(std::move(next));
+      voxel *= 2;
+    }
+  }
+  report.scan_levels = static_cast<int>(levels.size());
+  auto level_for = [&](double t) -> const IndexedLevel* {
+    const IndexedLevel* best = &levels[0];
+    for (const IndexedLevel& l : levels)
+      if (l.level->spacing_m <= kLevelSpacingPerSqrtT * std::sqrt(t)) best = &l;
+    return best;
+  };
+  report.setup_seconds = seconds_since(t0);
+
+  Matcher matcher(x.size(), rpm ? settings.k_nearest : 1, settings.threads);
+  std::vector<Vec3> vn(x.size()), data_f(x.size()), target(x.size());
+  const double lambda = constrained ? settings.lambda : 0.0;
+  const double dt = settings.step_size;
+  const double log_span = std::log(t_init / t_final);
+
+  report.termination = FitTermination::kConverged;
+  bool stop = false;
+  double t = rpm ? t_init : t_final;
+  const IndexedLevel* current = nullptr;
+  while (!stop) {
+    const IndexedLevel* level = rpm ? level_for(t) : &levels[0];
+    if (level != current) {
+      matcher.set_level(level);
+      current = level;
+    }
+    FitTemperatureReport tr;
+    tr.temperature_m2 = t;
+    tr.scan_spacing_m = level->level->spacing_m;
+    const double region = std::sqrt(t);
+    const double slack_d =
+        settings.slack_distance_factor * std::max(region, level->level->spacing_m);
+    const int limit = rpm ? settings.max_iterations_per_temperature : settings.max_iterations;
+    for (int it = 0; it < limit; ++it) {
+      if (control.cancelled()) {
+        report.termination = FitTermination::kCancelled;
+        stop = true;
+        break;
+      }
+      if (settings.time_limit_s > 0 && seconds_since(t0) > settings.time_limit_s) {
+        report.termination = FitTermination::kTimeLimit;
+        stop = true;
+        break;
+      }
+      if (report.iterations >= settings.max_iterations) {
+        report.termination = FitTermination::kIterationLimit;
+        stop = true;
+        break;
+      }
+      vertex_normals(model.faces, x, vn);
+      matcher.update_candidates(x, vn, settings.min_normal_dot, use_normals);
+      if (rpm) {
+        tr.entropy_term_m2 =
+            matcher.rpm_weights(t, slack_d * slack_d, settings.sinkhorn_iterations);
+      } else {
+        matcher.nearest_weights();
+      }
+      tr.data_energy_m2 = matcher.data_force(x, data_f);
+      if (lambda > 0) shape.mean_prediction(x, target);
+      double largest = 0;
+      for (size_t i = 0; i < x.size(); ++i) {
+        Vec3 f = data_f[i];
+        if (lambda > 0) f += lambda * (target[i] - x[i]);
+        const Vec3 step = dt * f;
+        x[i] += step;
+        largest = std::max(largest, squared_norm(step));
+      }
+      largest = std::sqrt(largest);
+      ++report.iterations;
+      ++tr.iterations;
+      tr.largest_step_m = largest;
+      if (largest <= settings.convergence_fraction * region) {
+        tr.converged = true;
+        break;
+      }
+    }
+    tr.matched_fraction = matcher.matched_fraction();
+    tr.shape_energy_m2 = lambda > 0 ? lambda * shape.energy(x) : 0;
+    report.temperatures.push_back(tr);
+    report.final_temperature_m2 = t;
+    if (!stop && !tr.converged && !rpm) report.termination = FitTermination::kIterationLimit;
+    if (rpm && !stop && !tr.converged && t <= t_final)
+      report.termination = FitTermination::kIterationLimit;
+    char msg[96];
+    std::snprintf(msg, sizeof msg, "T = %.3g m^2, %d iterations, step %.3g m", t, tr.iterations,
+                  tr.largest_step_m);
+    control.report(
+        "fit", rpm && log_span > 0 ? std::clamp(std::log(t_init / t) / log_span, 0.0, 1.0) : 1.0,
+        msg);
+    if (!rpm || t <= t_final * (1 + 1e-12)) break;
+    t = std::max(t * settings.annealing_rate, t_final);
+  }
+
+  report.matched_fraction =
+      report.temperatures.empty() ? 0 : report.temperatures.back().matched_fraction;
+  report.final_distances = vertex_distances(levels[0], x);
+  result.mesh = model;
+  result.mesh.positions = x;
+  result.mesh.normals.resize(x.size());
+  vertex_normals(model.faces, x, result.mesh.normals);
+  report.input_quality = measure_mesh_quality(model, model);
+  report.output_quality = measure_mesh_quality(result.mesh, model);
+  if (report.final_distances.mean_m > settings.poor_fit_distance_m) {
+    report.poor_fit = true;
+    report.poor_fit_reason = "mean vertex-to-scan distance " +
+                             std::to_string(report.final_distances.mean_m * 1000) + " mm exceeds " +
+                             std::to_string(settings.poor_fit_distance_m * 1000) + " mm";
+  } else if (report.matched_fraction < 0.5) {
+    report.poor_fit = true;
+    report.poor_fit_reason = "only " + std::to_string(report.matched_fraction * 100) +
+                             " % of the vertices matched the scan";
+  }
+  report.message = std::string(fit_mode_name(settings.mode)) + " fit " +
+                   fit_termination_name(report.termination) + " after " +
+                   std::to_string(report.iterations) + " iterations" +
+                   (report.poor_fit ? "; poor fit: " + report.poor_fit_reason : "");
+  report.total_seconds = seconds_since(t0);
+  spdlog::debug("{} ({:.3f} s)", report.message, report.total_seconds);
+  return result;
+}
+
+}  // namespace scanrig
