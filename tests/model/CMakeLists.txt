@@ -1,2 +1,4 @@
 # Tests of model.
-scanrig_test(model_pelt_uv_test SOURCES pelt_uv_test.cpp LIBS scanrig_mesh)
+scanrig_test(model_skeleton_test
+  SOURCES skeleton_test.cpp kinematics_test.cpp landmarks_test.cpp
+  LIBS scanrig_model)

@@ -1,1 +1,5 @@
 # Module model: see DESIGN.md section 2.
+scanrig_library(scanrig_model
+  SOURCES skeleton.cpp kinematics.cpp landmarks.cpp
+  DEPS scanrig_mesh scanrig_core absl::strings
+  PRIVATE_DEPS nlohmann_json::nlohmann_json)

@@ -14,6 +14,12 @@ namespace scanrig {
 struct SkeletonState {
   std::array<Transform, kJointCount> joint_world;
   std::array<Mat3, kJointCount> stretch;
+  /// For every DOF k (Pose::dofs order), the world-frame angular velocity of its joint's frame
+  /// per unit theta_k: u_k = G_parent * J_l(omega_j) * axis_k (J_l the exp map's left
+  /// Jacobian), so a point q carried by the joint or below moves as dq/dtheta_k = u_k x (q - p_j).
+  std::vector<Vec3> dof_world_axis;
+  /// The length scales s_g = lengths_m[g] / rest_length_g.
+  std::array<double, kLengthGroupCount> length_scale{};
 };
 
 SkeletonState forward_kinematics(const Skeleton& skeleton, const Pose& pose);
@@ -43,6 +49,16 @@ PointJacobian bone_point_jacobian(const Skeleton& skeleton, const Pose& pose, in
 /// Analytic Jacobian of one skinned vertex (Eq. 1) with respect to all pose parameters.
 PointJacobian skinned_point_jacobian(const Skeleton& skeleton, const Pose& pose,
                                      const SkinInfluences& influences, Vec3 rest_point);
+
+/// The fast path for optimisers: adds `weight` * d(bone_point)/d(parameters) into `jacobian`
+/// (3 x parameter_count, row-major, Pose::to_vector order) from an already computed state, so
+/// one forward_kinematics() serves every landmark of an evaluation.
+void accumulate_bone_point_jacobian(const Skeleton& skeleton, const SkeletonState& state, int joint,
+                                    Vec3 rest_point, double weight, double* jacobian);
+
+/// Skinned position (Eq. 1) of one rest point from an already computed state.
+Vec3 skinned_point(const Skeleton& skeleton, const SkeletonState& state,
+                   const SkinInfluences& influences, Vec3 rest_point);
 
 /// exp([omega]x) (Rodrigues) and its derivative with respect to omega_k (Gallego & Yezzi 2015).
 Mat3 rotation_exp(Vec3 omega);
