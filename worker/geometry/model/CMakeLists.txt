@@ -1,5 +1,6 @@
 # Module model: see DESIGN.md section 2.
 scanrig_library(scanrig_model
   SOURCES skeleton.cpp kinematics.cpp landmarks.cpp
+          mannequin.cpp
   DEPS scanrig_mesh scanrig_core absl::strings
-  PRIVATE_DEPS nlohmann_json::nlohmann_json)
+  PRIVATE_DEPS nlohmann_json::nlohmann_json OpenMeshCore spdlog::spdlog)
