@@ -7,9 +7,25 @@ add_library(scanrig_service_core STATIC
   job_record.cpp
   sha256.cpp
   sqlite_job_store.cpp
-  blob_store.cpp)
+  blob_store.cpp
+  job_queue.cpp
+  limits.cpp
+  config.cpp)
 target_include_directories(scanrig_service_core PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(scanrig_service_core
   PUBLIC scanrig_core
   PRIVATE SQLite::SQLite3 OpenSSL::Crypto nlohmann_json::nlohmann_json spdlog::spdlog)
 scanrig_warnings(scanrig_service_core)
+
+# The gRPC front end as a library (tests and the benchmark start it in-process) ...
+add_library(scanrig_front_end STATIC services.cpp front_end.cpp)
+target_link_libraries(scanrig_front_end
+  PUBLIC scanrig_service_core
+  PRIVATE scanrig_proto gRPC::grpc++ spdlog::spdlog)
+scanrig_warnings(scanrig_front_end)
+
+# ... and the scanrig-server executable.
+add_executable(scanrig-server server_main.cpp)
+target_link_libraries(scanrig-server PRIVATE scanrig_front_end scanrig_core CLI11::CLI11
+                                             spdlog::spdlog)
+scanrig_warnings(scanrig-server)

@@ -1,0 +1,203 @@
+#include "server/config.h"
+
+#include <sys/stat.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "server/sha256.h"
+
+namespace scanrig::service {
+namespace fs = std::filesystem;
+namespace {
+
+using nlohmann::json;
+
+template <typename T>
+Status read_field(const json& obj, const char* key, T& out, const std::string& where) {
+  if (!obj.contains(key)) return absl::OkStatus();
+  try {
+    out = obj.at(key).get<T>();
+  } catch (const json::exception&) {
+    return absl::InvalidArgumentError(where + "." + key + " has the wrong type");
+  }
+  return absl::OkStatus();
+}
+
+std::string resolve(const std::string& base, const std::string& p) {
+  if (p.empty() || fs::path(p).is_absolute()) return p;
+  return (fs::path(base) / p).string();
+}
+
+Status write_private(const std::string& path, const std::string& content) {
+  std::ofstream out(path, std::ios::trunc);
+  if (!out) return absl::FailedPreconditionError("cannot write " + path);
+  out << content;
+  out.close();
+  chmod(path.c_str(), 0600);
+  return out ? absl::OkStatus() : absl::InternalError("error writing " + path);
+}
+
+}  // namespace
+
+StatusOr<Role> parse_role(std::string_view name) {
+  if (name == "client") return Role::kClient;
+  if (name == "operator") return Role::kOperator;
+  if (name == "worker") return Role::kWorker;
+  return absl::InvalidArgumentError("role '" + std::string(name) +
+                                    "' is not client, operator or worker");
+}
+
+std::string_view role_name(Role role) {
+  switch (role) {
+    case Role::kClient:
+      return "client";
+    case Role::kOperator:
+      return "operator";
+    case Role::kWorker:
+      return "worker";
+  }
+  return "?";
+}
+
+Status ServerConfig::validate() const {
+  if (listen.empty()) return absl::InvalidArgumentError("listen is empty");
+  if (data_dir.empty()) return absl::InvalidArgumentError("data_dir is empty");
+  if (tls_cert_file.empty() != tls_key_file.empty()) {
+    return absl::InvalidArgumentError("tls: set both cert_file and key_file, or neither");
+  }
+  if (tokens.empty()) return absl::InvalidArgumentError("tokens: no token is configured");
+  for (const auto& t : tokens) {
+    if (t.token.size() < 16) {
+      return absl::InvalidArgumentError("tokens: a token of tenant '" + t.tenant +
+                                        "' is shorter than 16 characters");
+    }
+    if (t.tenant.empty()) return absl::InvalidArgumentError("tokens: a token has no tenant");
+  }
+  if (templates.empty()) return absl::InvalidArgumentError("templates: none configured");
+  SCANRIG_RETURN_IF_ERROR(limits.validate());
+  SCANRIG_RETURN_IF_ERROR(queue.validate());
+  if (drain_grace_ms < 0) return absl::InvalidArgumentError("drain_grace_ms must be >= 0");
+  return absl::OkStatus();
+}
+
+std::vector<std::string> ServerConfig::template_names() const {
+  std::vector<std::string> names;
+  for (const auto& t : templates) names.push_back(t.name);
+  return names;
+}
+
+StatusOr<ServerConfig> load_config(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) return absl::NotFoundError("cannot read config file " + path);
+  std::stringstream text;
+  text << in.rdbuf();
+  const json j = json::parse(text.str(), nullptr, false);
+  if (j.is_discarded() || !j.is_object()) {
+    return absl::InvalidArgumentError("config file " + path + " is not a JSON object");
+  }
+  const std::string base = fs::path(path).parent_path().string();
+  ServerConfig c;
+  SCANRIG_RETURN_IF_ERROR(read_field(j, "listen", c.listen, "config"));
+  SCANRIG_RETURN_IF_ERROR(read_field(j, "data_dir", c.data_dir, "config"));
+  SCANRIG_RETURN_IF_ERROR(read_field(j, "drain_grace_ms", c.drain_grace_ms, "config"));
+  c.data_dir = resolve(base, c.data_dir);
+  if (j.contains("tls")) {
+    const json& t = j["tls"];
+    SCANRIG_RETURN_IF_ERROR(read_field(t, "cert_file", c.tls_cert_file, "tls"));
+    SCANRIG_RETURN_IF_ERROR(read_field(t, "key_file", c.tls_key_file, "tls"));
+    SCANRIG_RETURN_IF_ERROR(read_field(t, "client_ca_file", c.tls_client_ca_file, "tls"));
+    c.tls_cert_file = resolve(base, c.tls_cert_file);
+    c.tls_key_file = resolve(base, c.tls_key_file);
+    c.tls_client_ca_file = resolve(base, c.tls_client_ca_file);
+  }
+  if (j.contains("tokens")) {
+    if (!j["tokens"].is_array()) return absl::InvalidArgumentError("tokens must be an array");
+    for (const json& t : j["tokens"]) {
+      TokenEntry e;
+      std::string role = "client";
+      SCANRIG_RETURN_IF_ERROR(read_field(t, "token", e.token, "tokens[]"));
+      SCANRIG_RETURN_IF_ERROR(read_field(t, "tenant", e.tenant, "tokens[]"));
+      SCANRIG_RETURN_IF_ERROR(read_field(t, "role", role, "tokens[]"));
+      SCANRIG_ASSIGN_OR_RETURN(e.role, parse_role(role));
+      c.tokens.push_back(std::move(e));
+    }
+  }
+  if (j.contains("templates")) {
+    c.templates.clear();
+    for (const json& t : j["templates"]) {
+      TemplateEntry e;
+      SCANRIG_RETURN_IF_ERROR(read_field(t, "name", e.name, "templates[]"));
+      SCANRIG_RETURN_IF_ERROR(read_field(t, "description", e.description, "templates[]"));
+      c.templates.push_back(std::move(e));
+    }
+  }
+  if (j.contains("limits")) {
+    const json& l = j["limits"];
+    ServiceLimits& m = c.limits;
+    SCANRIG_RETURN_IF_ERROR(read_field(l, "max_scan_bytes", m.max_scan_bytes, "limits"));
+    SCANRIG_RETURN_IF_ERROR(read_field(l, "max_landmarks", m.max_landmarks, "limits"));
+    SCANRIG_RETURN_IF_ERROR(read_field(l, "max_landmarks_bytes", m.max_landmarks_bytes, "limits"));
+    SCANRIG_RETURN_IF_ERROR(read_field(l, "max_settings_bytes", m.max_settings_bytes, "limits"));
+    SCANRIG_RETURN_IF_ERROR(read_field(l, "max_concurrent_uploads_per_tenant",
+                                       m.max_concurrent_uploads_per_tenant, "limits"));
+    SCANRIG_RETURN_IF_ERROR(read_field(l, "max_watch_ms", m.max_watch_ms, "limits"));
+    SCANRIG_RETURN_IF_ERROR(
+        read_field(l, "upload_idle_timeout_ms", m.upload_idle_timeout_ms, "limits"));
+  }
+  if (j.contains("queue")) {
+    const json& q = j["queue"];
+    QueueSettings& s = c.queue;
+    SCANRIG_RETURN_IF_ERROR(read_field(q, "lease_ttl_ms", s.lease_ttl_ms, "queue"));
+    SCANRIG_RETURN_IF_ERROR(
+        read_field(q, "heartbeat_interval_ms", s.heartbeat_interval_ms, "queue"));
+    SCANRIG_RETURN_IF_ERROR(read_field(q, "sweep_interval_ms", s.sweep_interval_ms, "queue"));
+    SCANRIG_RETURN_IF_ERROR(read_field(q, "max_attempts", s.max_attempts, "queue"));
+    SCANRIG_RETURN_IF_ERROR(read_field(q, "retry_base_ms", s.retry_base_ms, "queue"));
+    SCANRIG_RETURN_IF_ERROR(read_field(q, "retry_cap_ms", s.retry_cap_ms, "queue"));
+    SCANRIG_RETURN_IF_ERROR(read_field(q, "max_lease_wait_ms", s.max_lease_wait_ms, "queue"));
+  }
+  if (Status s = c.validate(); !s.ok()) {
+    return absl::InvalidArgumentError("config file " + path + ": " + std::string(s.message()));
+  }
+  return c;
+}
+
+Status write_local_config(const std::string& path, const std::string& data_dir,
+                          const std::string& listen) {
+  const std::string client = random_hex(16), op = random_hex(16), worker = random_hex(16);
+  json j = {{"listen", listen},
+            {"data_dir", data_dir},
+            {"tokens",
+             {{{"token", client}, {"tenant", "local"}, {"role", "client"}},
+              {{"token", op}, {"tenant", "ops"}, {"role", "operator"}},
+              {{"token", worker}, {"tenant", "workers"}, {"role", "worker"}}}}};
+  const std::string dir = fs::path(path).parent_path().string();
+  SCANRIG_RETURN_IF_ERROR(write_private(path, j.dump(2) + "\n"));
+  SCANRIG_RETURN_IF_ERROR(write_private((fs::path(dir) / "client.token").string(), client + "\n"));
+  SCANRIG_RETURN_IF_ERROR(write_private((fs::path(dir) / "operator.token").string(), op + "\n"));
+  return write_private((fs::path(dir) / "worker.token").string(), worker + "\n");
+}
+
+Authenticator::Authenticator(const std::vector<TokenEntry>& tokens) {
+  for (const auto& t : tokens) {
+    by_digest_[sha256_of(t.token).value()] = Principal{TenantId(t.tenant), t.role};
+  }
+}
+
+StatusOr<Principal> Authenticator::authenticate(std::string_view authorization) const {
+  if (authorization.empty()) {
+    return absl::UnauthenticatedError("missing 'authorization: Bearer <token>' metadata");
+  }
+  constexpr std::string_view kPrefix = "Bearer ";
+  if (authorization.substr(0, kPrefix.size()) != kPrefix) {
+    return absl::UnauthenticatedError("authorization metadata is not 'Bearer <token>'");
+  }
+  auto it = by_digest_.find(sha256_of(authorization.substr(kPrefix.size())).value());
+  if (it == by_digest_.end()) return absl::UnauthenticatedError("unknown bearer token");
+  return it->second;
+}
+
+}  // namespace scanrig::service

@@ -1,0 +1,82 @@
+#pragma once
+// The front end's configuration file (JSON) and bearer-token authentication.
+//
+//   {"listen": "127.0.0.1:7443",
+//    "data_dir": "/var/lib/scanrig",                       // jobs.db + blobs/
+//    "tls": {"cert_file": "server.crt", "key_file": "server.key",   // optional; both or none
+//            "client_ca_file": ""},                        // optional: require client certs
+//    "tokens": [{"token": "s3cret", "tenant": "booth-7", "role": "client"},   // client |
+//               {"token": "w0rker", "tenant": "ops", "role": "worker"}],     // operator | worker
+//    "templates": [{"name": "mannequin", "description": "..."}],
+//    "limits": {"max_scan_bytes": 536870912, "max_landmarks": 256, ...},     // ServiceLimits
+//    "queue": {"lease_ttl_ms": 60000, "heartbeat_interval_ms": 10000, ...},  // QueueSettings
+//    "drain_grace_ms": 30000}
+//
+//   StatusOr<ServerConfig> config = load_config("scanrig-server.json");
+//   Authenticator auth(config->tokens);
+//   StatusOr<Principal> who = auth.authenticate("Bearer s3cret");
+#include <map>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "core/status.h"
+#include "server/job_queue.h"
+#include "server/limits.h"
+
+namespace scanrig::service {
+
+struct TokenEntry {
+  std::string token;
+  std::string tenant;
+  Role role = Role::kClient;
+};
+
+struct TemplateEntry {
+  std::string name;
+  std::string description;
+};
+
+struct ServerConfig {
+  std::string listen = "127.0.0.1:7443";
+  std::string data_dir;
+  std::string tls_cert_file;  ///< PEM; TLS is on when this and tls_key_file are set
+  std::string tls_key_file;
+  std::string tls_client_ca_file;  ///< PEM; when set, clients must present a certificate
+  std::vector<TokenEntry> tokens;
+  std::vector<TemplateEntry> templates = {
+      {"mannequin", "generated humanoid control model (skeleton + ~1000-vertex skinned mesh)"},
+      {"makehuman", "control model imported from the MakeHuman base mesh"}};
+  ServiceLimits limits;
+  QueueSettings queue;
+  /// After SIGTERM: how long in-flight calls (uploads) may run before they are cancelled.
+  int64_t drain_grace_ms = 30'000;
+
+  Status validate() const;
+  std::vector<std::string> template_names() const;
+};
+
+/// Reads and validates a config file; relative paths are relative to the file's folder.
+StatusOr<ServerConfig> load_config(const std::string& path);
+/// Writes a config for a single-machine deployment with fresh random tokens for a client
+/// (tenant "local"), an operator and a worker; the client and worker tokens are also written
+/// to client.token and worker.token beside it (mode 0600).
+Status write_local_config(const std::string& path, const std::string& data_dir,
+                          const std::string& listen);
+
+StatusOr<Role> parse_role(std::string_view name);
+std::string_view role_name(Role role);
+
+/// Maps bearer tokens to principals. Tokens are kept only as SHA-256 digests.
+class Authenticator {
+ public:
+  explicit Authenticator(const std::vector<TokenEntry>& tokens);
+  /// `authorization` is the metadata value ("Bearer <token>"). Unauthenticated when it is
+  /// missing, malformed or unknown; the message never echoes the token.
+  StatusOr<Principal> authenticate(std::string_view authorization) const;
+
+ private:
+  std::map<std::string, Principal> by_digest_;
+};
+
+}  // namespace scanrig::service

@@ -1,0 +1,43 @@
+#pragma once
+// The front end: the JobService and WorkerService over gRPC, the job store, the blob store, the
+// lease sweeper and grpc.health.v1, in one object. scanrig-server (server/server_main.cpp) is a
+// command line around it; tests and the benchmark start it in-process.
+//
+//   StatusOr<ServerConfig> config = load_config("scanrig-server.json");
+//   StatusOr<std::unique_ptr<FrontEnd>> fe = FrontEnd::start(*config);
+//   std::printf("listening on %s\n", (*fe)->address().c_str());
+//   ...                                   // on SIGTERM:
+//   (*fe)->drain();                       // NOT_SERVING, no new calls, in-flight calls finish
+//                                         // (cancelled after drain_grace_ms), then stopped
+#include <memory>
+#include <string>
+
+#include "core/status.h"
+#include "server/config.h"
+
+namespace scanrig::service {
+
+class FrontEnd {
+ public:
+  /// Opens the store under config.data_dir (jobs.db, blobs/), binds config.listen (port 0
+  /// picks a free one) and starts serving. Writes the bound address to data_dir/server.addr.
+  static StatusOr<std::unique_ptr<FrontEnd>> start(const ServerConfig& config);
+  ~FrontEnd();
+  FrontEnd(const FrontEnd&) = delete;
+  FrontEnd& operator=(const FrontEnd&) = delete;
+
+  /// "127.0.0.1:<port>" actually bound.
+  const std::string& address() const;
+  /// Stops accepting work and shuts down gracefully (idempotent). Returns when stopped.
+  void drain();
+  /// Blocks until drain() has finished (from another thread).
+  void wait();
+
+  struct Impl;
+
+ private:
+  explicit FrontEnd(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace scanrig::service

@@ -1,0 +1,99 @@
+#include "server/limits.h"
+
+#include <algorithm>
+#include <nlohmann/json.hpp>
+
+namespace scanrig::service {
+
+Status ServiceLimits::validate() const {
+  if (max_scan_bytes <= 0) return absl::InvalidArgumentError("max_scan_bytes must be positive");
+  if (max_landmarks <= 0) return absl::InvalidArgumentError("max_landmarks must be positive");
+  if (max_concurrent_uploads_per_tenant <= 0) {
+    return absl::InvalidArgumentError("max_concurrent_uploads_per_tenant must be positive");
+  }
+  if (max_chunk_bytes <= 0) return absl::InvalidArgumentError("max_chunk_bytes must be positive");
+  return absl::OkStatus();
+}
+
+Status check_submit(const SubmitSpec& spec, const ServiceLimits& limits,
+                    const std::vector<std::string>& templates) {
+  if (std::find(templates.begin(), templates.end(), spec.template_name) == templates.end()) {
+    std::string known;
+    for (const auto& t : templates) known += (known.empty() ? "" : ", ") + t;
+    return absl::InvalidArgumentError("template_name '" + spec.template_name.substr(0, 64) +
+                                      "' is not one of: " + known);
+  }
+  if (spec.scan_size <= 0) {
+    return absl::InvalidArgumentError("scan_size must be positive (the scan's byte count)");
+  }
+  if (spec.scan_size > limits.max_scan_bytes) {
+    return absl::ResourceExhaustedError("scan_size " + std::to_string(spec.scan_size) +
+                                        " bytes exceeds the limit of " +
+                                        std::to_string(limits.max_scan_bytes) + " bytes");
+  }
+  if (!spec.scan_digest.well_formed()) {
+    return absl::InvalidArgumentError("scan_sha256 must be 64 lowercase hex digits");
+  }
+  if (spec.idempotency_key.size() > 128) {
+    return absl::InvalidArgumentError("idempotency_key is longer than 128 characters");
+  }
+  if (static_cast<int64_t>(spec.settings_json.size()) > limits.max_settings_bytes) {
+    return absl::ResourceExhaustedError("settings_json exceeds " +
+                                        std::to_string(limits.max_settings_bytes) + " bytes");
+  }
+  if (!spec.settings_json.empty()) {
+    const auto settings = nlohmann::json::parse(spec.settings_json, nullptr, false);
+    if (settings.is_discarded() || !settings.is_object()) {
+      return absl::InvalidArgumentError("settings_json is not a JSON object");
+    }
+  }
+  if (static_cast<int64_t>(spec.landmarks_json.size()) > limits.max_landmarks_bytes) {
+    return absl::ResourceExhaustedError("landmarks_json exceeds " +
+                                        std::to_string(limits.max_landmarks_bytes) + " bytes");
+  }
+  const auto landmarks = nlohmann::json::parse(spec.landmarks_json, nullptr, false);
+  if (landmarks.is_discarded() || !landmarks.is_object()) {
+    return absl::InvalidArgumentError("landmarks_json is not a JSON object");
+  }
+  size_t count = 0;
+  for (const char* group : {"points", "rays"}) {
+    if (!landmarks.contains(group)) continue;
+    if (!landmarks[group].is_object()) {
+      return absl::InvalidArgumentError(std::string("landmarks_json: '") + group +
+                                        "' must be an object of name -> value");
+    }
+    count += landmarks[group].size();
+  }
+  if (count == 0) return absl::InvalidArgumentError("landmarks_json has no points or rays");
+  if (count > static_cast<size_t>(limits.max_landmarks)) {
+    return absl::ResourceExhaustedError("landmarks_json has " + std::to_string(count) +
+                                        " landmarks; the limit is " +
+                                        std::to_string(limits.max_landmarks));
+  }
+  return absl::OkStatus();
+}
+
+StatusOr<UploadSlots::Slot> UploadSlots::acquire(const TenantId& tenant) {
+  std::lock_guard lock(mutex_);
+  int& n = open_[tenant];
+  if (n >= per_tenant_) {
+    return absl::ResourceExhaustedError("tenant " + tenant.value() + " already has " +
+                                        std::to_string(n) +
+                                        " uploads in progress (the limit); retry later");
+  }
+  ++n;
+  return Slot(this, tenant);
+}
+
+int UploadSlots::in_use(const TenantId& tenant) const {
+  std::lock_guard lock(mutex_);
+  auto it = open_.find(tenant);
+  return it == open_.end() ? 0 : it->second;
+}
+
+void UploadSlots::release(const TenantId& tenant) {
+  std::lock_guard lock(mutex_);
+  if (--open_[tenant] <= 0) open_.erase(tenant);
+}
+
+}  // namespace scanrig::service

@@ -1,0 +1,239 @@
+// scanrig-server: the front end. With --workers N it is the embedded one-machine default:
+// SQLite + a blob folder under --data, plus N scanrig-worker processes it supervises.
+//
+//   scanrig-server --data /tmp/scanrig --workers 2        # writes /tmp/scanrig/config.json
+//   export SCANRIG_TOKEN=$(cat /tmp/scanrig/client.token)  # with fresh tokens the first time
+//   scanrig submit scan.drc --landmarks scan.landmarks.json --server $(cat
+//   /tmp/scanrig/server.addr) --wait
+//
+// SIGTERM or SIGINT drains: workers are told to stop (they give their jobs back), health goes
+// NOT_SERVING, new calls are refused, in-flight calls get drain_grace_ms, then it exits 0.
+#include <signal.h>
+#include <spdlog/spdlog.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <mutex>
+#include <thread>
+#include <vector>
+
+#include "core/log.h"
+#include "server/config.h"
+#include "server/front_end.h"
+
+namespace fs = std::filesystem;
+using namespace scanrig::service;
+
+namespace {
+
+std::string self_dir() {
+  std::error_code ec;
+  const fs::path exe = fs::read_symlink("/proc/self/exe", ec);
+  return ec ? std::string(".") : exe.parent_path().string();
+}
+
+// Starts and restarts the embedded workers.
+class WorkerSupervisor {
+ public:
+  WorkerSupervisor(std::vector<std::string> argv_base, std::string token, std::string work_root,
+                   int count)
+      : argv_base_(std::move(argv_base)),
+        token_(std::move(token)),
+        work_root_(std::move(work_root)),
+        count_(count) {}
+
+  void start(const sigset_t& original_mask) {
+    mask_ = original_mask;
+    for (int i = 0; i < count_; ++i) spawn(i);
+    thread_ = std::thread([this] { reap_loop(); });
+  }
+
+  void stop() {
+    stopping_ = true;
+    std::vector<pid_t> pids;
+    {
+      std::lock_guard lock(mutex_);
+      for (const auto& [pid, index] : running_) pids.push_back(pid);
+    }
+    for (pid_t pid : pids) kill(pid, SIGTERM);
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(15);
+    while (std::chrono::steady_clock::now() < deadline) {
+      {
+        std::lock_guard lock(mutex_);
+        if (running_.empty()) break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    }
+    {
+      std::lock_guard lock(mutex_);
+      for (const auto& [pid, index] : running_) kill(pid, SIGKILL);
+    }
+    done_ = true;
+    if (thread_.joinable()) thread_.join();
+  }
+
+ private:
+  void spawn(int index) {
+    const std::string work_dir = work_root_ + "/w" + std::to_string(index);
+    std::vector<std::string> args = argv_base_;
+    args.push_back("--work-dir");
+    args.push_back(work_dir);
+    args.push_back("--worker-id");
+    args.push_back("embedded-" + std::to_string(index));
+    const pid_t pid = fork();
+    if (pid == 0) {
+      sigprocmask(SIG_SETMASK, &mask_, nullptr);
+      setenv("SCANRIG_TOKEN", token_.c_str(), 1);
+      std::vector<char*> cargs;
+      for (auto& a : args) cargs.push_back(a.data());
+      cargs.push_back(nullptr);
+      execv(cargs[0], cargs.data());
+      std::fprintf(stderr, "scanrig-server: cannot start %s: %s\n", cargs[0], std::strerror(errno));
+      _exit(127);
+    }
+    if (pid < 0) {
+      spdlog::error("cannot fork worker {}: {}", index, std::strerror(errno));
+      return;
+    }
+    std::lock_guard lock(mutex_);
+    running_[pid] = index;
+    spdlog::info("started worker {} (pid {})", index, pid);
+  }
+
+  void reap_loop() {
+    while (!done_) {
+      int status = 0;
+      const pid_t pid = waitpid(-1, &status, WNOHANG);
+      if (pid <= 0) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(100));
+        continue;
+      }
+      int index = -1;
+      {
+        std::lock_guard lock(mutex_);
+        auto it = running_.find(pid);
+        if (it == running_.end()) continue;
+        index = it->second;
+        running_.erase(it);
+      }
+      if (stopping_) continue;
+      spdlog::warn("worker {} (pid {}) exited ({}); restarting in 1 s", index, pid,
+                   WIFSIGNALED(status) ? "signal " + std::to_string(WTERMSIG(status))
+                                       : "status " + std::to_string(WEXITSTATUS(status)));
+      std::this_thread::sleep_for(std::chrono::seconds(1));
+      if (!stopping_) spawn(index);
+    }
+  }
+
+  std::vector<std::string> argv_base_;
+  std::string token_;
+  std::string work_root_;
+  int count_;
+  sigset_t mask_{};
+  std::mutex mutex_;
+  std::map<pid_t, int> running_;
+  std::atomic<bool> stopping_{false}, done_{false};
+  std::thread thread_;
+};
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"scanrig-server: the scanrig front end (gRPC job and worker services)"};
+  std::string config_path, data_dir = "scanrig-data", listen, log_level = "info";
+  std::string worker_exe = self_dir() + "/../worker/scanrig-worker";
+  std::string scanrig_exe = self_dir() + "/../client/scanrig";
+  int workers = 0;
+  app.add_option("--config", config_path,
+                 "config file (JSON); default: DATA/config.json, created with fresh tokens");
+  app.add_option("--data", data_dir, "data folder for the generated config")->capture_default_str();
+  app.add_option("--listen", listen,
+                 "host:port to listen on (overrides the config; port 0 "
+                 "picks a free one, written to DATA/server.addr)");
+  app.add_option("--workers", workers, "start and supervise this many scanrig-worker processes")
+      ->check(CLI::Range(0, 64));
+  app.add_option("--worker-exe", worker_exe, "the scanrig-worker executable")
+      ->capture_default_str();
+  app.add_option("--scanrig-exe", scanrig_exe, "the scanrig CLI the workers run jobs with")
+      ->capture_default_str();
+  app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
+      ->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+  if (auto s = scanrig::set_log_level(log_level); !s.ok()) {
+    std::fprintf(stderr, "scanrig-server: %s\n", std::string(s.message()).c_str());
+    return 2;
+  }
+
+  std::error_code ec;
+  if (config_path.empty()) {
+    fs::create_directories(data_dir, ec);
+    const std::string abs_data = fs::absolute(data_dir).string();
+    config_path = abs_data + "/config.json";
+    if (!fs::exists(config_path)) {
+      if (auto s =
+              write_local_config(config_path, abs_data, listen.empty() ? "127.0.0.1:7443" : listen);
+          !s.ok()) {
+        std::fprintf(stderr, "scanrig-server: %s\n", std::string(s.message()).c_str());
+        return 1;
+      }
+      spdlog::info("wrote {} with fresh tokens (client token in {}/client.token)", config_path,
+                   abs_data);
+    }
+  }
+  auto config = load_config(config_path);
+  if (!config.ok()) {
+    std::fprintf(stderr, "scanrig-server: %s\n", std::string(config.status().message()).c_str());
+    return 1;
+  }
+  if (!listen.empty()) config->listen = listen;
+
+  // Signals are taken synchronously by sigwait below; every thread inherits the block.
+  sigset_t stop_signals, original;
+  sigemptyset(&stop_signals);
+  sigaddset(&stop_signals, SIGTERM);
+  sigaddset(&stop_signals, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &stop_signals, &original);
+
+  auto front_end = FrontEnd::start(*config);
+  if (!front_end.ok()) {
+    std::fprintf(stderr, "scanrig-server: %s\n", std::string(front_end.status().message()).c_str());
+    return 1;
+  }
+  std::unique_ptr<WorkerSupervisor> supervisor;
+  if (workers > 0) {
+    std::string token;
+    for (const auto& t : config->tokens) {
+      if (t.role == Role::kWorker) {
+        token = t.token;
+        break;
+      }
+    }
+    if (token.empty()) {
+      std::fprintf(stderr, "scanrig-server: --workers needs a worker token in the config\n");
+      (*front_end)->drain();
+      return 1;
+    }
+    supervisor = std::make_unique<WorkerSupervisor>(
+        std::vector<std::string>{worker_exe, "--server", (*front_end)->address(), "--scanrig",
+                                 scanrig_exe, "--log-level", log_level},
+        token, config->data_dir + "/work", workers);
+    supervisor->start(original);
+  }
+  std::printf("scanrig-server listening on %s\n", (*front_end)->address().c_str());
+  std::fflush(stdout);
+
+  int sig = 0;
+  sigwait(&stop_signals, &sig);
+  spdlog::info("received {}, shutting down", sig == SIGTERM ? "SIGTERM" : "SIGINT");
+  if (supervisor) supervisor->stop();
+  (*front_end)->drain();
+  return 0;
+}
