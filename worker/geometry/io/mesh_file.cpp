@@ -1,0 +1,148 @@
+#include "io/mesh_file.h"
+
+#include <algorithm>
+#include <cctype>
+#include <cstdio>
+#include <fstream>
+#include <system_error>
+
+#include "absl/strings/str_cat.h"
+
+namespace scanrig {
+
+StatusOr<MeshFormat> format_from_path(const std::filesystem::path& path) {
+  std::string ext = path.extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  if (ext == ".drc") return MeshFormat::kDraco;
+  if (ext == ".ply") return MeshFormat::kPly;
+  if (ext == ".obj") return MeshFormat::kObj;
+  return absl::InvalidArgumentError(absl::StrCat(path.string(), ": unknown mesh extension '", ext,
+                                                 "' (expected .drc, .ply or .obj)"));
+}
+
+StatusOr<MeshFormat> sniff_format(std::string_view bytes) {
+  if (bytes.substr(0, 5) == "DRACO") return MeshFormat::kDraco;
+  if (bytes.substr(0, 4) == "ply\n" || bytes.substr(0, 5) == "ply\r\n") return MeshFormat::kPly;
+  const std::string_view head = bytes.substr(0, 4096);
+  const bool text = !head.empty() && std::all_of(head.begin(), head.end(), [](char c) {
+    const auto u = static_cast<unsigned char>(c);
+    return u >= 0x20 || c == '\n' || c == '\r' || c == '\t' || u >= 0x80;
+  });
+  if (text) return MeshFormat::kObj;
+  return absl::InvalidArgumentError("bytes are neither Draco, PLY nor OBJ text");
+}
+
+StatusOr<std::string> read_file_bytes(const std::filesystem::path& path, int64_t max_bytes) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec)) {
+    return absl::NotFoundError(absl::StrCat(path.string(), ": no such file"));
+  }
+  const auto size = std::filesystem::file_size(path, ec);
+  if (ec) return absl::NotFoundError(absl::StrCat(path.string(), ": ", ec.message()));
+  if (static_cast<int64_t>(size) > max_bytes) {
+    return absl::ResourceExhaustedError(
+        absl::StrCat(path.string(), " is ", size, " bytes, more than the limit of ", max_bytes));
+  }
+  std::string bytes(size, '\0');
+  std::FILE* f = std::fopen(path.c_str(), "rb");
+  if (!f) return absl::NotFoundError(absl::StrCat(path.string(), ": cannot open"));
+  const size_t got = size ? std::fread(bytes.data(), 1, size, f) : 0;
+  std::fclose(f);
+  if (got != size) {
+    return absl::DataLossError(absl::StrCat(path.string(), ": read ", got, " of ", size, " bytes"));
+  }
+  return bytes;
+}
+
+StatusOr<Scan> read_scan_bytes(std::string_view bytes, MeshFormat format, const IoLimits& limits) {
+  switch (format) {
+    case MeshFormat::kDraco:
+      return decode_draco(bytes, limits);
+    case MeshFormat::kPly:
+      return read_ply(bytes, limits);
+    case MeshFormat::kObj: {
+      SCANRIG_ASSIGN_OR_RETURN(TriangleMesh m, read_obj(bytes, limits));
+      Scan s;
+      s.mesh = std::move(m);
+      return s;
+    }
+  }
+  return absl::InvalidArgumentError("unknown mesh format");
+}
+
+StatusOr<Scan> read_scan(const std::filesystem::path& path, const IoLimits& limits) {
+  SCANRIG_ASSIGN_OR_RETURN(const MeshFormat format, format_from_path(path));
+  SCANRIG_ASSIGN_OR_RETURN(const std::string bytes, read_file_bytes(path, limits.max_file_bytes));
+  StatusOr<Scan> scan = read_scan_bytes(bytes, format, limits);
+  if (!scan.ok()) return annotate(scan.status(), path.string());
+  return scan;
+}
+
+StatusOr<TriangleMesh> read_mesh(const std::filesystem::path& path, const IoLimits& limits) {
+  SCANRIG_ASSIGN_OR_RETURN(Scan scan, read_scan(path, limits));
+  if (!scan.is_mesh()) {
+    return absl::InvalidArgumentError(
+        absl::StrCat(path.string(), ": holds a point cloud (no faces), a mesh was expected"));
+  }
+  return std::move(scan.mesh);
+}
+
+namespace {
+
+Status write_atomically(const std::filesystem::path& path, const std::string& bytes) {
+  const std::filesystem::path tmp = path.string() + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) return absl::PermissionDeniedError(absl::StrCat(tmp.string(), ": cannot create"));
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    out.flush();
+    if (!out) return absl::DataLossError(absl::StrCat(tmp.string(), ": write failed"));
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) return absl::PermissionDeniedError(absl::StrCat(path.string(), ": ", ec.message()));
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+Status write_mesh(const std::filesystem::path& path, const TriangleMesh& mesh,
+                  const MeshWriteSettings& settings) {
+  SCANRIG_ASSIGN_OR_RETURN(const MeshFormat format, format_from_path(path));
+  StatusOr<std::string> bytes;
+  switch (format) {
+    case MeshFormat::kDraco:
+      bytes = encode_draco(mesh, settings.draco);
+      break;
+    case MeshFormat::kPly:
+      bytes = write_ply(mesh, settings.ply);
+      break;
+    case MeshFormat::kObj:
+      bytes = write_obj(mesh, settings.obj);
+      break;
+  }
+  if (!bytes.ok()) return annotate(bytes.status(), path.string());
+  return write_atomically(path, *bytes);
+}
+
+Status write_point_cloud(const std::filesystem::path& path, const PointCloud& cloud,
+                         const MeshWriteSettings& settings) {
+  SCANRIG_ASSIGN_OR_RETURN(const MeshFormat format, format_from_path(path));
+  StatusOr<std::string> bytes;
+  switch (format) {
+    case MeshFormat::kDraco:
+      bytes = encode_draco(cloud, settings.draco);
+      break;
+    case MeshFormat::kPly:
+      bytes = write_ply(cloud, settings.ply);
+      break;
+    case MeshFormat::kObj:
+      return absl::InvalidArgumentError(
+          absl::StrCat(path.string(), ": OBJ output is for meshes; use .ply or .drc for points"));
+  }
+  if (!bytes.ok()) return annotate(bytes.status(), path.string());
+  return write_atomically(path, *bytes);
+}
+
+}  // namespace scanrig
