@@ -1,1 +1,2 @@
 # Tests of bench.
+scanrig_benchmark(metrics_bench SOURCES metrics_bench.cpp LIBS scanrig_metrics)

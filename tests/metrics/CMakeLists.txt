@@ -1,1 +1,2 @@
-# Tests of metrics.
+# Tests of metrics (paper section 6.1).
+scanrig_test(metrics_test SOURCES metrics_test.cpp LIBS scanrig_metrics)

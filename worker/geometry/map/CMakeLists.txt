@@ -1,1 +1,11 @@
-# Module map: see DESIGN.md section 2.
+# Paper section 5: normal-volume mapping (Eq. 19-21) and the displacement image.
+scanrig_library(scanrig_map
+  SOURCES control_surface.cpp normal_volume.cpp displacement_image.cpp map_scan.cpp
+  DEPS scanrig_mesh
+  PRIVATE_DEPS spdlog::spdlog Threads::Threads)
+
+# OpenImageIO only here: binaries linking it start ~0.4 s slower (deps.md).
+scanrig_library(scanrig_map_image_io
+  SOURCES image_io.cpp
+  DEPS scanrig_map
+  PRIVATE_DEPS PkgConfig::OIIO)

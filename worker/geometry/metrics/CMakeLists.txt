@@ -1,1 +1,5 @@
-# Module metrics: see DESIGN.md section 2.
+# Paper section 6.1: Metro-style surface distances (Eq. 22-23).
+scanrig_library(scanrig_metrics
+  SOURCES closest_point_index.cpp surface_distance.cpp
+  DEPS scanrig_mesh
+  PRIVATE_DEPS embree spdlog::spdlog Threads::Threads)

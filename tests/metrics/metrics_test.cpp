@@ -1,0 +1,236 @@
+// Metro-style distances (paper section 6.1, Eq. 22-23) against independent brute-force
+// references: exact point-to-triangle distances over every triangle, and independent i.i.d.
+// area-uniform sampling.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <random>
+
+#include "map/procedural.h"
+#include "metrics/closest_point_index.h"
+#include "metrics/surface_distance.h"
+
+namespace scanrig {
+namespace {
+
+using testing::make_detailed_sphere_scan;
+using testing::make_uv_sphere;
+
+// Brute force, written differently from the library (plane projection + segment distances),
+// so that a shared mistake is unlikely.
+double segment_distance(Vec3 p, Vec3 a, Vec3 b) {
+  const Vec3 ab = b - a;
+  const double len2 = dot(ab, ab);
+  const double t = len2 > 0 ? std::clamp(dot(p - a, ab) / len2, 0.0, 1.0) : 0.0;
+  return norm(p - (a + t * ab));
+}
+double brute_triangle_distance(Vec3 p, Vec3 a, Vec3 b, Vec3 c) {
+  const Vec3 n = cross(b - a, c - a);
+  const double n2 = dot(n, n);
+  if (n2 > 0) {
+    const Vec3 q = p - (dot(p - a, n) / n2) * n;  // projection onto the plane
+    const double s0 = dot(cross(b - a, q - a), n), s1 = dot(cross(c - b, q - b), n),
+                 s2 = dot(cross(a - c, q - c), n);
+    if (s0 >= 0 && s1 >= 0 && s2 >= 0) return norm(p - q);
+  }
+  return std::min(
+      {segment_distance(p, a, b), segment_distance(p, b, c), segment_distance(p, c, a)});
+}
+double brute_distance(Vec3 p, const TriangleMesh& m) {
+  double best = 1e300;
+  for (const Face& f : m.faces) {
+    best = std::min(
+        best, brute_triangle_distance(p, m.positions[f[0]], m.positions[f[1]], m.positions[f[2]]));
+  }
+  return best;
+}
+
+// i.i.d. area-uniform samples through the area CDF (not the library's systematic sampler).
+struct BruteStats {
+  double mean = 0, rms = 0, max = 0;
+};
+BruteStats brute_reference(const TriangleMesh& from, const TriangleMesh& to, int samples,
+                           unsigned seed) {
+  std::vector<double> cdf;
+  double total = 0;
+  for (const Face& f : from.faces) {
+    total += 0.5 * norm(cross(from.positions[f[1]] - from.positions[f[0]],
+                              from.positions[f[2]] - from.positions[f[0]]));
+    cdf.push_back(total);
+  }
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> U(0, 1);
+  BruteStats s;
+  double sum = 0, sum2 = 0;
+  for (int i = 0; i < samples; ++i) {
+    const size_t f = std::lower_bound(cdf.begin(), cdf.end(), U(rng) * total) - cdf.begin();
+    const Face& t = from.faces[std::min(f, from.faces.size() - 1)];
+    double u = U(rng), v = U(rng);
+    if (u + v > 1) u = 1 - u, v = 1 - v;
+    const Vec3 p = from.positions[t[0]] + u * (from.positions[t[1]] - from.positions[t[0]]) +
+                   v * (from.positions[t[2]] - from.positions[t[0]]);
+    const double d = brute_distance(p, to);
+    sum += d;
+    sum2 += d * d;
+    s.max = std::max(s.max, d);
+  }
+  s.mean = sum / samples;
+  s.rms = std::sqrt(sum2 / samples);
+  return s;
+}
+
+TriangleMesh transformed(TriangleMesh m, Vec3 scale, Vec3 shift) {
+  for (Vec3& p : m.positions) p = Vec3{p.x * scale.x, p.y * scale.y, p.z * scale.z} + shift;
+  return m;
+}
+
+TEST(MetricSettings, DefaultsAreValid) {
+  EXPECT_TRUE(MetricSettings{}.validate().ok()) << "default metric settings must validate";
+  MetricSettings bad;
+  bad.samples = -1;
+  EXPECT_FALSE(bad.validate().ok()) << "negative sample count must be rejected";
+}
+
+TEST(ClosestPointIndex, MatchesBruteForceExactly) {
+  const TriangleMesh target = make_detailed_sphere_scan(0.4, 40, 20);
+  auto index = ClosestPointIndex::build(target);
+  ASSERT_TRUE(index.ok()) << index.status();
+  std::mt19937_64 rng(7);
+  std::normal_distribution<double> N(0, 1);
+  std::uniform_real_distribution<double> R(0.3, 0.6);
+  double worst = 0;
+  int32_t hint = -1;
+  for (int i = 0; i < 3000; ++i) {
+    const Vec3 p = R(rng) * normalized(Vec3{N(rng), N(rng), N(rng)});
+    // Alternate cold and (deliberately poor) warm starts: neither may change the answer.
+    const SurfaceHit hit =
+        index->closest(p, std::numeric_limits<double>::infinity(), i % 2 ? hint : -1);
+    hint = (hit.face + 97) % target.face_count();
+    ASSERT_TRUE(hit.found()) << "no closest point found for query " << i;
+    const double ref = brute_distance(p, target);
+    worst = std::max(worst, std::abs(hit.distance_m - ref));
+    EXPECT_NEAR(norm(hit.point - p), hit.distance_m, 1e-12) << "hit point inconsistent";
+  }
+  EXPECT_LT(worst, 1e-9) << "index distance differs from brute force by " << worst << " m";
+}
+
+TEST(ClosestPointIndex, RespectsMaxDistance) {
+  const TriangleMesh target = make_uv_sphere(0.4, 16, 8);
+  auto index = ClosestPointIndex::build(target);
+  ASSERT_TRUE(index.ok());
+  EXPECT_FALSE(index->closest({0, 0, 2.0}, 0.5).found()) << "a point 1.6 m away is beyond 0.5 m";
+  EXPECT_TRUE(index->closest({0, 0, 2.0}, 1.7).found()) << "but within 1.7 m";
+}
+
+TEST(Evaluate, AgreesWithBruteForceOnThreePairs) {
+  const TriangleMesh sphere = make_uv_sphere(0.4, 32, 16);
+  struct Pair {
+    const char* name;
+    TriangleMesh from, to;
+  };
+  const Pair pairs[] = {
+      {"detailed scan -> control sphere", make_detailed_sphere_scan(0.4, 64, 32), sphere},
+      {"offset larger sphere -> sphere", transformed(sphere, {1.025, 1.025, 1.025}, {0.01, 0, 0}),
+       sphere},
+      {"ellipsoid -> sphere", transformed(sphere, {1.1, 0.92, 1.0}, {0, 0, 0.005}), sphere},
+  };
+  for (const Pair& pair : pairs) {
+    MetricSettings settings;
+    settings.per_vertex_error = false;
+    auto ours = evaluate(pair.from, pair.to, settings);
+    ASSERT_TRUE(ours.ok()) << pair.name << ": " << ours.status();
+    const BruteStats ref = brute_reference(pair.from, pair.to, 40000, 11);
+    EXPECT_NEAR(ours->forward.mean_m / ref.mean, 1.0, 0.01)
+        << pair.name << ": mean " << ours->forward.mean_m << " vs brute force " << ref.mean;
+    EXPECT_NEAR(ours->forward.rms_m / ref.rms, 1.0, 0.01)
+        << pair.name << ": RMS " << ours->forward.rms_m << " vs brute force " << ref.rms;
+    EXPECT_LE(ref.max, ours->forward.max_m * 1.05)
+        << pair.name << ": brute-force max far above ours (missed the worst region?)";
+    EXPECT_GT(ours->backward.samples, 0) << pair.name << ": reverse direction not measured";
+    EXPECT_DOUBLE_EQ(ours->hausdorff_m, std::max(ours->forward.max_m, ours->backward.max_m))
+        << pair.name << ": Hausdorff is the larger one-sided maximum";
+  }
+}
+
+TEST(Evaluate, DefaultSampleCountConvergesToOnePercent) {
+  // The automatic count (>= 1M samples) against a 4x denser estimate, over three seeds.
+  const TriangleMesh scan = make_detailed_sphere_scan(0.4, 128, 64);
+  const TriangleMesh control = make_uv_sphere(0.4, 32, 16);
+  MetricSettings dense;
+  dense.samples = 4'000'000;
+  dense.both_directions = false;
+  dense.per_vertex_error = false;
+  dense.seed = 1000;
+  auto ref = evaluate(control, scan, dense);
+  ASSERT_TRUE(ref.ok()) << ref.status();
+  for (uint64_t seed = 1; seed <= 3; ++seed) {
+    MetricSettings settings;
+    settings.both_directions = false;
+    settings.per_vertex_error = false;
+    settings.seed = seed;
+    auto r = evaluate(control, scan, settings);
+    ASSERT_TRUE(r.ok()) << r.status();
+    EXPECT_EQ(r->samples_per_direction, settings.min_samples)
+        << "small meshes use the floor of the automatic count";
+    EXPECT_NEAR(r->forward.mean_m / ref->forward.mean_m, 1.0, 0.01) << "mean, seed " << seed;
+    EXPECT_NEAR(r->forward.rms_m / ref->forward.rms_m, 1.0, 0.01) << "RMS, seed " << seed;
+  }
+}
+
+TEST(Evaluate, ConcentricSpheresGiveTheRadiusGap) {
+  // Inscribed polyhedra of radius 0.4 and 0.5 with the same tessellation: every point of the
+  // outer one is 0.1 m x (cosine of its angle to the face normal) from the inner one; the mean
+  // lies between the face-centre and vertex gaps.
+  const TriangleMesh inner = make_uv_sphere(0.4, 48, 24);
+  const TriangleMesh outer = make_uv_sphere(0.5, 48, 24);
+  auto r = evaluate(outer, inner, MetricSettings{});
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_NEAR(r->forward.mean_m, 0.1, 0.002) << "mean outer -> inner";
+  EXPECT_LE(r->forward.max_m, 0.1 + 1e-9) << "no point is farther than the radius gap";
+  EXPECT_EQ(r->vertex_error_m.size(), outer.positions.size()) << "one error per vertex";
+  for (double e : r->vertex_error_m) ASSERT_NEAR(e, 0.1, 0.002) << "vertex error off";
+}
+
+TEST(Evaluate, IsDeterministicAndThreadCountIndependent) {
+  const TriangleMesh a = make_detailed_sphere_scan(0.4, 48, 24);
+  const TriangleMesh b = make_uv_sphere(0.4, 24, 12);
+  MetricSettings one, two;
+  one.threads = 1;
+  two.threads = 2;
+  one.samples = two.samples = 200'000;
+  auto r1 = evaluate(a, b, one), r2 = evaluate(a, b, two);
+  ASSERT_TRUE(r1.ok() && r2.ok());
+  EXPECT_DOUBLE_EQ(r1->forward.mean_m, r2->forward.mean_m) << "thread count changed the result";
+  EXPECT_DOUBLE_EQ(r1->backward.rms_m, r2->backward.rms_m) << "thread count changed the result";
+}
+
+TEST(Evaluate, RejectsBadInput) {
+  const TriangleMesh sphere = make_uv_sphere(0.4, 8, 4);
+  EXPECT_EQ(evaluate(TriangleMesh{}, sphere).status().code(), absl::StatusCode::kInvalidArgument)
+      << "empty first mesh";
+  TriangleMesh broken = sphere;
+  broken.faces[0][1] = 100000;
+  EXPECT_EQ(evaluate(sphere, broken).status().code(), absl::StatusCode::kInvalidArgument)
+      << "face index out of range";
+  MetricSettings bad;
+  bad.threads = -2;
+  EXPECT_FALSE(evaluate(sphere, sphere, bad).ok()) << "bad settings";
+}
+
+TEST(HeatMap, ColoursFollowTheError) {
+  TriangleMesh m = make_uv_sphere(0.4, 8, 4);
+  std::vector<double> err(m.positions.size(), 0.0);
+  err[1] = 1e-3;
+  err[2] = 0.5e-3;
+  ASSERT_TRUE(color_by_error(m, err).ok());
+  ASSERT_EQ(m.colors.size(), m.positions.size()) << "one colour per vertex";
+  EXPECT_GT(m.colors[1].r, 200) << "the largest error is red";
+  EXPECT_LT(m.colors[1].b, 50) << "the largest error is not blue";
+  EXPECT_GT(m.colors[0].b, 100) << "zero error is blue";
+  EXPECT_EQ(m.scalars.at("error_m")[1], 1e-3) << "values stored for the PLY";
+  EXPECT_FALSE(color_by_error(m, {1.0}).ok()) << "wrong count is rejected";
+}
+
+}  // namespace
+}  // namespace scanrig

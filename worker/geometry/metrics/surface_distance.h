@@ -1,0 +1,88 @@
+#pragma once
+// Metro-style surface-to-surface distances (paper section 6.1, Eq. 22-23; DESIGN.md 2.6):
+//   mean(S1, S2) = (1/|S1|) Int_S1 d(x, S2) dx,   RMS(S1, S2) = sqrt((1/|S1|) Int_S1 d(x, S2)^2 dx)
+// estimated from area-uniform samples on S1 with the exact point-to-triangle distance to S2,
+// in both directions, plus the maximum (Hausdorff) and a per-vertex error for a heat map.
+//
+//   MetricReport r = *evaluate(reconstructed, scan, MetricSettings{});
+//   printf("%.3f mm\n", r.forward.mean_m * 1e3);
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/progress.h"
+#include "core/status.h"
+#include "mesh/triangle_mesh.h"
+
+namespace scanrig {
+
+struct MetricSettings {
+  /// Samples per direction. 0 chooses automatically: max(min_samples, samples_per_face x the
+  /// face count of the larger mesh), at most max_samples. tests/metrics' convergence test
+  /// shows the automatic count keeps mean and RMS within 1 % of a 16x denser estimate.
+  int64_t samples = 0;
+  /// Metro's default density (about 10 samples per face of the larger mesh) for the automatic
+  /// count. More samples: smaller Monte-Carlo error, linear cost.
+  double samples_per_face = 10;
+  /// Floor of the automatic count, so small meshes still give 1 %-accurate means.
+  int64_t min_samples = 1'000'000;
+  /// Ceiling of the automatic count (memory: none, time: about 0.2 s per million on 2 cores).
+  int64_t max_samples = 20'000'000;
+  /// Also measure S2 -> S1 (the Hausdorff distance needs both).
+  bool both_directions = true;
+  /// Fill MetricReport::vertex_error_m (distance of every vertex of S1 to S2).
+  bool per_vertex_error = true;
+  /// Seed of the sample positions; the same seed gives the same report.
+  uint64_t seed = 1;
+  /// Worker threads; 0 = all hardware threads.
+  int threads = 0;
+
+  Status validate() const;
+};
+
+/// One direction, S_from -> S_to.
+struct DirectionalDistance {
+  int64_t samples = 0;
+  double area_m2 = 0;  ///< of S_from
+  double mean_m = 0;   ///< Eq. 22
+  double rms_m = 0;    ///< Eq. 23
+  double max_m = 0;    ///< the largest sampled distance (one-sided Hausdorff)
+};
+
+struct MetricReport {
+  DirectionalDistance forward;   ///< S1 -> S2 (the paper's tables: reconstruction -> scan)
+  DirectionalDistance backward;  ///< S2 -> S1 (empty unless both_directions)
+  double hausdorff_m = 0;        ///< max(forward.max_m, backward.max_m)
+  /// Distance of each vertex of S1 to S2 (heat map); empty unless per_vertex_error.
+  std::vector<double> vertex_error_m;
+  int64_t samples_per_direction = 0;  ///< the count actually used
+  int threads = 0;
+  double build_seconds = 0;       ///< acceleration structures
+  double query_seconds = 0;       ///< sampling + distance queries, both directions
+  double samples_per_second = 0;  ///< both directions' samples / query_seconds (wall)
+  /// CPU time of the queries summed over threads: samples / query_cpu_seconds is the per-core
+  /// rate, which on a shared machine says more than the wall-clock rate.
+  double query_cpu_seconds = 0;
+};
+
+/// Distances between S1 and S2. Fails (InvalidArgument) on an empty or invalid mesh or bad
+/// settings; Cancelled if `control.stop` fires.
+StatusOr<MetricReport> evaluate(const TriangleMesh& s1, const TriangleMesh& s2,
+                                const MetricSettings& settings = {},
+                                const StageControl& control = {});
+
+/// Area-uniform samples on `mesh`: `count` points, each triangle receiving floor or ceil of its
+/// area share (systematic sampling, so the estimate is stratified), uniform inside the
+/// triangle. `faces` (optional) gets the triangle of each sample. Deterministic in `seed`.
+std::vector<Vec3> sample_surface_uniform(const TriangleMesh& mesh, int64_t count, uint64_t seed,
+                                         std::vector<int32_t>* faces = nullptr);
+
+/// Colours `mesh` by `vertex_error_m` (blue 0 -> green -> red at `max_error_m`; 0 = the
+/// largest value) and stores the values as mesh.scalars["error_m"]. For a PLY heat map.
+Status color_by_error(TriangleMesh& mesh, const std::vector<double>& vertex_error_m,
+                      double max_error_m = 0);
+
+/// The metric table row as text: "mean 0.123 mm  RMS 0.456 mm  max 1.234 mm" per direction.
+std::string format_metric_report(const MetricReport& report);
+
+}  // namespace scanrig

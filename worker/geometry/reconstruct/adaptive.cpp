@@ -1,0 +1,295 @@
+// Adaptive reconstruction by newest-vertex bisection with conforming closure.
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <queue>
+#include <string>
+#include <unordered_map>
+
+#include "reconstruct/reconstruct.h"
+
+namespace scanrig {
+namespace {
+
+uint64_t edge_key(int32_t a, int32_t b) {
+  if (a > b) std::swap(a, b);
+  return (static_cast<uint64_t>(static_cast<uint32_t>(a)) << 32) | static_cast<uint32_t>(b);
+}
+
+// A triangle (v0, v1, v2), counter-clockwise, whose refinement edge is (v0, v1) and whose
+// newest vertex is v2; `ab` holds each corner's (a, b) in the control face it lies in.
+struct Tri {
+  int32_t v[3];
+  Vec2 ab[3];
+  int32_t face;
+  int depth;
+  bool alive;
+};
+
+struct EdgeTris {
+  int32_t t[2] = {-1, -1};
+};
+
+class Refiner {
+ public:
+  Refiner(const TriangleMesh& control, const std::vector<Vec3>& normals,
+          const DisplacementImage& image, const AdaptiveSettings& settings)
+      : control_(control), normals_(normals), image_(image), settings_(settings) {}
+
+  Status run(ReconstructedMesh& out, AdaptiveReport& report) {
+    init();
+    using Entry = std::pair<double, int32_t>;
+    std::priority_queue<Entry> queue;
+    for (int32_t t = 0; t < static_cast<int32_t>(tris_.size()); ++t) queue.push({error(t), t});
+    report.termination = "target_error";
+    while (!queue.empty()) {
+      const auto [e, t] = queue.top();
+      queue.pop();
+      if (!tris_[t].alive) continue;
+      if (e <= settings_.target_error_m) break;
+      if (alive_ >= settings_.max_triangles) {
+        report.termination = "max_triangles";
+        break;
+      }
+      if (tris_[t].depth >= settings_.max_depth) {
+        report.termination = "max_depth";
+        continue;  // leave it; others may still need work
+      }
+      const size_t before = tris_.size();
+      SCANRIG_RETURN_IF_ERROR(refine(t, 0));
+      for (size_t c = before; c < tris_.size(); ++c) {
+        if (tris_[c].alive) queue.push({error(static_cast<int32_t>(c)), static_cast<int32_t>(c)});
+      }
+    }
+    emit(out, report);
+    return absl::OkStatus();
+  }
+
+ private:
+  struct Placed {
+    Vec3 p;
+    double d;
+  };
+  Placed place(int32_t face, Vec2 ab) const {
+    Vec3 pc, nc;
+    control_point_and_normal(control_, normals_, face, ab.x, ab.y, &pc, &nc);
+    const double d = sample_bilinear(image_, chart_point(control_, face, ab.x, ab.y));
+    return {pc + d * nc, d};
+  }
+
+  int32_t add_vertex(Vec3 p, NormalVolumeCoordinates c) {
+    positions_.push_back(p);
+    binding_.push_back(c);
+    return static_cast<int32_t>(positions_.size() - 1);
+  }
+
+  void link(int32_t t) {
+    for (int k = 0; k < 3; ++k) {
+      EdgeTris& e = edges_[edge_key(tris_[t].v[k], tris_[t].v[(k + 1) % 3])];
+      (e.t[0] < 0 ? e.t[0] : e.t[1]) = t;
+    }
+  }
+  void unlink(int32_t t) {
+    for (int k = 0; k < 3; ++k) {
+      EdgeTris& e = edges_[edge_key(tris_[t].v[k], tris_[t].v[(k + 1) % 3])];
+      if (e.t[0] == t)
+        e.t[0] = e.t[1], e.t[1] = -1;
+      else if (e.t[1] == t)
+        e.t[1] = -1;
+    }
+  }
+  int32_t neighbour(int32_t t, int32_t a, int32_t b) const {
+    const auto it = edges_.find(edge_key(a, b));
+    if (it == edges_.end()) return -1;
+    return it->second.t[0] == t ? it->second.t[1] : it->second.t[0];
+  }
+
+  void init() {
+    const int32_t nv = control_.vertex_count();
+    std::vector<double> d_sum(nv, 0.0);
+    std::vector<int> d_n(nv, 0);
+    std::vector<NormalVolumeCoordinates> where(nv);
+    const Vec2 corner_ab[3] = {{1, 0}, {0, 1}, {0, 0}};
+    for (int32_t f = 0; f < control_.face_count(); ++f) {
+      for (int k = 0; k < 3; ++k) {
+        const int32_t v = control_.faces[f][k];
+        d_sum[v] += place(f, corner_ab[k]).d;  // seams: the mean over the chart copies
+        if (d_n[v]++ == 0) where[v] = {f, corner_ab[k].x, corner_ab[k].y, 0};
+      }
+    }
+    for (int32_t v = 0; v < nv; ++v) {
+      where[v].d = d_n[v] ? d_sum[v] / d_n[v] : 0;
+      add_vertex(d_n[v] ? normal_volume_point(control_, normals_, where[v]) : control_.positions[v],
+                 where[v]);
+    }
+    for (int32_t f = 0; f < control_.face_count(); ++f) {
+      // Longest edge first (ties by vertex ids, so both sides of an edge agree).
+      int best = 0;
+      double best_len = -1;
+      uint64_t best_key = 0;
+      for (int k = 0; k < 3; ++k) {
+        const int32_t a = control_.faces[f][k], b = control_.faces[f][(k + 1) % 3];
+        const double len = squared_norm(control_.positions[a] - control_.positions[b]);
+        const uint64_t key = edge_key(a, b);
+        if (len > best_len || (len == best_len && key > best_key)) {
+          best = k, best_len = len, best_key = key;
+        }
+      }
+      Tri t;
+      for (int k = 0; k < 3; ++k) {
+        t.v[k] = control_.faces[f][(best + k) % 3];
+        t.ab[k] = corner_ab[(best + k) % 3];
+      }
+      t.face = f;
+      t.depth = 0;
+      t.alive = true;
+      tris_.push_back(t);
+      link(static_cast<int32_t>(tris_.size() - 1));
+    }
+    alive_ = control_.face_count();
+  }
+
+  // Deviation of the displaced surface from the flat triangle at the edge midpoints and the
+  // centroid: what one more bisection could at most recover there.
+  double error(int32_t ti) const {
+    const Tri& t = tris_[ti];
+    const Vec3 x[3] = {positions_[t.v[0]], positions_[t.v[1]], positions_[t.v[2]]};
+    double e = 0;
+    const double w[4][3] = {{0.5, 0.5, 0}, {0, 0.5, 0.5}, {0.5, 0, 0.5}, {1. / 3, 1. / 3, 1. / 3}};
+    for (const auto& c : w) {
+      const Vec2 ab = c[0] * t.ab[0] + c[1] * t.ab[1] + c[2] * t.ab[2];
+      const Vec3 flat = c[0] * x[0] + c[1] * x[1] + c[2] * x[2];
+      e = std::max(e, norm(place(t.face, ab).p - flat));
+    }
+    return e;
+  }
+
+  Status refine(int32_t t, int depth) {
+    if (depth > 4096) {
+      return absl::InternalError("reconstruct_adaptive: bisection closure did not terminate");
+    }
+    while (true) {
+      const int32_t a = tris_[t].v[0], b = tris_[t].v[1];
+      const int32_t n = neighbour(t, a, b);
+      if (n < 0) {
+        split_pair(t, -1);
+        return absl::OkStatus();
+      }
+      if (edge_key(tris_[n].v[0], tris_[n].v[1]) == edge_key(a, b)) {
+        split_pair(t, n);
+        return absl::OkStatus();
+      }
+      SCANRIG_RETURN_IF_ERROR(refine(n, depth + 1));
+    }
+  }
+
+  // Bisects t (and its neighbour n across the refinement edge, if any) at one shared midpoint.
+  void split_pair(int32_t t, int32_t n) {
+    const Tri T = tris_[t];
+    const Vec2 ab_t = 0.5 * (T.ab[0] + T.ab[1]);
+    Placed m = place(T.face, ab_t);
+    Vec2 ab_n{};
+    if (n >= 0) {
+      const Tri& N = tris_[n];
+      // N's refinement edge is (b, a) seen from N.
+      ab_n = 0.5 * (N.ab[0] + N.ab[1]);
+      if (N.face != T.face) {
+        const Placed mn = place(N.face, ab_n);
+        m.d = 0.5 * (m.d + mn.d);
+        Vec3 pc, nc;
+        control_point_and_normal(control_, normals_, T.face, ab_t.x, ab_t.y, &pc, &nc);
+        m.p = pc + m.d * nc;
+      }
+    }
+    const int32_t mid = add_vertex(m.p, {T.face, ab_t.x, ab_t.y, m.d});
+    split_one(t, mid, ab_t);
+    if (n >= 0) split_one(n, mid, ab_n);
+    ++bisections_;
+  }
+
+  void split_one(int32_t t, int32_t mid, Vec2 ab_mid) {
+    unlink(t);
+    const Tri T = tris_[t];
+    tris_[t].alive = false;
+    // (a, b, c) -> (c, a, m) and (b, c, m): refinement edges opposite the new vertex.
+    Tri c1{{T.v[2], T.v[0], mid}, {T.ab[2], T.ab[0], ab_mid}, T.face, T.depth + 1, true};
+    Tri c2{{T.v[1], T.v[2], mid}, {T.ab[1], T.ab[2], ab_mid}, T.face, T.depth + 1, true};
+    tris_.push_back(c1);
+    link(static_cast<int32_t>(tris_.size() - 1));
+    tris_.push_back(c2);
+    link(static_cast<int32_t>(tris_.size() - 1));
+    ++alive_;
+  }
+
+  void emit(ReconstructedMesh& out, AdaptiveReport& report) const {
+    TriangleMesh& mesh = out.mesh;
+    mesh.positions = positions_;
+    out.binding = binding_;
+    std::vector<double>& disp = mesh.scalars["displacement_m"];
+    disp.resize(binding_.size());
+    for (size_t v = 0; v < binding_.size(); ++v) disp[v] = binding_[v].d;
+    double worst = 0;
+    for (size_t t = 0; t < tris_.size(); ++t) {
+      if (!tris_[t].alive) continue;
+      const Tri& T = tris_[t];
+      mesh.faces.push_back({T.v[0], T.v[1], T.v[2]});
+      const int32_t base = static_cast<int32_t>(mesh.uvs.size());
+      for (int k = 0; k < 3; ++k)
+        mesh.uvs.push_back(chart_point(control_, T.face, T.ab[k].x, T.ab[k].y));
+      mesh.uv_faces.push_back({base, base + 1, base + 2});
+      worst = std::max(worst, error(static_cast<int32_t>(t)));
+    }
+    report.triangles = mesh.face_count();
+    report.vertices = mesh.vertex_count();
+    report.bisections = bisections_;
+    report.max_remaining_error_m = worst;
+  }
+
+  const TriangleMesh& control_;
+  const std::vector<Vec3>& normals_;
+  const DisplacementImage& image_;
+  const AdaptiveSettings& settings_;
+  std::vector<Vec3> positions_;
+  std::vector<NormalVolumeCoordinates> binding_;
+  std::vector<Tri> tris_;
+  std::unordered_map<uint64_t, EdgeTris> edges_;
+  int64_t alive_ = 0;
+  int64_t bisections_ = 0;
+};
+
+}  // namespace
+
+Status AdaptiveSettings::validate() const {
+  if (!(target_error_m >= 0) || !std::isfinite(target_error_m)) {
+    return absl::InvalidArgumentError("adaptive settings: target_error_m must be >= 0");
+  }
+  if (max_triangles < 1)
+    return absl::InvalidArgumentError("adaptive settings: max_triangles must be >= 1");
+  if (max_depth < 0 || max_depth > 40) {
+    return absl::InvalidArgumentError("adaptive settings: max_depth must be in [0, 40]");
+  }
+  return absl::OkStatus();
+}
+
+StatusOr<ReconstructedMesh> reconstruct_adaptive(const TriangleMesh& control,
+                                                 const DisplacementImage& image,
+                                                 const AdaptiveSettings& settings,
+                                                 AdaptiveReport* report) {
+  const auto t0 = std::chrono::steady_clock::now();
+  SCANRIG_RETURN_IF_ERROR(settings.validate());
+  SCANRIG_RETURN_IF_ERROR(validate_control_mesh(control));
+  if (image.empty() || image.d_m.size() != static_cast<size_t>(image.width) * image.height) {
+    return absl::InvalidArgumentError(
+        "reconstruct: the displacement image is empty or inconsistent");
+  }
+  SCANRIG_ASSIGN_OR_RETURN(const std::vector<Vec3> normals, control_vertex_normals(control));
+  ReconstructedMesh out;
+  AdaptiveReport local;
+  Refiner refiner(control, normals, image, settings);
+  SCANRIG_RETURN_IF_ERROR(refiner.run(out, local));
+  local.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (report) *report = local;
+  return out;
+}
+
+}  // namespace scanrig
