@@ -5,8 +5,10 @@
 add_library(scanrig_proto STATIC
   scanrig/v1/job.proto
   scanrig/v1/job_service.proto
-  scanrig/v1/worker_service.proto)
-target_link_libraries(scanrig_proto PUBLIC protobuf::libprotobuf gRPC::grpc++)
+  scanrig/v1/worker_service.proto
+  rpc_util.cpp)  # client-side channel, deadline and retry helpers (CLI and worker)
+target_link_libraries(scanrig_proto PUBLIC protobuf::libprotobuf gRPC::grpc++ absl::status)
+target_include_directories(scanrig_proto PUBLIC ${CMAKE_SOURCE_DIR})  # "proto/rpc_util.h"
 # SYSTEM: the generated code keeps its own warnings out of our -Werror targets.
 target_include_directories(scanrig_proto SYSTEM PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
 protobuf_generate(TARGET scanrig_proto LANGUAGE cpp)

@@ -1,1 +1,2 @@
 add_subdirectory(geometry)
+add_subdirectory(daemon)    # scanrig-worker: lease loop, child runner (issue 7)

@@ -1,0 +1,438 @@
+#include "worker/daemon/worker_loop.h"
+
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <csignal>
+
+#include <filesystem>
+#include <fstream>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <thread>
+
+#include "core/log.h"
+#include "proto/rpc_util.h"
+#include "scanrig/v1/worker_service.grpc.pb.h"
+#include "server/job_queue.h"
+#include "server/sha256.h"
+#include "worker/daemon/scan_precheck.h"
+
+namespace scanrig::worker {
+namespace fs = std::filesystem;
+namespace v1 = scanrig::v1;
+using std::chrono::milliseconds;
+using std::chrono::steady_clock;
+
+namespace {
+
+constexpr size_t kChunkBytes = 1 << 20;
+
+std::string read_text(const fs::path& path, size_t max_bytes = 1 << 20) {
+  std::ifstream in(path, std::ios::binary);
+  std::string out(max_bytes, '\0');
+  in.read(out.data(), static_cast<std::streamsize>(max_bytes));
+  out.resize(static_cast<size_t>(in.gcount()));
+  return out;
+}
+
+Status write_text(const fs::path& path, const std::string& text) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  out << text;
+  out.close();
+  return out ? absl::OkStatus() : absl::InternalError("cannot write " + path.string());
+}
+
+// What the child's progress line says: {"stage":"fit","fraction":0.4,"message":"..."}.
+bool parse_progress(const std::string& line, v1::JobProgress* out) {
+  const auto j = nlohmann::json::parse(line, nullptr, false);
+  if (!j.is_object()) return false;
+  if (j.contains("stage") && j["stage"].is_string()) out->set_stage(j["stage"].get<std::string>());
+  if (j.contains("fraction") && j["fraction"].is_number()) {
+    out->set_fraction(j["fraction"].get<double>());
+  }
+  if (j.contains("message") && j["message"].is_string()) {
+    out->set_message(j["message"].get<std::string>());
+  }
+  return true;
+}
+
+// report.json's per-level table, if present: {"levels": [{"level": 0, "rms_error_mm": ...}]}
+// (or under "evaluate"/"metrics"). Every numeric field of a row becomes a metric.
+void parse_levels(const fs::path& report, v1::CompleteRequest* out) {
+  const auto j = nlohmann::json::parse(read_text(report, 64 << 20), nullptr, false);
+  if (!j.is_object()) return;
+  const nlohmann::json* levels = nullptr;
+  for (const char* key : {"levels", "evaluate", "metrics"}) {
+    if (!j.contains(key)) continue;
+    const auto& v = j[key];
+    if (v.is_array()) {
+      levels = &v;
+      break;
+    }
+    if (v.is_object() && v.contains("levels") && v["levels"].is_array()) {
+      levels = &v["levels"];
+      break;
+    }
+  }
+  if (!levels) return;
+  int index = 0;
+  for (const auto& row : *levels) {
+    if (!row.is_object()) continue;
+    auto* l = out->add_levels();
+    l->set_level(row.contains("level") && row["level"].is_number_integer() ? row["level"].get<int>()
+                                                                           : index);
+    for (const auto& [k, v] : row.items()) {
+      if (v.is_number() && k != "level") (*l->mutable_metrics())[k] = v.get<double>();
+    }
+    ++index;
+  }
+}
+
+}  // namespace
+
+struct Worker::Impl {
+  WorkerSettings s;
+  std::shared_ptr<grpc::Channel> channel;
+  std::unique_ptr<v1::WorkerService::Stub> stub;
+  std::mutex lease_mutex;
+  grpc::ClientContext* pending_lease = nullptr;
+  int jobs_done = 0;
+
+  rpc::CallOptions options(milliseconds timeout = milliseconds(10'000), int attempts = 5) const {
+    rpc::CallOptions o;
+    o.token = s.token;
+    o.timeout = timeout;
+    o.max_attempts = attempts;
+    return o;
+  }
+
+  // One attempt of a job, from the lease to Complete or Fail.
+  void run_job(const v1::LeaseResponse& lease, const std::atomic<bool>& stop);
+  Status fetch_input(const v1::LeaseResponse& lease, const fs::path& dest);
+  Status upload(const v1::LeaseResponse& lease, const fs::path& file, const std::string& name);
+  void fail(const v1::LeaseResponse& lease, const std::string& code, const std::string& message,
+            bool retryable);
+};
+
+Worker::Worker(WorkerSettings settings) : impl_(std::make_unique<Impl>()) {
+  impl_->s = std::move(settings);
+  if (impl_->s.worker_id.empty()) {
+    char host[256] = {0};
+    gethostname(host, sizeof host - 1);
+    impl_->s.worker_id = std::string(host) + ":" + std::to_string(getpid());
+  }
+  impl_->channel = rpc::make_channel(impl_->s.server, impl_->s.tls_ca_file);
+  impl_->stub = v1::WorkerService::NewStub(impl_->channel);
+}
+
+Worker::~Worker() = default;
+
+void Worker::wake() {
+  std::lock_guard lock(impl_->lease_mutex);
+  if (impl_->pending_lease) impl_->pending_lease->TryCancel();
+}
+
+Status Worker::run(const std::atomic<bool>& stop) {
+  Impl& m = *impl_;
+  std::error_code ec;
+  fs::create_directories(m.s.work_dir, ec);
+  if (ec) return absl::FailedPreconditionError("cannot create work dir " + m.s.work_dir);
+  spdlog::info("worker {} serving {} (child limits: {} MiB address space, {} s CPU)", m.s.worker_id,
+               m.s.server, m.s.limits.address_space_bytes >> 20, m.s.limits.cpu_seconds);
+  int failures = 0;
+  while (!stop.load()) {
+    v1::LeaseRequest request;
+    request.set_worker_id(m.s.worker_id);
+    request.set_wait_ms(m.s.lease_wait_ms);
+    v1::LeaseResponse lease;
+    grpc::ClientContext ctx;
+    rpc::prepare(ctx, m.options(milliseconds(m.s.lease_wait_ms + 5'000)));
+    {
+      std::lock_guard lock(m.lease_mutex);
+      m.pending_lease = &ctx;
+    }
+    const grpc::Status status = stop.load() ? grpc::Status(grpc::StatusCode::CANCELLED, "stop")
+                                            : m.stub->Lease(&ctx, request, &lease);
+    {
+      std::lock_guard lock(m.lease_mutex);
+      m.pending_lease = nullptr;
+    }
+    if (stop.load()) break;
+    if (!status.ok()) {
+      const auto delay = rpc::backoff_delay(std::min(failures++, 5), m.options());
+      if (status.error_code() == grpc::StatusCode::UNAUTHENTICATED ||
+          status.error_code() == grpc::StatusCode::PERMISSION_DENIED) {
+        return absl::PermissionDeniedError("the front end refused the worker token: " +
+                                           status.error_message());
+      }
+      spdlog::warn("lease: {} ({}); retrying in {} ms", status.error_message(),
+                   rpc::code_name(status.error_code()), delay.count() + 200);
+      std::this_thread::sleep_for(delay + milliseconds(200));
+      continue;
+    }
+    failures = 0;
+    if (lease.job_id().empty()) continue;
+    set_log_context("job=" + lease.job_id() + " ");
+    m.run_job(lease, stop);
+    set_log_context("");
+    if (m.s.max_jobs > 0 && ++m.jobs_done >= m.s.max_jobs) break;
+  }
+  spdlog::info("worker {} stopped", m.s.worker_id);
+  return absl::OkStatus();
+}
+
+void Worker::Impl::fail(const v1::LeaseResponse& lease, const std::string& code,
+                        const std::string& message, bool retryable) {
+  v1::FailRequest request;
+  request.set_job_id(lease.job_id());
+  request.set_lease_token(lease.lease_token());
+  request.mutable_error()->set_code(code);
+  request.mutable_error()->set_message(message);
+  request.mutable_error()->set_retryable(retryable);
+  v1::FailResponse response;
+  const grpc::Status st = rpc::with_retry(
+      [&](grpc::ClientContext& ctx) { return stub->Fail(&ctx, request, &response); }, options());
+  if (st.ok()) {
+    spdlog::info("attempt {} failed ({}: {}); job is now {}", lease.attempt(), code, message,
+                 v1::JobState_Name(response.state()));
+  } else {
+    spdlog::warn("Fail not accepted: {}", st.error_message());
+  }
+}
+
+Status Worker::Impl::fetch_input(const v1::LeaseResponse& lease, const fs::path& dest) {
+  v1::FetchInputRequest request;
+  request.set_job_id(lease.job_id());
+  request.set_lease_token(lease.lease_token());
+  std::ofstream out(dest, std::ios::binary | std::ios::trunc);
+  service::Sha256 hash;
+  int64_t received = 0;
+  grpc::ClientContext ctx;
+  rpc::prepare(ctx, options(milliseconds(120'000)));
+  auto reader = stub->FetchInput(&ctx, request);
+  v1::FetchInputResponse piece;
+  while (reader->Read(&piece)) {
+    received += static_cast<int64_t>(piece.chunk().size());
+    if (received > lease.scan_size()) break;
+    hash.update(piece.chunk());
+    out.write(piece.chunk().data(), static_cast<std::streamsize>(piece.chunk().size()));
+  }
+  const grpc::Status st = reader->Finish();
+  if (!st.ok()) return rpc::to_absl(st);
+  out.close();
+  if (!out) return absl::InternalError("cannot write " + dest.string());
+  if (received != lease.scan_size()) {
+    return absl::DataLossError("fetched " + std::to_string(received) + " bytes of a " +
+                               std::to_string(lease.scan_size()) + "-byte scan");
+  }
+  if (hash.finish().value() != lease.scan_sha256()) {
+    return absl::DataLossError("fetched scan does not match its SHA-256");
+  }
+  return absl::OkStatus();
+}
+
+Status Worker::Impl::upload(const v1::LeaseResponse& lease, const fs::path& file,
+                            const std::string& name) {
+  SCANRIG_ASSIGN_OR_RETURN(const service::BlobDigest digest, service::sha256_of_file(file));
+  const auto size = static_cast<int64_t>(fs::file_size(file));
+  const grpc::Status st = rpc::with_retry(
+      [&](grpc::ClientContext& ctx) {
+        v1::UploadArtifactResponse response;
+        auto writer = stub->UploadArtifact(&ctx, &response);
+        v1::UploadArtifactRequest msg;
+        auto* h = msg.mutable_header();
+        h->set_job_id(lease.job_id());
+        h->set_lease_token(lease.lease_token());
+        h->mutable_artifact()->set_name(name);
+        h->mutable_artifact()->set_size(size);
+        h->mutable_artifact()->set_sha256(digest.value());
+        bool ok = writer->Write(msg);
+        std::ifstream in(file, std::ios::binary);
+        std::string buffer(kChunkBytes, '\0');
+        while (ok && in) {
+          in.read(buffer.data(), static_cast<std::streamsize>(buffer.size()));
+          const auto n = static_cast<size_t>(in.gcount());
+          if (n == 0) break;
+          msg.Clear();
+          msg.set_chunk(buffer.substr(0, n));
+          ok = writer->Write(msg);
+        }
+        writer->WritesDone();
+        return writer->Finish();
+      },
+      options(milliseconds(300'000)));
+  return rpc::to_absl(st);
+}
+
+void Worker::Impl::run_job(const v1::LeaseResponse& lease, const std::atomic<bool>& stop) {
+  spdlog::info("leased (attempt {}/{}), scan {} bytes, template {}", lease.attempt(),
+               lease.max_attempts(), lease.scan_size(), lease.template_name());
+  const fs::path dir =
+      fs::path(s.work_dir) / (lease.job_id() + "-a" + std::to_string(lease.attempt()));
+  std::error_code ec;
+  fs::remove_all(dir, ec);
+  fs::create_directories(dir / "out", ec);
+  struct Cleanup {
+    fs::path dir;
+    bool keep;
+    ~Cleanup() {
+      std::error_code e;
+      if (!keep) fs::remove_all(dir, e);
+    }
+  } cleanup{dir, s.keep_work};
+
+  const fs::path scan = dir / "scan.drc";
+  if (Status st = fetch_input(lease, scan); !st.ok()) {
+    if (st.code() == absl::StatusCode::kFailedPrecondition) {
+      spdlog::warn("lease lost before the input arrived: {}", std::string(st.message()));
+      return;
+    }
+    fail(lease, "UNAVAILABLE", "fetching the scan: " + std::string(st.message()), true);
+    return;
+  }
+  {
+    const std::string bytes = read_text(scan, static_cast<size_t>(lease.scan_size()));
+    if (Status st = precheck_draco(bytes); !st.ok()) {
+      fail(lease, absl::StatusCodeToString(st.code()), std::string(st.message()), false);
+      return;
+    }
+  }
+  std::vector<std::string> argv = {s.scanrig_exe,
+                                   "run",
+                                   scan.string(),
+                                   "--landmarks",
+                                   (dir / "landmarks.json").string(),
+                                   "--template",
+                                   lease.template_name(),
+                                   "--out",
+                                   (dir / "out").string(),
+                                   "--progress-fd",
+                                   std::to_string(kChildProgressFd)};
+  (void)write_text(dir / "landmarks.json", lease.landmarks_json());
+  if (!lease.settings_json().empty()) {
+    (void)write_text(dir / "settings.json", lease.settings_json());
+    argv.push_back("--settings");
+    argv.push_back((dir / "settings.json").string());
+  }
+  auto child = ChildProcess::start(argv, s.limits, (dir / "child.log").string());
+  if (!child.ok()) {
+    fail(lease, "UNAVAILABLE",
+         "cannot start the pipeline: " + std::string(child.status().message()), true);
+    return;
+  }
+  spdlog::info("pipeline child pid {} started", (*child)->pid());
+
+  v1::HeartbeatRequest beat;
+  beat.set_job_id(lease.job_id());
+  beat.set_lease_token(lease.lease_token());
+  beat.mutable_progress()->set_stage("fetch");
+  const auto interval = milliseconds(std::max<int64_t>(lease.heartbeat_interval_ms(), 100));
+  const auto wall_limit = steady_clock::now() + std::chrono::seconds(s.max_wall_seconds);
+  auto next_beat = steady_clock::now();
+  const auto grace = milliseconds(2'000);
+  while (true) {
+    for (const std::string& line : (*child)->read_progress_lines()) {
+      v1::JobProgress p;
+      if (parse_progress(line, &p)) {
+        *beat.mutable_progress() = p;
+      }
+    }
+    if ((*child)->poll_exit()) break;
+    if (stop.load()) {
+      (*child)->terminate(grace);
+      fail(lease, "UNAVAILABLE", "worker " + s.worker_id + " shut down during the job", true);
+      return;
+    }
+    if (steady_clock::now() > wall_limit) {
+      (*child)->terminate(grace);
+      fail(lease, "DEADLINE_EXCEEDED",
+           "pipeline ran longer than the worker's limit of " + std::to_string(s.max_wall_seconds) +
+               " s",
+           true);
+      return;
+    }
+    if (steady_clock::now() >= next_beat) {
+      v1::HeartbeatResponse hb;
+      grpc::ClientContext ctx;
+      rpc::prepare(ctx, options(interval * 2));
+      const grpc::Status st = stub->Heartbeat(&ctx, beat, &hb);
+      next_beat = steady_clock::now() + interval;
+      if (st.ok() && hb.cancelled()) {
+        spdlog::info("job cancelled: stopping the pipeline");
+        (*child)->terminate(grace);
+        return;
+      }
+      if (st.error_code() == grpc::StatusCode::FAILED_PRECONDITION ||
+          st.error_code() == grpc::StatusCode::NOT_FOUND) {
+        spdlog::warn("{}: stopping the pipeline", st.error_message());
+        (*child)->terminate(grace);
+        return;
+      }
+      if (!st.ok()) spdlog::warn("heartbeat: {} (will retry)", st.error_message());
+    }
+    std::this_thread::sleep_for(milliseconds(50));
+  }
+
+  const ChildExit how = (*child)->exit_status();
+  const fs::path out = dir / "out";
+  if (how.exited && how.code == 0) {
+    std::vector<std::string> names;
+    for (const auto& entry : fs::recursive_directory_iterator(out, ec)) {
+      if (!entry.is_regular_file()) continue;
+      names.push_back(fs::relative(entry.path(), out).generic_string());
+    }
+    std::sort(names.begin(), names.end());
+    for (const std::string& name : names) {
+      if (Status st = upload(lease, out / name, name); !st.ok()) {
+        if (st.code() == absl::StatusCode::kFailedPrecondition) {
+          spdlog::warn("upload of {} refused: {}", name, std::string(st.message()));
+          return;  // lease lost: another attempt owns the job now
+        }
+        fail(lease, "UNAVAILABLE", "uploading " + name + ": " + std::string(st.message()), true);
+        return;
+      }
+    }
+    v1::CompleteRequest done;
+    done.set_job_id(lease.job_id());
+    done.set_lease_token(lease.lease_token());
+    for (const auto& n : names) done.add_artifact_names(n);
+    if (fs::exists(out / "report.json")) parse_levels(out / "report.json", &done);
+    v1::CompleteResponse response;
+    const grpc::Status st = rpc::with_retry(
+        [&](grpc::ClientContext& ctx) { return stub->Complete(&ctx, done, &response); }, options());
+    if (st.ok()) {
+      spdlog::info("completed with {} artifact(s)", names.size());
+    } else {
+      spdlog::warn("Complete rejected: {} ({})", st.error_message(),
+                   rpc::code_name(st.error_code()));
+    }
+    return;
+  }
+  if (how.exited && how.code == 1) {
+    const auto err = nlohmann::json::parse(read_text(out / "error.json"), nullptr, false);
+    std::string code = "INTERNAL", message = "scanrig run failed without error.json";
+    if (err.is_object()) {
+      if (err.contains("code") && err["code"].is_string()) code = err["code"].get<std::string>();
+      if (err.contains("message") && err["message"].is_string()) {
+        message = err["message"].get<std::string>();
+      }
+    }
+    fail(lease, code, message, service::is_retryable_code(code));
+    return;
+  }
+  // Killed by a signal (a resource limit, a crash) or an unexpected exit: retryable, bounded by
+  // max_attempts, so a scan that kills the child every time ends FAILED.
+  std::string why = "pipeline child " + how.describe();
+  if (how.signaled && (how.signal == SIGXCPU || how.signal == SIGKILL)) {
+    why += " (CPU limit " + std::to_string(s.limits.cpu_seconds) + " s, or killed)";
+  } else if (how.signaled && (how.signal == SIGSEGV || how.signal == SIGABRT)) {
+    why += " (crash; with an address-space limit of " +
+           std::to_string(s.limits.address_space_bytes >> 20) + " MiB this is often memory)";
+  }
+  fail(lease, "INTERNAL", why, true);
+}
+
+}  // namespace scanrig::worker

@@ -1,0 +1,58 @@
+#pragma once
+// The worker daemon's loop: lease a job (long-poll), fetch and pre-check its scan, run
+// `scanrig run` in a child process with resource limits, heartbeat with the child's progress,
+// stop the child when the job is cancelled or the lease is lost, upload the artifacts and
+// complete, or fail the attempt with the child's error (retryable or not).
+//
+//   WorkerSettings settings;
+//   settings.server = "127.0.0.1:7443";
+//   settings.token = getenv("SCANRIG_TOKEN");
+//   settings.scanrig_exe = "/usr/bin/scanrig";
+//   std::atomic<bool> stop{false};                 // set from the SIGTERM thread
+//   Worker worker(settings);
+//   worker.run(stop);                              // returns after stop, job given back
+//
+// One job at a time; run N processes for N jobs in parallel.
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <string>
+
+#include "core/status.h"
+#include "worker/daemon/child_runner.h"
+
+namespace scanrig::worker {
+
+struct WorkerSettings {
+  std::string server = "127.0.0.1:7443";  ///< front end, host:port
+  std::string token;                      ///< worker-role bearer token
+  std::string tls_ca_file;                ///< PEM root for TLS; "" = plaintext
+  std::string scanrig_exe = "scanrig";    ///< the CLI whose `run` executes a job (a path)
+  std::string work_dir = "scanrig-work";  ///< per-job folders are made and removed here
+  std::string worker_id;                  ///< "" = host:pid
+  ChildLimits limits;                     ///< for the pipeline child
+  /// Wall-clock cap of one job, s: a child past it is killed and the attempt fails
+  /// (retryable). Hung work is bounded even when CPU time is not (sleeping, blocked I/O).
+  int64_t max_wall_seconds = 3600;
+  int64_t lease_wait_ms = 10'000;  ///< long-poll length
+  bool keep_work = false;          ///< keep each job's folder (debugging)
+  /// Stop after this many jobs (0 = never); tests and one-shot runs.
+  int max_jobs = 0;
+};
+
+class Worker {
+ public:
+  explicit Worker(WorkerSettings settings);
+  ~Worker();
+  /// Runs until `stop` becomes true (checked at least every 100 ms while a job runs; a pending
+  /// long-poll is cancelled). A job in progress at stop is failed as retryable.
+  Status run(const std::atomic<bool>& stop);
+  /// Cancels a pending long-poll (call after setting stop).
+  void wake();
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace scanrig::worker
