@@ -1,2 +1,3 @@
 # Tests of animate.
-scanrig_test(animate_test SOURCES bvh_test.cpp LIBS scanrig_animate)
+scanrig_test(animate_test SOURCES bvh_test.cpp retarget_test.cpp
+             LIBS scanrig_animate scanrig_model Eigen3::Eigen)
