@@ -7,6 +7,8 @@
 #include <random>
 
 #include "fit/fit_test_support.h"
+#include "fit/mesh_quality.h"
+#include "support/test_data.h"
 
 namespace scanrig {
 namespace {
@@ -113,5 +115,24 @@ TEST(ShapeModel, Fig6RecoversShapeFromHeavyNoise) {
   EXPECT_LT(model->energy(x), 1e-6 * e * e) << "the internal energy must return to ~0";
 }
 
+}  // namespace
+}  // namespace scanrig
+
+namespace scanrig {
+namespace {
+TEST(ShapeModel, ZenobiaSourceFrames) {
+  SCANRIG_SHARED_DATA_OR_SKIP(data);
+  TriangleMesh m;
+  ASSERT_TRUE(fit_testing::read_ply((data / "pairs" / "pair_zenobia_source.ply").string(), m));
+  auto model = ShapeModel::build(m);
+  ASSERT_TRUE(model.ok()) << model.status();
+  const MeshQuality q = measure_mesh_quality(m, m);
+  std::printf(
+      "zenobia source: %d faces, %d substitute frames, %d without frame, max coeff %.2f; "
+      "flipped %d, min angle %.2f\n",
+      model->stats().faces, model->stats().faces_with_substitute_frame,
+      model->stats().faces_without_frame, model->stats().max_coefficient, q.flipped_triangles,
+      q.min_angle_deg);
+}
 }  // namespace
 }  // namespace scanrig

@@ -61,6 +61,19 @@ void build_tree(IndexedLevel& l) {
   l.tree = std::make_unique<KdTree>(3, *l.level, nanoflann::KDTreeSingleIndexAdaptorParams(16));
 }
 
+struct VertexCloud {
+  std::vector<float> xyz;
+  size_t kdtree_get_point_count() const { return xyz.size() / 3; }
+  float kdtree_get_pt(size_t idx, size_t dim) const { return xyz[3 * idx + dim]; }
+  template <class BBox>
+  bool kdtree_get_bbox(BBox&) const {
+    return false;
+  }
+};
+using VertexTree =
+    nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, VertexCloud>,
+                                        VertexCloud, 3, uint32_t>;
+
 // Runs fn(begin, end) over [0, n) on up to `threads` threads (the caller's thread included).
 template <typename Fn>
 void parallel_for(size_t n, int threads, Fn&& fn) {
@@ -210,13 +223,14 @@ class Matcher {
   Matcher(size_t vertices, int k, int threads)
       : k_(static_cast<size_t>(k)),
         kq_(2 * static_cast<size_t>(k)),
+        stride_(k_ + kReverseSlots),
         threads_(threads),
         raw_idx_(vertices * kq_),
         raw_count_(vertices, 0),
         query_pos_(vertices),
         query_radius_(vertices, 0),
-        cand_(vertices * k_),
-        m_(vertices * k_),
+        cand_(vertices * stride_),
+        m_(vertices * stride_),
         count_(vertices, 0),
         slack_(vertices, 1) {}
 
@@ -266,8 +280,8 @@ class Matcher {
           if (exact || attempt == 1) {
             count_[i] = static_cast<uint32_t>(keep);
             for (size_t a = 0; a < keep; ++a) {
-              cand_[i * k_ + a] = tmp[a].second;
-              m_[i * k_ + a] = tmp[a].first;  // squared distance until weights are computed
+              cand_[i * stride_ + a] = tmp[a].second;
+              m_[i * stride_ + a] = tmp[a].first;  // squared distance until weights are computed
             }
             break;
           }
@@ -276,12 +290,60 @@ class Matcher {
     });
   }
 
+  // Coverage (the scan side of the all-neighbours assignment): every point of the current
+  // level also offers itself to its nearest vertex (among the 4 nearest, the first whose normal
+  // half-space it lies in), so that scan regions no vertex has among its k nearest -- a nose
+  // tip, a crown -- still pull the mesh while T is large. At low T their weight
+  // exp(-d^2 / T) vanishes by itself. Only used on levels with few points (coarse levels),
+  // where it costs one query per point against a kd-tree of the vertices.
+  void add_reverse_candidates(const std::vector<Vec3>& x, const std::vector<Vec3>& vn,
+                              double min_normal_dot, bool use_normals) {
+    const ScanLevel& s = *level_->level;
+    VertexCloud vc;
+    vc.xyz.resize(3 * x.size());
+    for (size_t i = 0; i < x.size(); ++i)
+      for (int c = 0; c < 3; ++c)
+        vc.xyz[3 * i + static_cast<size_t>(c)] = static_cast<float>(x[i][c]);
+    VertexTree tree(3, vc, nanoflann::KDTreeSingleIndexAdaptorParams(16));
+    constexpr size_t kQ = 4;
+    for (size_t j = 0; j < s.size(); ++j) {
+      uint32_t idx[kQ];
+      float dist[kQ];
+      const size_t found = tree.knnSearch(&s.xyz[3 * j], kQ, idx, dist);
+      for (size_t a = 0; a < found; ++a) {
+        const size_t i = idx[a];
+        if (use_normals && dot(s.point_normal(j), vn[i]) <= min_normal_dot) continue;
+        const size_t c = count_[i];
+        bool present = false;
+        for (size_t b = 0; b < c; ++b)
+          if (cand_[i * stride_ + b] == j) present = true;
+        if (present) break;
+        const double d2 = static_cast<double>(dist[a]);
+        if (c < stride_) {
+          cand_[i * stride_ + c] = static_cast<uint32_t>(j);
+          m_[i * stride_ + c] = d2;
+          ++count_[i];
+        } else {
+          // Full: replace the farthest reverse candidate if this one is nearer.
+          size_t worst = k_;
+          for (size_t b = k_; b < stride_; ++b)
+            if (m_[i * stride_ + b] > m_[i * stride_ + worst]) worst = b;
+          if (worst < stride_ && d2 < m_[i * stride_ + worst]) {
+            cand_[i * stride_ + worst] = static_cast<uint32_t>(j);
+            m_[i * stride_ + worst] = d2;
+          }
+        }
+        break;
+      }
+    }
+  }
+
   // ICP: the nearest candidate with weight 1 (or none).
   void nearest_weights() {
     for (size_t i = 0; i < count_.size(); ++i) {
       if (count_[i] > 0) {
         count_[i] = 1;
-        m_[i * k_] = 1;
+        m_[i * stride_] = 1;
         slack_[i] = 0;
       } else {
         slack_[i] = 1;
@@ -304,29 +366,31 @@ class Matcher {
       }
       // Rows are scale invariant under Sinkhorn: subtract the smallest distance so exp()
       // cannot underflow to 0/0 at low temperature.
-      const double d0 = m_[i * k_];
+      double d0 = m_[i * stride_];
+      for (size_t a = 1; a < c; ++a) d0 = std::min(d0, m_[i * stride_ + a]);
       for (size_t a = 0; a < c; ++a)
-        m_[i * k_ + a] = std::exp(-(m_[i * k_ + a] - d0) / temperature);
+        m_[i * stride_ + a] = std::exp(-(m_[i * stride_ + a] - d0) / temperature);
       slack_[i] = std::exp(std::clamp(-(slack_distance2 - d0) / temperature, -700.0, 700.0));
     }
     for (int sweep = 0; sweep < sweeps; ++sweep) {
       normalise_rows();
       // Columns.
       for (size_t i = 0; i < n; ++i)
-        for (size_t a = 0; a < count_[i]; ++a) column_[cand_[i * k_ + a]] += m_[i * k_ + a];
+        for (size_t a = 0; a < count_[i]; ++a)
+          column_[cand_[i * stride_ + a]] += m_[i * stride_ + a];
       for (size_t i = 0; i < n; ++i)
         for (size_t a = 0; a < count_[i]; ++a) {
-          const double cs = column_[cand_[i * k_ + a]];
-          if (cs > 1) m_[i * k_ + a] /= cs;
+          const double cs = column_[cand_[i * stride_ + a]];
+          if (cs > 1) m_[i * stride_ + a] /= cs;
         }
       for (size_t i = 0; i < n; ++i)
-        for (size_t a = 0; a < count_[i]; ++a) column_[cand_[i * k_ + a]] = 0;
+        for (size_t a = 0; a < count_[i]; ++a) column_[cand_[i * stride_ + a]] = 0;
     }
     normalise_rows();
     double entropy = 0;
     for (size_t i = 0; i < n; ++i)
       for (size_t a = 0; a < count_[i]; ++a) {
-        const double m = m_[i * k_ + a];
+        const double m = m_[i * stride_ + a];
         if (m > 0) entropy += m * (std::log(m) - 1);
       }
     return temperature * entropy;
@@ -339,9 +403,9 @@ class Matcher {
     for (size_t i = 0; i < x.size(); ++i) {
       Vec3 f{};
       for (size_t a = 0; a < count_[i]; ++a) {
-        const Vec3 d = s.point(cand_[i * k_ + a]) - x[i];
-        f += m_[i * k_ + a] * d;
-        energy += m_[i * k_ + a] * squared_norm(d);
+        const Vec3 d = s.point(cand_[i * stride_ + a]) - x[i];
+        f += m_[i * stride_ + a] * d;
+        energy += m_[i * stride_ + a] * squared_norm(d);
       }
       force[i] = f;
     }
@@ -360,14 +424,15 @@ class Matcher {
       const size_t c = count_[i];
       if (c == 0) continue;
       double z = slack_[i];
-      for (size_t a = 0; a < c; ++a) z += m_[i * k_ + a];
+      for (size_t a = 0; a < c; ++a) z += m_[i * stride_ + a];
       const double inv = 1 / z;
-      for (size_t a = 0; a < c; ++a) m_[i * k_ + a] *= inv;
+      for (size_t a = 0; a < c; ++a) m_[i * stride_ + a] *= inv;
       slack_[i] *= inv;
     }
   }
 
-  size_t k_, kq_;
+  static constexpr size_t kReverseSlots = 8;
+  size_t k_, kq_, stride_;
   int threads_;
   const IndexedLevel* level_ = nullptr;
   std::vector<uint32_t> raw_idx_;
@@ -530,7 +595,8 @@ StatusOr<FitResult> fit(const TriangleMesh& model, const PointCloud& scan,
   report.initial_temperature_m2 = rpm ? t_init : t_final;
 
   // Coarse levels: voxel sizes spacing0 * 2^l up to what sqrt(T_init) asks for.
-  constexpr double kLevelSpacingPerSqrtT = 1.25;  // k = 8 candidates then span ~2 sqrt(T)
+  constexpr double kLevelSpacingPerSqrtT = 1.25;
+  constexpr size_t kCoverageMaxPointsPerVertex = 2;  // k = 8 candidates then span ~2 sqrt(T)
   if (rpm && settings.coarse_to_fine && spacing0 > 0) {
     Vec3 origin = levels[0].level->point(0);
     for (size_t j = 0; j < levels[0].level->size(); ++j) {
@@ -540,7 +606,7 @@ StatusOr<FitResult> fit(const TriangleMesh& model, const PointCloud& scan,
     origin = origin - Vec3{1e-3, 1e-3, 1e-3};
     double voxel = 2 * spacing0;
     while (voxel <= kLevelSpacingPerSqrtT * std::sqrt(t_init) &&
-           levels.back().level->size() > 4 * x.size()) {
+           levels.back().level->size() > x.size()) {
       IndexedLevel next;
       next.level = coarsen(*levels.back().level, voxel, origin);
       if (next.level->size() < 16) break;
@@ -562,6 +628,14 @@ StatusOr<FitResult> fit(const TriangleMesh& model, const PointCloud& scan,
   std::vector<Vec3> vn(x.size()), data_f(x.size()), target(x.size());
   const double lambda = constrained ? settings.lambda : 0.0;
   const double dt = settings.step_size;
+  // Steps are clamped to a quarter of the mean edge length: one vertex can then not jump across
+  // its neighbours in one step (a fold), whatever a far candidate or a skewed frame asks for.
+  double mean_edge = 0;
+  for (const Face& f : model.faces)
+    for (int k = 0; k < 3; ++k)
+      mean_edge += distance(x[static_cast<size_t>(f[k])], x[static_cast<size_t>(f[(k + 1) % 3])]);
+  mean_edge /= 3.0 * static_cast<double>(model.faces.size());
+  const double max_step = 0.25 * mean_edge;
   const double log_span = std::log(t_init / t_final);
 
   report.termination = FitTermination::kConverged;
@@ -599,6 +673,10 @@ StatusOr<FitResult> fit(const TriangleMesh& model, const PointCloud& scan,
       }
       vertex_normals(model.faces, x, vn);
       matcher.update_candidates(x, vn, settings.min_normal_dot, use_normals);
+      if (rpm && settings.coverage &&
+          level->level->size() <= kCoverageMaxPointsPerVertex * x.size()) {
+        matcher.add_reverse_candidates(x, vn, settings.min_normal_dot, use_normals);
+      }
       if (rpm) {
         tr.entropy_term_m2 =
             matcher.rpm_weights(t, slack_d * slack_d, settings.sinkhorn_iterations);
@@ -611,7 +689,9 @@ StatusOr<FitResult> fit(const TriangleMesh& model, const PointCloud& scan,
       for (size_t i = 0; i < x.size(); ++i) {
         Vec3 f = data_f[i];
         if (lambda > 0) f += lambda * (target[i] - x[i]);
-        const Vec3 step = dt * f;
+        Vec3 step = dt * f;
+        const double len2 = squared_norm(step);
+        if (len2 > max_step * max_step) step *= max_step / std::sqrt(len2);
         x[i] += step;
         largest = std::max(largest, squared_norm(step));
       }

@@ -66,7 +66,7 @@ struct FitSettings {
   /// A vertex prefers its slack (unmatched) when its nearest candidate is farther than
   /// slack_distance_factor * max(sqrt(T), scan spacing). Smaller rejects outliers and
   /// wrong-surface matches harder but lets more vertices lose their data force.
-  double slack_distance_factor = 3.0;
+  double slack_distance_factor = 10.0;
   /// Sinkhorn balancing sweeps (row then column normalisation) per match update.
   int sinkhorn_iterations = 4;
   /// Match only scan points with dot(n_point, n_vertex) > min_normal_dot (0 = the half-space of
@@ -77,6 +77,10 @@ struct FitSettings {
   /// would otherwise all lie within a few millimetres). The full scan is used once sqrt(T) is
   /// near its own spacing. Off: always the full scan.
   bool coarse_to_fine = true;
+  /// Scan-side candidates: each point of a coarse scan level (at most 2 points per vertex) is
+  /// also offered to its nearest vertex, so that scan regions outside every vertex's k nearest
+  /// points still attract the mesh at high T (the all-neighbours assignment of section 4.2).
+  bool coverage = true;
   /// Iteration limits: per temperature, and in total (all modes).
   int max_iterations_per_temperature = 40;
   int max_iterations = 400;

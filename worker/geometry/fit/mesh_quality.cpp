@@ -107,14 +107,28 @@ MeshQuality measure_mesh_quality(const TriangleMesh& mesh, const TriangleMesh& r
       (void)fresh;
     }
   }
-  std::vector<Vec3> neighbour_sum(nf);
-  for (const auto& [key, fs] : edges) {
-    if (fs[0] < 0 || fs[1] < 0) continue;
-    neighbour_sum[static_cast<size_t>(fs[0])] += normals[static_cast<size_t>(fs[1])];
-    neighbour_sum[static_cast<size_t>(fs[1])] += normals[static_cast<size_t>(fs[0])];
+  auto folded = [&](const TriangleMesh& m, std::vector<Vec3> n) {
+    std::vector<Vec3> neighbour_sum(nf);
+    for (const auto& [key, fs] : edges) {
+      if (fs[0] < 0 || fs[1] < 0) continue;
+      neighbour_sum[static_cast<size_t>(fs[0])] += n[static_cast<size_t>(fs[1])];
+      neighbour_sum[static_cast<size_t>(fs[1])] += n[static_cast<size_t>(fs[0])];
+    }
+    std::vector<bool> out(nf);
+    for (size_t f = 0; f < nf; ++f) out[f] = dot(n[f], neighbour_sum[f]) < 0 || norm(n[f]) == 0;
+    (void)m;
+    return out;
+  };
+  const std::vector<bool> fold = folded(mesh, normals);
+  std::vector<bool> fold0(nf, false);
+  if (same) {
+    std::vector<Vec3> n0(nf);
+    for (size_t f = 0; f < nf; ++f) n0[f] = scaled_normal(reference, reference.faces[f]);
+    fold0 = folded(reference, n0);
   }
   for (size_t f = 0; f < nf; ++f) {
-    if (area[f] > 0 && dot(normals[f], neighbour_sum[f]) < 0) ++q.flipped_triangles;
+    if (fold[f]) ++q.folded_triangles;
+    if (fold[f] && !fold0[f]) ++q.flipped_triangles;
   }
 
   if (same && total > 0 && total0 > 0) {

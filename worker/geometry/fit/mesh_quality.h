@@ -9,7 +9,10 @@ struct MeshQuality {
   double mean_min_angle_deg = 0;  ///< mean over triangles of each one's smallest angle
   int degenerate_triangles = 0;   ///< area below 1e-12 m^2 or smallest angle below 0.1 degree
   /// Triangles folded over their neighbours: the face normal points against the area-weighted
-  /// mean normal of its edge neighbours (dot < 0). Robust to large overall deformation.
+  /// mean normal of its edge neighbours (dot < 0), or has zero area. Robust to large overall
+  /// deformation, but a mesh with sharp creases (a decimated statue) has some by itself.
+  int folded_triangles = 0;
+  /// Folded here but not in the reference: the flips a fit introduced.
   int flipped_triangles = 0;
   /// Triangles whose normal turned by more than 90 degrees from the reference mesh's.
   int reversed_vs_reference = 0;

@@ -1,6 +1,7 @@
 #include "fit/shape_model.h"
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <string>
 #include <unordered_map>
@@ -16,6 +17,8 @@ uint64_t edge_key(int32_t u, int32_t v) {
 
 // A frame is usable when its triangle is not a sliver: |e1 x e2| against the longer edge
 // squared is sin(angle) scaled; below 1e-4 the 2x2 solve for (alpha, beta) is ill-conditioned.
+constexpr double kMaxCoefficient = 4.0;
+
 bool frame_ok(Vec3 p, Vec3 q, Vec3 r) {
   const Vec3 e1 = q - p, e2 = r - p;
   const double area2 = norm(cross(e1, e2));
@@ -162,11 +165,21 @@ StatusOr<ShapeModel> ShapeModel::build(const TriangleMesh& rest) {
     const Vec3 p = x[static_cast<size_t>(frame.frame[0])];
     const Vec3 q = x[static_cast<size_t>(frame.frame[1])];
     const Vec3 r = x[static_cast<size_t>(frame.frame[2])];
+    double largest = 0;
     for (int k = 0; k < 3; ++k) {
-      frame.coords[static_cast<size_t>(k)] =
-          frame_coordinates(x[static_cast<size_t>(face[k])], p, q, r);
-      ++model.valence_[static_cast<size_t>(face[k])];
+      const Vec3 c = frame_coordinates(x[static_cast<size_t>(face[k])], p, q, r);
+      frame.coords[static_cast<size_t>(k)] = c;
+      largest = std::max({largest, std::abs(c.x), std::abs(c.y), std::abs(c.z)});
     }
+    // A corner far outside its frame (|coefficient| > kMaxCoefficient: a skewed substitute at a
+    // boundary, a sliver neighbour) amplifies its frame's errors in every prediction and makes
+    // the explicit iteration unstable; such a face is left unconstrained.
+    if (largest > kMaxCoefficient) {
+      ++model.stats_.faces_without_frame;
+      continue;
+    }
+    model.stats_.max_coefficient = std::max(model.stats_.max_coefficient, largest);
+    for (int k = 0; k < 3; ++k) ++model.valence_[static_cast<size_t>(face[k])];
     model.frames_.push_back(frame);
   }
   for (int32_t v : model.valence_)

@@ -40,6 +40,7 @@ struct ShapeModelStats {
   int faces_with_substitute_frame = 0;  ///< boundary or coincident outer vertices
   int faces_without_frame = 0;          ///< degenerate even after substitution: unconstrained
   int vertices_unconstrained = 0;       ///< no constrained face around them (N_i = 0)
+  double max_coefficient = 0;           ///< largest |alpha|, |beta|, |h| kept
 };
 
 class ShapeModel {
