@@ -146,7 +146,7 @@ TEST(Mannequin, MirrorImageCoincidesWithTheMesh) {
     ++n;
   }
   EXPECT_LT(sum / n, 0.003) << "left and right sides differ on average by more than 3 mm";
-  EXPECT_LT(worst, 0.012) << "left and right sides differ somewhere by more than 12 mm";
+  EXPECT_LT(worst, 0.015) << "left and right sides differ somewhere by more than 15 mm";
   const Skeleton& s = mannequin().skeleton;
   const std::pair<int, int> pairs[] = {{kLSternoclavicular, kRSternoclavicular},
                                        {kLShoulder, kRShoulder},

@@ -473,11 +473,19 @@ OpenMesh::Vec3d to_om(Vec3 p) { return {p.x, p.y, p.z}; }
 
 class Remesher {
  public:
-  Remesher(OMesh* mesh, double scale) : mesh_(*mesh), scale_(scale) {}
+  Remesher(OMesh* mesh, double scale) : mesh_(*mesh), scale_(scale) {
+    mesh_.add_property(size_);
+    update_sizes();
+  }
 
   double target(Vec3 p) const { return scale_ * edge_length_field(p); }
+  // The edge's target length: the mean of its ends' cached sizes (the field is smooth, and
+  // evaluating it costs every part's distance).
   double target(OMesh::VertexHandle a, OMesh::VertexHandle b) const {
-    return target(0.5 * (pos(a) + pos(b)));
+    return 0.5 * (mesh_.property(size_, a) + mesh_.property(size_, b));
+  }
+  void update_sizes() {
+    for (const auto v : mesh_.vertices()) mesh_.property(size_, v) = target(pos(v));
   }
   Vec3 pos(OMesh::VertexHandle v) const { return to_vec(mesh_.point(v)); }
 
@@ -487,9 +495,10 @@ class Remesher {
       if (mesh_.status(e).deleted()) continue;
       const auto h = mesh_.halfedge_handle(e, 0);
       const auto a = mesh_.from_vertex_handle(h), b = mesh_.to_vertex_handle(h);
-      const Vec3 m = 0.5 * (pos(a) + pos(b));
-      if (distance(pos(a), pos(b)) > 4.0 / 3.0 * target(m)) {
-        mesh_.split(e, to_om(project_to_surface(m)));
+      if (distance(pos(a), pos(b)) > 4.0 / 3.0 * target(a, b)) {
+        const Vec3 m = project_to_surface(0.5 * (pos(a) + pos(b)));
+        const auto v = mesh_.split(e, to_om(m));
+        mesh_.property(size_, v) = target(m);
       }
     }
   }
@@ -577,6 +586,7 @@ class Remesher {
       next[v.idx()] = project_to_surface(p + delta - dot(delta, nv) * nv);
     }
     for (const auto v : mesh_.vertices()) mesh_.set_point(v, to_om(next[v.idx()]));
+    update_sizes();
   }
 
  private:
@@ -630,6 +640,7 @@ class Remesher {
 
   OMesh& mesh_;
   double scale_;
+  OpenMesh::VPropHandleT<double> size_;
 };
 
 struct MeshData {
@@ -650,14 +661,16 @@ MeshData remesh(const SoupMesh& soup, int target_vertices) {
 
   // Global scale of the sizing field for the vertex budget: an isotropic mesh with edge length
   // s has about 4 A / (sqrt(3) s^2) faces on area A, and V ~ F / 2 on a closed surface.
+  // Every 8th face, weighted 8x: an estimate is all the budget needs.
   double density = 0;  // integral of 1 / s^2 over the surface
   for (const auto f : mesh.faces()) {
+    if (f.idx() % 8 != 0) continue;
     std::array<Vec3, 3> t;
     int k = 0;
     for (const auto v : mesh.fv_range(f)) t[k++] = to_vec(mesh.point(v));
     const double area = 0.5 * norm(cross(t[1] - t[0], t[2] - t[0]));
     const double s = edge_length_field((t[0] + t[1] + t[2]) / 3.0);
-    density += area / (s * s);
+    density += 8.0 * area / (s * s);
   }
   const double predicted = 0.5 * 4.0 / std::sqrt(3.0) * density;
   const double scale = std::sqrt(predicted / target_vertices);
@@ -868,8 +881,8 @@ int bone_of(Vec3 p, const Skeleton& s) {
       const std::array<std::pair<double, int>, 4> c{{
           {seg(kRoot, kVl1Pos), kRoot},
           {seg(kVl1, kSkullbasePos), kVl1},
-          {seg(kLSternoclavicular, kShoulderPos), kLSternoclavicular},
-          {seg(kRSternoclavicular, mirror(kShoulderPos)), kRSternoclavicular},
+          {0.8 * seg(kLSternoclavicular, kShoulderPos), kLSternoclavicular},
+          {0.8 * seg(kRSternoclavicular, mirror(kShoulderPos)), kRSternoclavicular},
       }};
       return std::min_element(c.begin(), c.end())->second;
     }
@@ -1014,7 +1027,7 @@ std::vector<LandmarkDefinition> landmark_definitions(const MeshData& m, const Sk
 
 Template build_mannequin() {
   const auto t0 = std::chrono::steady_clock::now();
-  const SoupMesh soup = largest_component(marching_tetrahedra(0.01));
+  const SoupMesh soup = largest_component(marching_tetrahedra(0.015));
   const auto t1 = std::chrono::steady_clock::now();
   const MeshData m = remesh(soup, 1250);
   const auto t2 = std::chrono::steady_clock::now();
