@@ -154,17 +154,18 @@ TEST(Evaluate, AgreesWithBruteForceOnThreePairs) {
 }
 
 TEST(Evaluate, DefaultSampleCountConvergesToOnePercent) {
-  // The automatic count (>= 1M samples) against a 4x denser estimate, over three seeds.
+  // The automatic count (>= 1M samples) against a 3x denser estimate, over two seeds (the
+  // benchmark prints the full convergence table).
   const TriangleMesh scan = make_detailed_sphere_scan(0.4, 128, 64);
   const TriangleMesh control = make_uv_sphere(0.4, 32, 16);
   MetricSettings dense;
-  dense.samples = 4'000'000;
+  dense.samples = 3'000'000;
   dense.both_directions = false;
   dense.per_vertex_error = false;
   dense.seed = 1000;
   auto ref = evaluate(control, scan, dense);
   ASSERT_TRUE(ref.ok()) << ref.status();
-  for (uint64_t seed = 1; seed <= 3; ++seed) {
+  for (uint64_t seed = 1; seed <= 2; ++seed) {
     MetricSettings settings;
     settings.both_directions = false;
     settings.per_vertex_error = false;

@@ -237,7 +237,11 @@ class Refiner {
       for (int k = 0; k < 3; ++k)
         mesh.uvs.push_back(chart_point(control_, T.face, T.ab[k].x, T.ab[k].y));
       mesh.uv_faces.push_back({base, base + 1, base + 2});
-      worst = std::max(worst, error(static_cast<int32_t>(t)));
+      const double e = error(static_cast<int32_t>(t));
+      worst = std::max(worst, e);
+      if (e > settings_.target_error_m && T.depth >= settings_.max_depth) {
+        ++report.triangles_at_max_depth;
+      }
     }
     report.triangles = mesh.face_count();
     report.vertices = mesh.vertex_count();

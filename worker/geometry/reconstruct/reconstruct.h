@@ -67,6 +67,9 @@ struct AdaptiveReport {
   int64_t vertices = 0;
   int64_t bisections = 0;
   double max_remaining_error_m = 0;  ///< largest estimate among the final triangles
+  /// Final triangles still above target because they reached max_depth (image noise, or
+  /// detail finer than the texels, can keep a few from ever getting within target).
+  int64_t triangles_at_max_depth = 0;
   /// "target_error" (every triangle within target), "max_triangles" or "max_depth".
   std::string termination;
   double seconds = 0;
