@@ -4,7 +4,12 @@
 //
 // This header includes OpenMesh (~2 s per translation unit): include it only from .cpp files,
 // never from another header. Positions and normals are double precision.
+// GCC 12 with -fsanitize reports a false -Wmaybe-uninitialized inside OpenMesh's property
+// vectors (VectorT default construction); it is OpenMesh's code, not a use of ours.
+#pragma GCC diagnostic push
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
+#pragma GCC diagnostic pop
 
 #include "core/status.h"
 #include "mesh/triangle_mesh.h"
