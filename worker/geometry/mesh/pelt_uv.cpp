@@ -372,6 +372,10 @@ bool injective(const std::vector<Vec2>& uv, const CutMesh& cut, const std::vecto
 struct ArapResult {
   std::vector<Vec2> uv;
   int iterations = 0;
+  int guarded_steps = 0;
+  int best_iteration = 0;   // the iterate returned (the best injective one)
+  int final_crossings = 0;  // boundary crossings of the last iterate
+  bool valid = false;       // some iterate was injective
   std::string termination;
   double energy = 0;
 };
@@ -434,6 +438,10 @@ StatusOr<ArapResult> arap(const std::vector<Triangle2>& tris, const CutMesh& cut
   std::vector<std::array<double, 4>> rot;
   double energy = rotations_and_energy(uv, &rot);
   result.termination = "iteration limit";
+  int flips = count_flips(uv, cut.uv_faces);
+  std::vector<Vec2> best;
+  double best_energy = std::numeric_limits<double>::infinity();
+  if (flips == 0 && count_boundary_crossings(uv, boundary) == 0) best = uv, best_energy = energy;
   for (int iter = 0; iter < settings.arap_iterations; ++iter) {
     Eigen::VectorXd bu = Eigen::VectorXd::Zero(free), bv = Eigen::VectorXd::Zero(free);
     for (size_t f = 0; f < cut.uv_faces.size(); ++f) {
@@ -453,18 +461,39 @@ StatusOr<ArapResult> arap(const std::vector<Triangle2>& tris, const CutMesh& cut
     }
     const Eigen::VectorXd u = solver.solve(bu), v = solver.solve(bv);
     if (!u.allFinite() || !v.allFinite()) return absl::InternalError("ARAP: solve failed");
-    std::vector<Vec2> next = uv;
+    std::vector<Vec2> target = uv;
     for (int i = 0; i < n; ++i)
-      if (index[i] >= 0) next[i] = {u[index[i]], v[index[i]]};
-    if (!injective(next, cut, boundary)) {
+      if (index[i] >= 0) target[i] = {u[index[i]], v[index[i]]};
+    // Backtracking: the global step minimises the energy for the current rotations, which is
+    // convex in the UVs, so any step towards it along the segment lowers that energy. Take the
+    // longest step that flips no further triangle (a flip-free start stays flip-free).
+    double alpha = 1.0;
+    std::vector<Vec2> next = target;
+    int next_flips = count_flips(next, cut.uv_faces);
+    while (next_flips > flips) {
+      alpha *= 0.5;
+      if (alpha < settings.min_step) break;
+      for (int i = 0; i < n; ++i) next[i] = uv[i] + alpha * (target[i] - uv[i]);
+      next_flips = count_flips(next, cut.uv_faces);
+    }
+    if (alpha < settings.min_step) {
       result.termination = "injectivity guard";
       break;
     }
+    if (alpha < 1.0) ++result.guarded_steps;
     std::vector<std::array<double, 4>> next_rot;
     const double next_energy = rotations_and_energy(next, &next_rot);
     uv = std::move(next);
     rot = std::move(next_rot);
+    flips = next_flips;
     result.iterations = iter + 1;
+    // Global overlap (the boundary crossing itself) is not prevented by the step; keep the
+    // best iterate that is injective.
+    if (flips == 0 && next_energy < best_energy && count_boundary_crossings(uv, boundary) == 0) {
+      best_energy = next_energy;
+      best = uv;
+      result.best_iteration = iter + 1;
+    }
     const double decrease = energy - next_energy;
     energy = next_energy;
     if (decrease <= settings.arap_relative_tolerance * std::max(energy, 1e-300)) {
@@ -472,8 +501,14 @@ StatusOr<ArapResult> arap(const std::vector<Triangle2>& tris, const CutMesh& cut
       break;
     }
   }
-  result.uv = std::move(uv);
-  result.energy = energy;
+  result.final_crossings = count_boundary_crossings(uv, boundary);
+  if (best.empty()) {
+    result.valid = false;
+    return result;
+  }
+  result.valid = true;
+  result.energy = best_energy;
+  result.uv = std::move(best);
   return result;
 }
 
@@ -516,6 +551,8 @@ Status PeltSettings::validate() const {
     return absl::InvalidArgumentError("PeltSettings.arap_iterations must be >= 0");
   if (!(arap_relative_tolerance >= 0))
     return absl::InvalidArgumentError("PeltSettings.arap_relative_tolerance must be >= 0");
+  if (!(min_step > 0 && min_step <= 1))
+    return absl::InvalidArgumentError("PeltSettings.min_step must be in (0, 1]");
   if (!(margin >= 0 && margin < 0.25))
     return absl::InvalidArgumentError("PeltSettings.margin must be in [0, 0.25)");
   return absl::OkStatus();
@@ -682,11 +719,19 @@ StatusOr<PeltReport> flatten_disk(const TriangleMesh& mesh, const CutMesh& cut,
     for (const Face& f : cut.uv_faces) total += signed_area(uv[f[0]], uv[f[1]], uv[f[2]]);
     if (total < 0)
       for (Vec2& p : uv) p.x = -p.x;
-    if (!injective(uv, cut, boundary)) {
-      notes += name + " start is not injective; ";
+    if (!injective(uv, cut, boundary))
+      notes +=
+          absl::StrCat(name, " start is not injective (", count_flips(uv, cut.uv_faces), " flips, ",
+                       count_boundary_crossings(uv, boundary), " boundary crossings); ");
+    SCANRIG_ASSIGN_OR_RETURN(ArapResult r, arap(tris, cut, std::move(uv), settings));
+    if (r.final_crossings > 0)
+      notes +=
+          absl::StrCat(name, "+arap ends with ", r.final_crossings, " boundary crossings after ",
+                       r.iterations, " iterations (kept ", r.best_iteration, "); ");
+    if (!r.valid) {
+      notes += name + "+arap found no injective iterate; ";
       return absl::OkStatus();
     }
-    SCANRIG_ASSIGN_OR_RETURN(ArapResult r, arap(tris, cut, std::move(uv), settings));
     Candidate c{name + "+arap", std::move(r), {}};
     c.stats = chart_stats(tris, c.arap.uv, cut.uv_faces);
     candidates.push_back(std::move(c));
@@ -705,6 +750,9 @@ StatusOr<PeltReport> flatten_disk(const TriangleMesh& mesh, const CutMesh& cut,
   PeltReport report;
   report.method = best->method;
   report.arap_iterations = best->arap.iterations;
+  report.guarded_steps = best->arap.guarded_steps;
+  report.best_iteration = best->arap.best_iteration;
+  report.notes = notes;
   report.termination = best->arap.termination;
   report.arap_energy = best->arap.energy;
   report.stats = chart_stats(tris, *uvs, cut.uv_faces);

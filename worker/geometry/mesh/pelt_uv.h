@@ -74,6 +74,9 @@ struct PeltSettings {
   int arap_iterations = 400;
   /// ARAP stops when the relative energy decrease of an iteration falls below this.
   double arap_relative_tolerance = 1e-7;
+  /// Smallest fraction of an ARAP step tried by the backtracking that keeps the chart
+  /// injective; below it the iterations stop.
+  double min_step = 1.0 / 1024;
   /// Empty border kept on each side of [0,1]^2 (texels for filtering and mip-mapping).
   double margin = 0.01;
   Status validate() const;
@@ -82,9 +85,15 @@ struct PeltSettings {
 struct PeltReport {
   std::string method;  ///< "lscm+arap" or "tutte+arap": the start that gave the lower stretch
   int arap_iterations = 0;
-  /// Why ARAP stopped: "converged", "iteration limit", or "injectivity guard" (the next step
-  /// would have flipped a triangle or crossed the boundary, so it was rejected).
+  /// The iterate kept: the lowest-energy one without flips or boundary crossings.
+  int best_iteration = 0;
+  /// ARAP steps shortened so that no triangle flips.
+  int guarded_steps = 0;
+  /// Why ARAP stopped: "converged", "iteration limit", or "injectivity guard" (even a step of
+  /// min_step would have flipped a triangle).
   std::string termination;
+  /// Starts that were not usable and why (e.g. "lscm start is not injective").
+  std::string notes;
   double arap_energy = 0;  ///< sum over faces of area * |J - R|_F^2 at the end (m^2)
   UvChartStats stats;
   double seconds = 0;

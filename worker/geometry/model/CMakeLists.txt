@@ -2,5 +2,7 @@
 scanrig_library(scanrig_model
   SOURCES skeleton.cpp kinematics.cpp landmarks.cpp
           mannequin.cpp
+          template.cpp template_io.cpp makehuman_import.cpp
   DEPS scanrig_mesh scanrig_core absl::strings
-  PRIVATE_DEPS nlohmann_json::nlohmann_json OpenMeshCore spdlog::spdlog)
+  PRIVATE_DEPS nlohmann_json::nlohmann_json OpenMeshCore spdlog::spdlog
+               TinyGLTF::TinyGLTF)

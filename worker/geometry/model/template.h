@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "core/status.h"
+#include "mesh/pelt_uv.h"  // UvChartStats, PeltSettings, PeltReport
 #include "mesh/triangle_mesh.h"
 #include "model/skeleton.h"
 
@@ -25,16 +26,6 @@ struct LandmarkDefinition {
   Vec3 barycentric{1, 0, 0};  ///< kSurface: weights of the triangle's three corners
 };
 
-/// Quality of the pelt UV chart.
-struct UvChartStats {
-  int chart_count = 0;
-  int flipped_triangles = 0;
-  /// Area-weighted mean and max of the singular-value stretch max(s1, 1/s2) over triangles,
-  /// with the chart scaled to the surface's total area (1 = isometric).
-  double mean_stretch = 0;
-  double max_stretch = 0;
-};
-
 struct Template {
   std::string name;
   /// The rest-pose control mesh in metres: positions, normals, uvs + uv_faces (one chart in
@@ -42,12 +33,27 @@ struct Template {
   TriangleMesh mesh;
   Skeleton skeleton;
   std::vector<LandmarkDefinition> landmarks;
+  /// How the template was made (generator and version, or the source files read); written to
+  /// the sidecar so an exported template says where it came from.
+  std::string provenance;
 };
 
 /// Checks the mesh (closed, manifold, genus 0), weights (<= 4 influences, >= 0, sum 1, valid
 /// bones), one UV chart without flips in [0,1]^2, the skeleton, and that every landmark is
 /// defined and in range. The message names the first problem.
 Status validate_template(const Template& tmpl);
+
+/// Pelt seams for a humanoid in the rest pose (DESIGN.md 1): one tree of shortest paths on the
+/// mesh graph, as a texture artist would cut a body -- from the head top down the back of the
+/// head and spine to the crotch, from each toe tip along the sole and the inside of the leg, and
+/// from each hand tip along the inside of the arm to the armpit and across the back. Edge costs
+/// prefer vertices whose normal faces the hidden side of their bone (back of the trunk and head,
+/// medial side of the legs, underside of the arms, soles), blended by the skin weights. Needs
+/// the skeleton's sites head_top, l/r_hand_tip, l/r_toe_tip and skin weights.
+StatusOr<std::vector<Edge>> humanoid_seams(const Template& tmpl);
+
+/// humanoid_seams() then pelt_uv(): replaces tmpl->mesh.uvs / uv_faces with one chart.
+StatusOr<PeltReport> apply_humanoid_pelt_uv(Template* tmpl, const PeltSettings& settings = {});
 
 /// Rest-pose position of a landmark definition (joint centre, site, or surface point).
 Vec3 landmark_rest_position(const Template& tmpl, const LandmarkDefinition& def);
