@@ -1,1 +1,7 @@
-# Module pipeline: see DESIGN.md section 2.
+# The stages chained: what `scanrig run` and the worker's child process execute.
+scanrig_library(scanrig_pipeline
+  SOURCES run.cpp settings.cpp report_json.cpp
+  DEPS scanrig_core
+  PRIVATE_DEPS scanrig_io scanrig_model scanrig_register scanrig_fit scanrig_map
+               scanrig_map_image_io scanrig_reconstruct scanrig_metrics
+               nlohmann_json::nlohmann_json spdlog::spdlog absl::strings)

@@ -1,0 +1,328 @@
+#include "pipeline/run.h"
+
+#include <spdlog/spdlog.h>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "absl/strings/str_cat.h"
+#include "fit/fit.h"
+#include "io/mesh_file.h"
+#include "map/image_io.h"
+#include "map/map_scan.h"
+#include "metrics/surface_distance.h"
+#include "model/landmarks.h"
+#include "model/template.h"
+#include "pipeline/report_json.h"
+#include "pipeline/settings.h"
+#include "reconstruct/reconstruct.h"
+#include "register/register.h"
+
+namespace scanrig {
+namespace {
+
+using nlohmann::json;
+namespace fs = std::filesystem;
+
+class Stopwatch {
+ public:
+  double seconds() const {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  }
+
+ private:
+  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+};
+
+// The output folder: every artifact is recorded, and report.json is rewritten after each stage
+// (to a temporary name, then renamed) so a reader never sees half a report.
+class OutputDir {
+ public:
+  explicit OutputDir(fs::path dir) : dir_(std::move(dir)) {}
+
+  Status create() {
+    std::error_code ec;
+    fs::create_directories(dir_, ec);
+    if (ec) {
+      return absl::InternalError(
+          absl::StrCat("cannot create output folder ", dir_.string(), ": ", ec.message()));
+    }
+    fs::remove(dir_ / "error.json", ec);  // a previous failed run's; this run decides anew
+    return absl::OkStatus();
+  }
+
+  fs::path path(const std::string& name) const { return dir_ / name; }
+
+  void record(const std::string& name) {
+    if (std::find(artifacts_.begin(), artifacts_.end(), name) == artifacts_.end()) {
+      artifacts_.push_back(name);
+    }
+  }
+
+  Status write_mesh_artifact(const std::string& name, const TriangleMesh& mesh) {
+    SCANRIG_RETURN_IF_ERROR(write_mesh(path(name), mesh));
+    record(name);
+    return absl::OkStatus();
+  }
+
+  Status write_text(const std::string& name, const std::string& text) {
+    const fs::path tmp = path(name + ".tmp");
+    {
+      std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+      out << text;
+      if (!out.flush()) return absl::InternalError("cannot write " + tmp.string());
+    }
+    std::error_code ec;
+    fs::rename(tmp, path(name), ec);
+    if (ec) return absl::InternalError("cannot rename " + tmp.string() + ": " + ec.message());
+    record(name);
+    return absl::OkStatus();
+  }
+
+  std::vector<std::string> artifacts() const {
+    std::vector<std::string> out = {"report.json"};
+    for (const std::string& a : artifacts_) {
+      if (a != "report.json") out.push_back(a);
+    }
+    return out;
+  }
+
+ private:
+  fs::path dir_;
+  std::vector<std::string> artifacts_;
+};
+
+// One row of the paper's Tables 1-2.
+struct LevelRow {
+  std::string level;  // "L0".."L4", "adaptive"
+  int64_t vertices = 0;
+  int64_t triangles = 0;
+  MetricReport metrics;
+};
+
+std::string format_table(const std::vector<LevelRow>& rows, double quantisation_error_m) {
+  std::string out;
+  out += absl::StrCat("  level      vertices  triangles   mean mm    RMS mm    max mm",
+                      "   back mean  back RMS\n");
+  for (const LevelRow& r : rows) {
+    char line[256];
+    std::snprintf(line, sizeof(line), "  %-9s %9lld  %9lld  %8.3f  %8.3f  %8.3f    %8.3f  %8.3f\n",
+                  r.level.c_str(), static_cast<long long>(r.vertices),
+                  static_cast<long long>(r.triangles), 1e3 * r.metrics.forward.mean_m,
+                  1e3 * r.metrics.forward.rms_m, 1e3 * r.metrics.forward.max_m,
+                  1e3 * r.metrics.backward.mean_m, 1e3 * r.metrics.backward.rms_m);
+    out += line;
+  }
+  char e[128];
+  std::snprintf(e, sizeof(e), "  quantisation error e = %.4f mm (16-bit map)\n",
+                1e3 * quantisation_error_m);
+  out += e;
+  return out;
+}
+
+json level_json(const LevelRow& r) {
+  return {{"level", r.level},
+          {"vertices", r.vertices},
+          {"triangles", r.triangles},
+          {"metrics", to_json(r.metrics)}};
+}
+
+bool stops_after(const PipelineRequest& request, const std::string& stage) {
+  return request.last_stage == stage;
+}
+
+}  // namespace
+
+const std::vector<std::string>& pipeline_stages() {
+  static const std::vector<std::string> stages = {"decode", "register",    "fit",
+                                                  "map",    "reconstruct", "evaluate"};
+  return stages;
+}
+
+StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
+                                       const StageControl& control) {
+  const Stopwatch total;
+  if (request.out_dir.empty()) return absl::InvalidArgumentError("no output folder given");
+  if (!request.last_stage.empty()) {
+    const auto& stages = pipeline_stages();
+    if (std::find(stages.begin(), stages.end(), request.last_stage) == stages.end()) {
+      return absl::InvalidArgumentError("unknown stage '" + request.last_stage +
+                                        "' (decode, register, fit, map, reconstruct, evaluate)");
+    }
+  }
+  PipelineSettings settings;
+  SCANRIG_RETURN_IF_ERROR(apply_settings_json(request.settings_json, &settings));
+
+  OutputDir out(request.out_dir);
+  SCANRIG_RETURN_IF_ERROR(out.create());
+  json report = {{"scanrig_version", "0.1.0"},
+                 {"input",
+                  {{"scan", fs::path(request.scan_path).filename().string()},
+                   {"landmarks", fs::path(request.landmarks_path).filename().string()},
+                   {"template", request.template_name}}},
+                 {"settings", json::parse(settings_to_json(settings))},
+                 {"stages", json::object()}};
+  auto save_report = [&]() -> Status {
+    report["total_seconds"] = total.seconds();
+    return out.write_text("report.json", report.dump(2) + "\n");
+  };
+  std::string summary;
+  auto finish = [&]() -> StatusOr<PipelineOutcome> {
+    SCANRIG_RETURN_IF_ERROR(save_report());
+    return PipelineOutcome{out.artifacts(), summary};
+  };
+  auto cancelled = [&]() { return absl::CancelledError("the job was cancelled"); };
+
+  // ---- decode: scan, landmarks, template --------------------------------------------------
+  control.report("decode", 0, "reading " + request.scan_path);
+  Stopwatch decode_time;
+  SCANRIG_ASSIGN_OR_RETURN(Scan scan, read_scan(request.scan_path));
+  SCANRIG_ASSIGN_OR_RETURN(const LandmarkSet landmarks,
+                           read_landmarks_file(request.landmarks_path));
+  SCANRIG_ASSIGN_OR_RETURN(const Template tmpl,
+                           load_template(request.template_name, request.makehuman_dir));
+  report["stages"]["decode"] = {
+      {"kind", scan.is_mesh() ? "mesh" : "point_cloud"},
+      {"vertices", scan.vertex_count()},
+      {"triangles", scan.is_mesh() ? scan.mesh.face_count() : 0},
+      {"has_normals", scan.is_mesh() ? scan.mesh.has_normals() : scan.cloud.has_normals()},
+      {"landmark_points", landmarks.points.size()},
+      {"landmark_rays", landmarks.rays.size()},
+      {"template", tmpl.name},
+      {"template_vertices", tmpl.mesh.vertex_count()},
+      {"template_triangles", tmpl.mesh.face_count()},
+      {"seconds", decode_time.seconds()}};
+  summary += absl::StrCat(
+      "decode    ", scan.is_mesh() ? "mesh" : "point cloud", ", ", scan.vertex_count(), " vertices",
+      scan.is_mesh() ? absl::StrCat(", ", scan.mesh.face_count(), " triangles") : "", "; template ",
+      tmpl.name, " (", tmpl.mesh.vertex_count(), " vertices)\n");
+  control.report("decode", 1);
+  if (stops_after(request, "decode")) return finish();
+  if (control.cancelled()) return cancelled();
+
+  // ---- register (section 3) ----------------------------------------------------------------
+  control.report("register", 0);
+  RegisterScan register_scan;
+  if (scan.is_mesh()) {
+    register_scan.mesh = &scan.mesh;
+  } else {
+    register_scan.points = &scan.cloud;
+  }
+  SCANRIG_ASSIGN_OR_RETURN(
+      const RegisterResult registered,
+      register_to_landmarks(tmpl, landmarks, register_scan, settings.registration, control));
+  report["stages"]["register"] = to_json(registered.report);
+  report["pose"] = to_json(registered.pose, tmpl.skeleton);
+  SCANRIG_RETURN_IF_ERROR(out.write_mesh_artifact("registered.obj", registered.mesh));
+  summary += absl::StrCat("register  joint RMS ", registered.report.joint_rms_mm, " mm, max ",
+                          registered.report.joint_max_mm, " mm, ", registered.report.iterations,
+                          " iterations (", registered.report.termination, ")\n");
+  SCANRIG_RETURN_IF_ERROR(save_report());
+  control.report("register", 1);
+  if (stops_after(request, "register")) return finish();
+  if (control.cancelled()) return cancelled();
+
+  // ---- fit (section 4) ---------------------------------------------------------------------
+  control.report("fit", 0);
+  const PointCloud scan_points = scan.is_mesh() ? scan_from_mesh(scan.mesh) : scan.cloud;
+  SCANRIG_ASSIGN_OR_RETURN(FitResult fitted,
+                           fit(registered.mesh, scan_points, settings.fit, control));
+  report["stages"]["fit"] = to_json(fitted.report);
+  SCANRIG_RETURN_IF_ERROR(out.write_mesh_artifact("fitted.obj", fitted.mesh));
+  summary += absl::StrCat(
+      "fit       ", fit_mode_name(fitted.report.mode), ": vertex-to-scan mean ",
+      1e3 * fitted.report.initial_distances.mean_m, " -> ",
+      1e3 * fitted.report.final_distances.mean_m, " mm, ", fitted.report.iterations,
+      " iterations, ", fitted.report.output_quality.flipped_triangles, " flipped triangles",
+      fitted.report.poor_fit ? " (POOR FIT: " + fitted.report.poor_fit_reason + ")" : "", "\n");
+  SCANRIG_RETURN_IF_ERROR(save_report());
+  control.report("fit", 1);
+  if (fitted.report.termination == FitTermination::kCancelled || control.cancelled()) {
+    return cancelled();
+  }
+  if (stops_after(request, "fit")) return finish();
+
+  // ---- map (section 5) ---------------------------------------------------------------------
+  if (!scan.is_mesh()) {
+    // The displacement image rasterises the scan's triangles (Fig. 9); points alone give the
+    // fitted control mesh but no detail layer.
+    report["stages"]["map"] = {{"skipped", true},
+                               {"reason", "the scan is a point cloud; the map needs triangles"}};
+    summary += "map       skipped: the scan is a point cloud (the map needs its triangles)\n";
+    return finish();
+  }
+  control.report("map", 0);
+  SCANRIG_ASSIGN_OR_RETURN(MapResult mapped,
+                           map_scan(fitted.mesh, scan.mesh, settings.map, control));
+  report["stages"]["map"] = to_json(mapped.report);
+  SCANRIG_RETURN_IF_ERROR(
+      write_displacement_image(out.path("displacement.png").string(), mapped.image));
+  out.record("displacement.png");
+  SCANRIG_RETURN_IF_ERROR(
+      write_displacement_image(out.path("displacement.exr").string(), mapped.image));
+  out.record("displacement.exr");
+  summary += absl::StrCat("map       ", format_map_report(mapped.report), "\n");
+  SCANRIG_RETURN_IF_ERROR(save_report());
+  control.report("map", 1);
+  if (stops_after(request, "map")) return finish();
+  if (control.cancelled()) return cancelled();
+
+  // ---- reconstruct and evaluate (sections 5 end, 6.1) --------------------------------------
+  std::vector<LevelRow> rows;
+  json levels = json::array();
+  const bool evaluate_levels = !stops_after(request, "reconstruct");
+  auto evaluate_level = [&](const std::string& name, TriangleMesh& mesh, bool heat_map) -> Status {
+    LevelRow row{name, mesh.vertex_count(), mesh.face_count(), {}};
+    if (evaluate_levels) {
+      control.report("evaluate", static_cast<double>(rows.size()) / (settings.max_level + 2), name);
+      MetricSettings metric_settings = settings.metrics;
+      metric_settings.per_vertex_error = heat_map;
+      SCANRIG_ASSIGN_OR_RETURN(row.metrics, evaluate(mesh, scan.mesh, metric_settings, control));
+      if (heat_map) {
+        SCANRIG_RETURN_IF_ERROR(color_by_error(mesh, row.metrics.vertex_error_m));
+        SCANRIG_RETURN_IF_ERROR(out.write_mesh_artifact("heatmap_" + name + ".ply", mesh));
+      }
+    }
+    levels.push_back(level_json(row));
+    rows.push_back(std::move(row));
+    return absl::OkStatus();
+  };
+  for (int level = 0; level <= settings.max_level; ++level) {
+    control.report("reconstruct", static_cast<double>(level) / (settings.max_level + 1));
+    SCANRIG_ASSIGN_OR_RETURN(ReconstructedMesh rec,
+                             reconstruct_level(fitted.mesh, mapped.image, level));
+    const std::string name = absl::StrCat("L", level);
+    SCANRIG_RETURN_IF_ERROR(
+        out.write_mesh_artifact("level" + std::to_string(level) + ".ply", rec.mesh));
+    // The heat map is of the level the paper's figures show (L3), or the finest if lower.
+    SCANRIG_RETURN_IF_ERROR(
+        evaluate_level(name, rec.mesh, level == std::min(3, settings.max_level)));
+    if (control.cancelled()) return cancelled();
+  }
+  if (settings.adaptive_enabled) {
+    AdaptiveReport adaptive_report;
+    SCANRIG_ASSIGN_OR_RETURN(
+        ReconstructedMesh rec,
+        reconstruct_adaptive(fitted.mesh, mapped.image, settings.adaptive, &adaptive_report));
+    report["stages"]["reconstruct"] = {{"adaptive", to_json(adaptive_report)}};
+    SCANRIG_RETURN_IF_ERROR(out.write_mesh_artifact("adaptive.ply", rec.mesh));
+    SCANRIG_RETURN_IF_ERROR(evaluate_level("adaptive", rec.mesh, false));
+  }
+  report["levels"] = levels;
+  report["quantisation_error_m"] = mapped.report.quantisation_error_m;
+  if (evaluate_levels) {
+    summary += "evaluate  reconstruction -> scan (mean, RMS, max) and scan -> reconstruction:\n";
+    summary += format_table(rows, mapped.report.quantisation_error_m);
+  } else {
+    summary += absl::StrCat("reconstruct levels 0-", settings.max_level,
+                            settings.adaptive_enabled ? " and adaptive" : "", " written\n");
+  }
+  control.report("evaluate", 1);
+  spdlog::info("pipeline finished in {:.2f} s", total.seconds());
+  return finish();
+}
+
+}  // namespace scanrig
