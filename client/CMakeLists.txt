@@ -13,3 +13,4 @@ target_include_directories(scanrig PRIVATE ${CMAKE_SOURCE_DIR})
 target_link_libraries(scanrig PRIVATE scanrig_core CLI11::CLI11 spdlog::spdlog)
 scanrig_warnings(scanrig)
 target_link_libraries(scanrig PRIVATE scanrig_model)  # scanrig template
+target_link_libraries(scanrig PRIVATE scanrig_metrics scanrig_io)  # scanrig evaluate

@@ -2,3 +2,5 @@
 scanrig_benchmark(metrics_bench SOURCES metrics_bench.cpp LIBS scanrig_metrics)
 scanrig_benchmark(io_bench SOURCES io_bench.cpp LIBS scanrig_io)
 scanrig_benchmark(fit_bench SOURCES fit_bench.cpp LIBS scanrig_fit)
+scanrig_benchmark(map_bench SOURCES map_bench.cpp LIBS scanrig_map)
+scanrig_benchmark(reconstruct_bench SOURCES reconstruct_bench.cpp LIBS scanrig_reconstruct scanrig_map)

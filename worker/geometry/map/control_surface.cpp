@@ -3,24 +3,16 @@
 #include <cmath>
 #include <string>
 
+#include "mesh/normals.h"
 #include "mesh/validate.h"
 
 namespace scanrig {
 
 StatusOr<std::vector<Vec3>> control_vertex_normals(const TriangleMesh& control) {
   const size_t n = control.positions.size();
-  std::vector<Vec3> normals;
-  if (control.normals.size() == n) {
-    normals = control.normals;
-  } else {
-    // Area-weighted: the unnormalised face normal has length twice the area.
-    normals.assign(n, Vec3{});
-    for (const Face& f : control.faces) {
-      const Vec3 w = cross(control.positions[f[1]] - control.positions[f[0]],
-                           control.positions[f[2]] - control.positions[f[0]]);
-      for (int k = 0; k < 3; ++k) normals[f[k]] += w;
-    }
-  }
+  // area_weighted_vertex_normals gives zero for a vertex without usable faces: caught below.
+  std::vector<Vec3> normals =
+      control.normals.size() == n ? control.normals : area_weighted_vertex_normals(control);
   for (size_t v = 0; v < n; ++v) {
     const double len = norm(normals[v]);
     if (!(len > 1e-20) || !std::isfinite(len)) {

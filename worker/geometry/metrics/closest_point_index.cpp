@@ -20,6 +20,9 @@ struct TriangleClosest {
 
 // Ericson, "Real-Time Collision Detection" 5.1.5: Voronoi-region tests, no square roots.
 // Degenerate triangles fall through to an edge or vertex region, so the result stays finite.
+// mesh/triangle_geometry.h has the same algorithm (with feature classification); this copy
+// exists so that the compiler can inline it into the Embree callbacks, the innermost loop of
+// the evaluation (~10 calls per query), which a call into another translation unit prevents.
 TriangleClosest closest_on_triangle(Vec3 p, Vec3 a, Vec3 b, Vec3 c) {
   const Vec3 ab = b - a, ac = c - a, ap = p - a;
   const double d1 = dot(ab, ap), d2 = dot(ac, ap);
