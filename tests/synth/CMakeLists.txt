@@ -1,1 +1,2 @@
 # Tests of synth.
+scanrig_test(synth_test SOURCES synth_test.cpp LIBS scanrig_synth scanrig_model scanrig_mesh)
