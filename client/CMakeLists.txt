@@ -12,6 +12,7 @@ add_executable(scanrig
 target_include_directories(scanrig PRIVATE ${CMAKE_SOURCE_DIR})
 target_link_libraries(scanrig PRIVATE scanrig_core CLI11::CLI11 spdlog::spdlog)
 scanrig_warnings(scanrig)
+target_link_libraries(scanrig PRIVATE scanrig_fit scanrig_io)  # scanrig fit (client/fit_command.cpp)
 target_link_libraries(scanrig PRIVATE scanrig_synth scanrig_model)  # scanrig synth
 target_link_libraries(scanrig PRIVATE scanrig_model)  # scanrig template
 target_link_libraries(scanrig PRIVATE scanrig_metrics scanrig_io)  # scanrig evaluate
