@@ -383,7 +383,7 @@ struct ArapResult {
 // ARAP local/global iterations from an injective start; a step that breaks injectivity is
 // rejected and ends the iterations.
 StatusOr<ArapResult> arap(const std::vector<Triangle2>& tris, const CutMesh& cut,
-                          std::vector<Vec2> uv, const PeltSettings& settings) {
+                          std::vector<Vec2> uv, const PeltSettings& settings, bool guard) {
   const int n = static_cast<int>(uv.size());
   const std::vector<Edge> boundary = uv_boundary_edges(cut.uv_faces);
   Triplets t;
@@ -470,7 +470,7 @@ StatusOr<ArapResult> arap(const std::vector<Triangle2>& tris, const CutMesh& cut
     double alpha = 1.0;
     std::vector<Vec2> next = target;
     int next_flips = count_flips(next, cut.uv_faces);
-    while (next_flips > flips) {
+    while (guard && next_flips > flips) {
       alpha *= 0.5;
       if (alpha < settings.min_step) break;
       for (int i = 0; i < n; ++i) next[i] = uv[i] + alpha * (target[i] - uv[i]);
@@ -723,18 +723,22 @@ StatusOr<PeltReport> flatten_disk(const TriangleMesh& mesh, const CutMesh& cut,
       notes +=
           absl::StrCat(name, " start is not injective (", count_flips(uv, cut.uv_faces), " flips, ",
                        count_boundary_crossings(uv, boundary), " boundary crossings); ");
-    SCANRIG_ASSIGN_OR_RETURN(ArapResult r, arap(tris, cut, std::move(uv), settings));
-    if (r.final_crossings > 0)
-      notes +=
-          absl::StrCat(name, "+arap ends with ", r.final_crossings, " boundary crossings after ",
-                       r.iterations, " iterations (kept ", r.best_iteration, "); ");
-    if (!r.valid) {
-      notes += name + "+arap found no injective iterate; ";
-      return absl::OkStatus();
+    // Guarded ARAP never adds a flip but can stall against a near-degenerate triangle; plain
+    // ARAP often unfolds a start's flips and overlaps. Both keep their best injective iterate.
+    for (const bool guard : {true, false}) {
+      const std::string label = name + (guard ? "+arap" : "+arap(unguarded)");
+      SCANRIG_ASSIGN_OR_RETURN(ArapResult r, arap(tris, cut, uv, settings, guard));
+      if (r.final_crossings > 0)
+        notes += absl::StrCat(label, " ends with ", r.final_crossings, " boundary crossings after ",
+                              r.iterations, " iterations (kept ", r.best_iteration, "); ");
+      if (!r.valid) {
+        notes += label + " found no injective iterate; ";
+        continue;
+      }
+      Candidate c{label, std::move(r), {}};
+      c.stats = chart_stats(tris, c.arap.uv, cut.uv_faces);
+      candidates.push_back(std::move(c));
     }
-    Candidate c{name + "+arap", std::move(r), {}};
-    c.stats = chart_stats(tris, c.arap.uv, cut.uv_faces);
-    candidates.push_back(std::move(c));
     return absl::OkStatus();
   };
   SCANRIG_RETURN_IF_ERROR(try_start("lscm", lscm(mesh, cut, tris)));

@@ -10,10 +10,19 @@
 //   3. flatten_disk():     a real parameterisation. LSCM (free boundary, two pinned vertices;
 //                          Levy et al. 2002, in the Dirichlet-minus-area form of Mullen et al.
 //                          2008) and a mean-value Tutte map onto a circle (Floater 2003; always
-//                          flip-free) each start ARAP local/global iterations (Liu et al. 2008).
-//                          An ARAP step is only accepted while the chart stays locally and
-//                          globally injective (no flipped triangle, no boundary crossing), so
-//                          the result never flips. Then it is rotated and packed into [0,1]^2.
+//                          injective) each start ARAP local/global iterations (Liu et al. 2008),
+//                          once with a backtracking step that never adds a flipped triangle and
+//                          once plain. Every run keeps its lowest-energy iterate that is
+//                          injective (no flipped triangle, no boundary crossing), so the result
+//                          never flips or overlaps (the Tutte start itself qualifies); the run
+//                          with the lowest mean stretch wins. Then the chart is rotated to its
+//                          smallest bounding square and packed into [0,1]^2.
+//
+// Known limit: on a coarse body whose ARAP optimum overlaps itself (the makehuman proxy: the
+// unguarded runs end with a few boundary crossings), the kept iterate is an early, injective
+// one and its stretch is high; removing that needs a boundary barrier or scaffold (SLIM /
+// Jiang et al. 2017), not implemented.
+//
 // The body-specific choice of seam end points (hands, feet, head) is in model/template.h.
 #include <array>
 #include <string>
@@ -83,7 +92,8 @@ struct PeltSettings {
 };
 
 struct PeltReport {
-  std::string method;  ///< "lscm+arap" or "tutte+arap": the start that gave the lower stretch
+  /// The winning run: "lscm+arap", "tutte+arap", or either with "(unguarded)".
+  std::string method;
   int arap_iterations = 0;
   /// The iterate kept: the lowest-energy one without flips or boundary crossings.
   int best_iteration = 0;
