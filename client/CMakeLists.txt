@@ -16,3 +16,11 @@ target_link_libraries(scanrig PRIVATE scanrig_fit scanrig_io)  # scanrig fit (cl
 target_link_libraries(scanrig PRIVATE scanrig_synth scanrig_model)  # scanrig synth
 target_link_libraries(scanrig PRIVATE scanrig_model)  # scanrig template
 target_link_libraries(scanrig PRIVATE scanrig_metrics scanrig_io)  # scanrig evaluate
+
+# The service commands' gRPC calls (issue 7), kept out of the command files (CLI11) and out of
+# the pipeline: one library the CLI links.
+add_library(scanrig_service_client STATIC service_client.cpp)
+target_include_directories(scanrig_service_client PUBLIC ${CMAKE_SOURCE_DIR})
+target_link_libraries(scanrig_service_client PRIVATE scanrig_proto scanrig_service_core)
+scanrig_warnings(scanrig_service_client)
+target_link_libraries(scanrig PRIVATE scanrig_service_client)

@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <signal.h>
 #include <string.h>
+#include <sys/prctl.h>
 #include <sys/resource.h>
 #include <sys/syscall.h>
 #include <sys/wait.h>
@@ -53,6 +54,8 @@ StatusOr<std::unique_ptr<ChildProcess>> ChildProcess::start(const std::vector<st
   }
   if (pid == 0) {
     setpgid(0, 0);
+    // A worker killed with SIGKILL takes its pipeline with it (no orphan keeps computing).
+    prctl(PR_SET_PDEATHSIG, SIGKILL);
     // Signals the worker blocked (it sigwaits for SIGTERM) must not stay blocked in the child.
     sigset_t none;
     sigemptyset(&none);

@@ -1,0 +1,359 @@
+#include "client/service_client.h"
+
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include "client/command.h"
+#include "proto/rpc_util.h"
+#include "scanrig/v1/job_service.grpc.pb.h"
+#include "server/ids.h"
+#include "server/sha256.h"
+
+namespace scanrig::cli {
+namespace {
+
+namespace fs = std::filesystem;
+namespace v1 = scanrig::v1;
+using std::chrono::milliseconds;
+using std::chrono::seconds;
+
+constexpr size_t kChunkBytes = 1 << 20;
+
+int print_error(const char* command, const std::string& message, int code) {
+  std::fprintf(stderr, "scanrig %s: %s\n", command, message.c_str());
+  return code;
+}
+
+int rpc_error(const char* command, const grpc::Status& s) {
+  const auto code = s.error_code();
+  const bool unreachable =
+      code == grpc::StatusCode::UNAVAILABLE || code == grpc::StatusCode::DEADLINE_EXCEEDED;
+  return print_error(command, rpc::code_name(code) + ": " + s.error_message(),
+                     unreachable ? kExitUnavailable : kExitFailed);
+}
+
+rpc::CallOptions call_options(const ServiceEndpoint& ep, milliseconds timeout = milliseconds(0)) {
+  rpc::CallOptions o;
+  o.token = ep.token;
+  o.timeout = timeout.count() > 0 ? timeout : milliseconds(ep.timeout_seconds * 1000);
+  return o;
+}
+
+std::unique_ptr<v1::JobService::Stub> stub_for(const ServiceEndpoint& ep) {
+  return v1::JobService::NewStub(rpc::make_channel(ep.server, ep.tls_ca_file));
+}
+
+bool read_file(const std::string& path, std::string* out) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return false;
+  std::ostringstream s;
+  s << in.rdbuf();
+  *out = s.str();
+  return true;
+}
+
+std::string lower_state(v1::JobState s) {
+  std::string name = v1::JobState_Name(s);
+  if (name.rfind("JOB_STATE_", 0) == 0) name = name.substr(10);
+  return name;
+}
+
+bool terminal(v1::JobState s) {
+  return s == v1::JOB_STATE_SUCCEEDED || s == v1::JOB_STATE_FAILED || s == v1::JOB_STATE_CANCELLED;
+}
+
+int exit_for(const v1::Job& job) {
+  switch (job.state()) {
+    case v1::JOB_STATE_SUCCEEDED:
+      return kExitOk;
+    case v1::JOB_STATE_CANCELLED:
+      return kExitCancelled;
+    case v1::JOB_STATE_FAILED:
+      return kExitFailed;
+    default:
+      return kExitOk;
+  }
+}
+
+void print_job(const v1::Job& j) {
+  std::printf("%s  %s  attempt %d/%d  template %s  scan %lld bytes\n", j.job_id().c_str(),
+              lower_state(j.state()).c_str(), j.attempt(), j.max_attempts(),
+              j.template_name().c_str(), static_cast<long long>(j.scan_size()));
+  if (!j.progress().stage().empty() && !terminal(j.state())) {
+    std::printf("  progress: %s %.0f%% %s\n", j.progress().stage().c_str(),
+                100.0 * j.progress().fraction(), j.progress().message().c_str());
+  }
+  if (j.has_error() && !j.error().code().empty()) {
+    std::printf("  error: %s: %s\n", j.error().code().c_str(), j.error().message().c_str());
+  }
+  for (const auto& a : j.artifacts()) {
+    std::printf("  artifact %-32s %10lld bytes  sha256 %s\n", a.name().c_str(),
+                static_cast<long long>(a.size()), a.sha256().substr(0, 16).c_str());
+  }
+  for (const auto& l : j.levels()) {
+    std::printf("  level %d:", l.level());
+    std::vector<std::pair<std::string, double>> metrics(l.metrics().begin(), l.metrics().end());
+    std::sort(metrics.begin(), metrics.end());
+    for (const auto& [k, v] : metrics) std::printf("  %s=%g", k.c_str(), v);
+    std::printf("\n");
+  }
+}
+
+// Follows a job until a terminal state; reconnects on UNAVAILABLE (a restarted front end).
+int follow(const ServiceEndpoint& ep, const std::string& job_id, FILE* out, const char* command,
+           v1::Job* last) {
+  auto stub = stub_for(ep);
+  const bool tty = isatty(fileno(out));
+  int retries = 0;
+  std::string last_line;
+  while (true) {
+    grpc::ClientContext ctx;
+    rpc::prepare(ctx, call_options(ep, milliseconds(24 * 3600 * 1000)));
+    v1::WatchJobRequest request;
+    request.set_job_id(job_id);
+    auto reader = stub->WatchJob(&ctx, request);
+    v1::Job job;
+    while (reader->Read(&job)) {
+      retries = 0;
+      *last = job;
+      std::string line = lower_state(job.state());
+      if (job.state() == v1::JOB_STATE_RUNNING) {
+        line += " attempt " + std::to_string(job.attempt()) + " " + job.progress().stage();
+        if (tty) {
+          const int width = 30;
+          const int filled = static_cast<int>(job.progress().fraction() * width + 0.5);
+          line += " [" + std::string(static_cast<size_t>(filled), '#') +
+                  std::string(static_cast<size_t>(width - filled), '.') + "] ";
+        } else {
+          line += " ";
+        }
+        char pct[16];
+        std::snprintf(pct, sizeof pct, "%.0f%%", 100.0 * job.progress().fraction());
+        line += pct;
+        if (!job.progress().message().empty()) line += " " + job.progress().message();
+      } else if (job.has_error() && !job.error().code().empty()) {
+        line += " (" + job.error().code() + ": " + job.error().message() + ")";
+      }
+      if (line != last_line) {
+        if (tty) {
+          std::fprintf(out, "\r\033[K%s: %s", job_id.c_str(), line.c_str());
+        } else {
+          std::fprintf(out, "%s: %s\n", job_id.c_str(), line.c_str());
+        }
+        std::fflush(out);
+        last_line = line;
+      }
+      if (terminal(job.state())) {
+        if (tty) std::fprintf(out, "\n");
+        return exit_for(job);
+      }
+    }
+    const grpc::Status st = reader->Finish();
+    if (st.ok()) continue;  // the server ended the stream early (max_watch_ms): watch again
+    if (st.error_code() == grpc::StatusCode::UNAVAILABLE && retries < 30) {
+      std::this_thread::sleep_for(rpc::backoff_delay(std::min(retries++, 4), call_options(ep)) +
+                                  milliseconds(200));
+      continue;
+    }
+    if (tty) std::fprintf(out, "\n");
+    return rpc_error(command, st);
+  }
+}
+
+}  // namespace
+
+int submit_job(const ServiceEndpoint& ep, const SubmitArgs& args, bool wait) {
+  const char* cmd = "submit";
+  const std::string ext = fs::path(args.scan_path).extension().string();
+  if (ext != ".drc") {
+    return print_error(
+        cmd,
+        "scan " + args.scan_path + " must be a Draco (.drc) file; encode .ply/.obj scans first",
+        kExitFailed);
+  }
+  std::error_code ec;
+  const auto size = fs::file_size(args.scan_path, ec);
+  if (ec) return print_error(cmd, "cannot read scan " + args.scan_path, kExitFailed);
+  auto digest = service::sha256_of_file(args.scan_path);
+  if (!digest.ok()) return print_error(cmd, std::string(digest.status().message()), kExitFailed);
+  v1::SubmitJobRequest header;
+  auto* h = header.mutable_header();
+  std::string text;
+  if (!read_file(args.landmarks_path, &text)) {
+    return print_error(cmd, "cannot read landmarks " + args.landmarks_path, kExitFailed);
+  }
+  h->set_landmarks_json(text);
+  if (!args.settings_path.empty()) {
+    if (!read_file(args.settings_path, &text)) {
+      return print_error(cmd, "cannot read settings " + args.settings_path, kExitFailed);
+    }
+    h->set_settings_json(text);
+  }
+  h->set_template_name(args.template_name);
+  h->set_scan_size(static_cast<int64_t>(size));
+  h->set_scan_sha256(digest->value());
+  h->set_idempotency_key(args.idempotency_key.empty() ? "cli-" + service::random_hex(12)
+                                                      : args.idempotency_key);
+  auto stub = stub_for(ep);
+  v1::SubmitJobResponse response;
+  // Long enough for the upload: the base deadline plus 1 s per MiB.
+  const auto timeout = milliseconds(ep.timeout_seconds * 1000 + static_cast<int64_t>(size >> 10));
+  const grpc::Status st = rpc::with_retry(
+      [&](grpc::ClientContext& ctx) {
+        auto writer = stub->SubmitJob(&ctx, &response);
+        bool ok = writer->Write(header);
+        std::ifstream in(args.scan_path, std::ios::binary);
+        std::string buffer(kChunkBytes, '\0');
+        v1::SubmitJobRequest chunk;
+        while (ok && in) {
+          in.read(buffer.data(), static_cast<std::streamsize>(buffer.size()));
+          const auto n = static_cast<size_t>(in.gcount());
+          if (n == 0) break;
+          chunk.set_chunk(buffer.data(), n);
+          ok = writer->Write(chunk);
+        }
+        writer->WritesDone();
+        return writer->Finish();
+      },
+      call_options(ep, timeout));
+  if (!st.ok()) return rpc_error(cmd, st);
+  std::printf("%s\n", response.job().job_id().c_str());
+  std::fflush(stdout);
+  if (!wait) return kExitOk;
+  v1::Job last = response.job();
+  const int code = follow(ep, response.job().job_id(), stderr, cmd, &last);
+  if (code == kExitUnavailable) return code;
+  print_job(last);
+  return code;
+}
+
+int job_status(const ServiceEndpoint& ep, const std::string& job_id) {
+  auto stub = stub_for(ep);
+  v1::GetJobRequest request;
+  request.set_job_id(job_id);
+  v1::Job job;
+  const grpc::Status st =
+      rpc::with_retry([&](grpc::ClientContext& ctx) { return stub->GetJob(&ctx, request, &job); },
+                      call_options(ep));
+  if (!st.ok()) return rpc_error("status", st);
+  print_job(job);
+  return kExitOk;
+}
+
+int watch_job(const ServiceEndpoint& ep, const std::string& job_id) {
+  v1::Job last;
+  return follow(ep, job_id, stdout, "watch", &last);
+}
+
+int list_jobs(const ServiceEndpoint& ep, const std::string& state, int limit) {
+  v1::ListJobsRequest request;
+  if (!state.empty()) {
+    std::string name = "JOB_STATE_" + state;
+    std::transform(name.begin(), name.end(), name.begin(), ::toupper);
+    v1::JobState s;
+    if (!v1::JobState_Parse(name, &s)) {
+      return print_error(
+          "list", "unknown state '" + state + "' (queued, running, succeeded, failed, cancelled)",
+          kExitUsage);
+    }
+    request.set_state(s);
+  }
+  auto stub = stub_for(ep);
+  int shown = 0;
+  while (shown < limit) {
+    request.set_page_size(std::min(limit - shown, 1000));
+    v1::ListJobsResponse page;
+    const grpc::Status st = rpc::with_retry(
+        [&](grpc::ClientContext& ctx) { return stub->ListJobs(&ctx, request, &page); },
+        call_options(ep));
+    if (!st.ok()) return rpc_error("list", st);
+    for (const auto& j : page.jobs()) {
+      std::printf("%s  %-9s  attempt %d/%d  %s\n", j.job_id().c_str(),
+                  lower_state(j.state()).c_str(), j.attempt(), j.max_attempts(),
+                  j.template_name().c_str());
+      ++shown;
+    }
+    if (page.next_page_token().empty()) break;
+    request.set_page_token(page.next_page_token());
+  }
+  return kExitOk;
+}
+
+int cancel_job(const ServiceEndpoint& ep, const std::string& job_id) {
+  auto stub = stub_for(ep);
+  v1::CancelJobRequest request;
+  request.set_job_id(job_id);
+  v1::CancelJobResponse response;
+  const grpc::Status st = rpc::with_retry(
+      [&](grpc::ClientContext& ctx) { return stub->CancelJob(&ctx, request, &response); },
+      call_options(ep));
+  if (!st.ok()) return rpc_error("cancel", st);
+  if (response.was_terminal()) {
+    std::printf("%s was already %s; nothing cancelled\n", job_id.c_str(),
+                lower_state(response.job().state()).c_str());
+    return exit_for(response.job()) == kExitCancelled ? kExitOk : kExitFailed;
+  }
+  std::printf("%s cancelled\n", job_id.c_str());
+  return kExitOk;
+}
+
+int fetch_job(const ServiceEndpoint& ep, const std::string& job_id, const std::string& out_dir) {
+  const char* cmd = "fetch";
+  auto stub = stub_for(ep);
+  v1::GetJobRequest get;
+  get.set_job_id(job_id);
+  v1::Job job;
+  grpc::Status st = rpc::with_retry(
+      [&](grpc::ClientContext& ctx) { return stub->GetJob(&ctx, get, &job); }, call_options(ep));
+  if (!st.ok()) return rpc_error(cmd, st);
+  if (job.state() != v1::JOB_STATE_SUCCEEDED) {
+    return print_error(cmd, job_id + " is " + lower_state(job.state()) + "; nothing to fetch",
+                       job.state() == v1::JOB_STATE_CANCELLED ? kExitCancelled : kExitFailed);
+  }
+  std::error_code ec;
+  const fs::path root = fs::absolute(out_dir);
+  for (const auto& a : job.artifacts()) {
+    const fs::path dest = (root / a.name()).lexically_normal();
+    if (dest.string().rfind(root.lexically_normal().string(), 0) != 0) {
+      return print_error(cmd, "artifact name '" + a.name() + "' escapes the output folder",
+                         kExitFailed);
+    }
+    fs::create_directories(dest.parent_path(), ec);
+    const std::string temp = dest.string() + ".part";
+    v1::GetArtifactRequest request;
+    request.set_job_id(job_id);
+    request.set_name(a.name());
+    st = rpc::with_retry(
+        [&](grpc::ClientContext& ctx) {
+          std::ofstream out(temp, std::ios::binary | std::ios::trunc);
+          auto reader = stub->GetArtifact(&ctx, request);
+          v1::GetArtifactResponse piece;
+          while (reader->Read(&piece)) {
+            if (piece.has_artifact()) continue;
+            out.write(piece.chunk().data(), static_cast<std::streamsize>(piece.chunk().size()));
+          }
+          return reader->Finish();
+        },
+        call_options(ep, milliseconds(ep.timeout_seconds * 1000 + (a.size() >> 10))));
+    if (!st.ok()) return rpc_error(cmd, st);
+    auto digest = service::sha256_of_file(temp);
+    if (!digest.ok() || digest->value() != a.sha256() ||
+        static_cast<int64_t>(fs::file_size(temp, ec)) != a.size()) {
+      fs::remove(temp, ec);
+      return print_error(cmd, "artifact " + a.name() + " arrived corrupted (size or SHA-256)",
+                         kExitFailed);
+    }
+    fs::rename(temp, dest, ec);
+    if (ec) return print_error(cmd, "cannot write " + dest.string(), kExitFailed);
+    std::printf("%s  %lld bytes\n", dest.string().c_str(), static_cast<long long>(a.size()));
+  }
+  return kExitOk;
+}
+
+}  // namespace scanrig::cli
