@@ -1,0 +1,158 @@
+#include "animate/export_glb.h"
+
+#include <gtest/gtest.h>
+#include <tiny_gltf.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "animate/retarget.h"
+#include "animate/test_pelt.h"
+#include "model/mannequin.h"
+#include "model/template_io.h"
+#include "support/test_data.h"
+
+namespace scanrig {
+namespace {
+
+namespace fs = std::filesystem;
+
+DisplacementImage ripple_map(int size) {
+  DisplacementImage im;
+  im.width = im.height = size;
+  im.d_m.resize(size_t(size) * size);
+  for (int y = 0; y < size; ++y)
+    for (int x = 0; x < size; ++x) {
+      im.at(x, y) = float(0.004 * std::sin(0.2 * x) * std::cos(0.15 * y) - 0.001);
+    }
+  return im;
+}
+
+// Runs the Khronos glTF-Validator (deploy/gltf-validator.sh) on `path`. The script installs
+// the pinned npm package into the build dir on first use; without node/npm or registry access
+// it exits 2, and the test fails (CI has both).
+::testing::AssertionResult passes_gltf_validator(const fs::path& path) {
+  const std::string log = (fs::path(::testing::TempDir()) / "gltf-validator.log").string();
+  const std::string cmd = std::string("SCANRIG_GLTF_VALIDATOR_DIR='") + SCANRIG_BINARY_DIR +
+                          "/tools/gltf-validator' bash '" + SCANRIG_SOURCE_DIR +
+                          "/deploy/gltf-validator.sh' '" + path.string() + "' > '" + log + "' 2>&1";
+  const int rc = std::system(cmd.c_str());
+  std::ifstream in(log);
+  std::stringstream text;
+  text << in.rdbuf();
+  std::printf("%s", text.str().c_str());
+  if (rc != 0) {
+    return ::testing::AssertionFailure()
+           << "gltf-validator exit status " << rc << " for " << path << ":\n"
+           << text.str();
+  }
+  return ::testing::AssertionSuccess() << text.str();
+}
+
+Template mannequin_with_chart() {
+  Template t = make_mannequin();
+  if (!t.mesh.has_uvs()) {
+    const Status s = testing::add_humanoid_pelt(&t.mesh);
+    EXPECT_TRUE(s.ok()) << s;
+  }
+  return t;
+}
+
+std::vector<Pose> some_poses(const Skeleton& s) {
+  std::vector<Pose> poses;
+  for (int f = 0; f < 10; ++f) {
+    Pose p = Pose::rest(s);
+    p.dofs[s.dof_offset(kLElbow)] = 0.1 * f;
+    p.dofs[s.dof_offset(kRShoulder)] = 0.05 * f;
+    p.root_translation = {0, 0, 0.02 * f};
+    poses.push_back(p);
+  }
+  return poses;
+}
+
+TEST(ExportGlb, MannequinWithDisplacementAndAnimationIsValidGltf) {
+  const Template t = mannequin_with_chart();
+  const DisplacementImage map = ripple_map(128);
+  GlbAnimation anim;
+  anim.poses = some_poses(t.skeleton);
+  const fs::path out = fs::path(::testing::TempDir()) / "mannequin_rigged.glb";
+  const Status s = export_rigged_glb(t.mesh, t.skeleton, &map, &anim, out.string());
+  ASSERT_TRUE(s.ok()) << s;
+  EXPECT_TRUE(passes_gltf_validator(out));
+
+  // The extension is there, used but not required, and carries the quantisation.
+  tinygltf::Model m;
+  tinygltf::TinyGLTF gltf;
+  gltf.SetImageLoader([](tinygltf::Image*, const int, std::string*, std::string*, int, int,
+                         const unsigned char*, int, void*) { return true; },
+                      nullptr);
+  std::string err, warn;
+  ASSERT_TRUE(gltf.LoadBinaryFromFile(&m, &err, &warn, out.string())) << err;
+  ASSERT_EQ(m.materials.size(), 1u);
+  ASSERT_TRUE(m.materials[0].extensions.count(kDisplacementExtension)) << "material extension";
+  const tinygltf::Value& ext = m.materials[0].extensions.at(kDisplacementExtension);
+  DisplacementImage q = map;
+  quantise(q);
+  EXPECT_NEAR(ext.Get("offset").GetNumberAsDouble(), q.offset_m, 1e-12) << "offset";
+  EXPECT_NEAR(ext.Get("scale").GetNumberAsDouble(), q.scale_m * 65535, 1e-9) << "scale";
+  EXPECT_EQ(ext.Get("texture").Get("index").GetNumberAsInt(), 0) << "texture index";
+  EXPECT_EQ(m.extensionsUsed, std::vector<std::string>{kDisplacementExtension});
+  EXPECT_TRUE(m.extensionsRequired.empty()) << "loaders ignoring it must still load the mesh";
+  ASSERT_EQ(m.animations.size(), 1u);
+  EXPECT_EQ(m.animations[0].channels.size(), size_t(kJointCount) + 1)
+      << "a rotation per joint and the root translation";
+  ASSERT_EQ(m.images.size(), 1u);
+  EXPECT_GE(m.images[0].bufferView, 0) << "the PNG is embedded in the binary chunk";
+
+  // The mesh still reads back as a rigged glb (what a loader ignoring the extension gets).
+  const auto back = read_rigged_glb(out.string());
+  ASSERT_TRUE(back.ok()) << back.status();
+  EXPECT_EQ(back->mesh.face_count(), t.mesh.face_count()) << "faces survive the export";
+}
+
+TEST(ExportGlb, RetargetedWalkOnBothTemplatesIsValidGltf) {
+  SCANRIG_SHARED_DATA_OR_SKIP(data);
+  const auto clip = read_bvh((data / "mocap" / "makehuman_walk1.bvh").string());
+  ASSERT_TRUE(clip.ok()) << clip.status();
+  std::vector<Template> templates = {mannequin_with_chart()};
+  auto mh = load_template("makehuman", (data / "base_model").string());
+  ASSERT_TRUE(mh.ok()) << mh.status();
+  templates.push_back(*mh);
+  for (const Template& t : templates) {
+    const auto motion = retarget(*clip, t.skeleton);
+    ASSERT_TRUE(motion.ok()) << t.name << ": " << motion.status();
+    GlbAnimation anim{"walk1", motion->report.frame_time_s, motion->poses};
+    const DisplacementImage map = ripple_map(256);
+    const fs::path out = fs::path(::testing::TempDir()) / (t.name + "_walk.glb");
+    const Status s = export_rigged_glb(t.mesh, t.skeleton, &map, &anim, out.string());
+    ASSERT_TRUE(s.ok()) << t.name << ": " << s;
+    EXPECT_TRUE(passes_gltf_validator(out)) << t.name;
+  }
+}
+
+TEST(ExportGlb, RejectsAMeshWithoutSkinAndBadAnimations) {
+  const Template t = mannequin_with_chart();
+  const fs::path out = fs::path(::testing::TempDir()) / "bad.glb";
+  TriangleMesh no_skin = t.mesh;
+  no_skin.skin.clear();
+  EXPECT_EQ(export_rigged_glb(no_skin, t.skeleton, nullptr, nullptr, out.string()).code(),
+            absl::StatusCode::kFailedPrecondition)
+      << "a result without a skin";
+  GlbAnimation anim;
+  anim.poses = some_poses(t.skeleton);
+  anim.poses[3].dofs.pop_back();
+  EXPECT_FALSE(export_rigged_glb(t.mesh, t.skeleton, nullptr, &anim, out.string()).ok())
+      << "a frame with the wrong DOF count";
+  anim.poses = some_poses(t.skeleton);
+  anim.frame_time_s = 0;
+  EXPECT_FALSE(export_rigged_glb(t.mesh, t.skeleton, nullptr, &anim, out.string()).ok())
+      << "zero frame time";
+  DisplacementImage empty;
+  EXPECT_FALSE(export_rigged_glb(t.mesh, t.skeleton, &empty, nullptr, out.string()).ok())
+      << "an empty displacement image";
+}
+
+}  // namespace
+}  // namespace scanrig

@@ -1,0 +1,235 @@
+// Extends the template writer's glb (model/template_io.h) with the displacement extension and
+// an animation: the file write_rigged_glb produces is read back with tinygltf, amended and
+// written again, so there is one rigged-glb writer in the project.
+#include "animate/export_glb.h"
+
+#include <tiny_gltf.h>
+
+#include <Eigen/Geometry>
+#include <cmath>
+#include <exception>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+
+#include "absl/strings/str_cat.h"
+#include "map/image_io.h"
+#include "model/template_io.h"
+
+namespace scanrig {
+namespace {
+
+namespace fs = std::filesystem;
+
+// tinygltf decodes images with stb when it loads; we only pass images through.
+bool keep_image_undecoded(tinygltf::Image*, const int, std::string*, std::string*, int, int,
+                          const unsigned char*, int, void*) {
+  return true;
+}
+
+// Appends bytes as a new 4-byte aligned buffer view of buffer 0.
+int append_view(tinygltf::Model& model, const void* data, size_t bytes) {
+  auto& buffer = model.buffers[0].data;
+  while (buffer.size() % 4) buffer.push_back(0);
+  tinygltf::BufferView view;
+  view.buffer = 0;
+  view.byteOffset = buffer.size();
+  view.byteLength = bytes;
+  const auto* p = static_cast<const unsigned char*>(data);
+  buffer.insert(buffer.end(), p, p + bytes);
+  model.bufferViews.push_back(view);
+  return static_cast<int>(model.bufferViews.size()) - 1;
+}
+
+int append_accessor(tinygltf::Model& model, const std::vector<float>& values, int type,
+                    int components, bool with_bounds) {
+  tinygltf::Accessor a;
+  a.bufferView = append_view(model, values.data(), values.size() * sizeof(float));
+  a.componentType = TINYGLTF_COMPONENT_TYPE_FLOAT;
+  a.type = type;
+  a.count = values.size() / components;
+  if (with_bounds) {
+    a.minValues.assign(components, 1e300);
+    a.maxValues.assign(components, -1e300);
+    for (size_t i = 0; i < values.size(); ++i) {
+      const int c = static_cast<int>(i % components);
+      a.minValues[c] = std::min<double>(a.minValues[c], values[i]);
+      a.maxValues[c] = std::max<double>(a.maxValues[c], values[i]);
+    }
+  }
+  model.accessors.push_back(a);
+  return static_cast<int>(model.accessors.size()) - 1;
+}
+
+StatusOr<std::vector<unsigned char>> png_bytes(const DisplacementImage& image,
+                                               const std::string& near_path) {
+  const std::string tmp = absl::StrCat(near_path, ".displacement.tmp.png");
+  SCANRIG_RETURN_IF_ERROR(write_displacement_image(tmp, image));
+  std::ifstream in(tmp, std::ios::binary);
+  std::vector<unsigned char> bytes((std::istreambuf_iterator<char>(in)),
+                                   std::istreambuf_iterator<char>());
+  in.close();
+  std::error_code ec;
+  fs::remove(tmp, ec);
+  if (bytes.empty()) return absl::InternalError("the displacement PNG came out empty");
+  return bytes;
+}
+
+Status add_displacement(tinygltf::Model& model, const DisplacementImage& image,
+                        const std::string& path) {
+  if (image.empty() || image.d_m.size() != size_t(image.width) * image.height) {
+    return absl::InvalidArgumentError("the displacement image is empty or its size is wrong");
+  }
+  DisplacementImage quantised = image;
+  quantise(quantised);  // the PNG's offset and scale, which the extension must carry
+  SCANRIG_ASSIGN_OR_RETURN(const auto bytes, png_bytes(image, path));
+  tinygltf::Image gimage;
+  gimage.name = "displacement";
+  gimage.mimeType = "image/png";
+  gimage.bufferView = append_view(model, bytes.data(), bytes.size());
+  model.images.push_back(gimage);
+  tinygltf::Sampler sampler;
+  sampler.magFilter = TINYGLTF_TEXTURE_FILTER_LINEAR;
+  sampler.minFilter = TINYGLTF_TEXTURE_FILTER_LINEAR;
+  sampler.wrapS = sampler.wrapT = TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE;
+  model.samplers.push_back(sampler);
+  tinygltf::Texture texture;
+  texture.name = "displacement";
+  texture.source = static_cast<int>(model.images.size()) - 1;
+  texture.sampler = static_cast<int>(model.samplers.size()) - 1;
+  model.textures.push_back(texture);
+
+  tinygltf::Value::Object tex;
+  tex["index"] = tinygltf::Value(static_cast<int>(model.textures.size()) - 1);
+  tex["texCoord"] = tinygltf::Value(0);
+  tinygltf::Value::Object ext;
+  ext["texture"] = tinygltf::Value(tex);
+  // d = offset + scale * s, s the texel's first channel normalised to [0, 1] (q / 65535).
+  ext["offset"] = tinygltf::Value(quantised.offset_m);
+  ext["scale"] = tinygltf::Value(quantised.scale_m * 65535.0);
+  ext["quantisationError"] = tinygltf::Value(quantised.quantisation_error_m);
+  tinygltf::Material material;
+  material.name = "control_surface";
+  material.pbrMetallicRoughness.baseColorFactor = {0.8, 0.8, 0.82, 1.0};
+  material.pbrMetallicRoughness.metallicFactor = 0.0;
+  material.pbrMetallicRoughness.roughnessFactor = 0.8;
+  material.extensions[kDisplacementExtension] = tinygltf::Value(ext);
+  model.materials.push_back(material);
+  for (auto& mesh : model.meshes)
+    for (auto& prim : mesh.primitives) prim.material = static_cast<int>(model.materials.size()) - 1;
+  model.extensionsUsed.push_back(kDisplacementExtension);
+  return absl::OkStatus();
+}
+
+Status add_animation(tinygltf::Model& model, const Skeleton& skeleton,
+                     const GlbAnimation& animation) {
+  if (animation.poses.empty()) return absl::InvalidArgumentError("the animation has no frames");
+  if (!(animation.frame_time_s > 0) || !std::isfinite(animation.frame_time_s)) {
+    return absl::InvalidArgumentError("the animation's frame time must be positive");
+  }
+  const size_t frames = animation.poses.size();
+  std::vector<float> times(frames);
+  for (size_t f = 0; f < frames; ++f) times[f] = static_cast<float>(f * animation.frame_time_s);
+  std::vector<std::vector<float>> rotations(kJointCount, std::vector<float>(4 * frames));
+  std::vector<float> root_translation(3 * frames);
+  const int dofs = skeleton.dof_count();
+  for (size_t f = 0; f < frames; ++f) {
+    const Pose& pose = animation.poses[f];
+    if (static_cast<int>(pose.dofs.size()) != dofs) {
+      return absl::InvalidArgumentError(absl::StrCat(
+          "animation frame ", f, " has ", pose.dofs.size(), " DOFs, the skeleton ", dofs));
+    }
+    int k = 0;
+    for (int j = 0; j < kJointCount; ++j) {
+      Eigen::Vector3d omega = Eigen::Vector3d::Zero();
+      for (const DofSpec& d : skeleton.joints[j].dofs) {
+        omega += pose.dofs[k++] * Eigen::Vector3d(d.axis.x, d.axis.y, d.axis.z);
+      }
+      if (!omega.allFinite()) {
+        return absl::InvalidArgumentError(absl::StrCat("animation frame ", f, " is not finite"));
+      }
+      const double angle = omega.norm();
+      const Eigen::Quaterniond q =
+          angle < 1e-14 ? Eigen::Quaterniond::Identity()
+                        : Eigen::Quaterniond(Eigen::AngleAxisd(angle, omega / angle));
+      float* out = &rotations[j][4 * f];
+      out[0] = float(q.x()), out[1] = float(q.y()), out[2] = float(q.z()), out[3] = float(q.w());
+    }
+    const Vec3 t = skeleton.joints[kRoot].rest_position + pose.root_translation;
+    if (!is_finite(t)) return absl::InvalidArgumentError("a root translation is not finite");
+    root_translation[3 * f] = float(t.x);
+    root_translation[3 * f + 1] = float(t.y);
+    root_translation[3 * f + 2] = float(t.z);
+  }
+  tinygltf::Animation anim;
+  anim.name = animation.name;
+  const int input = append_accessor(model, times, TINYGLTF_TYPE_SCALAR, 1, true);
+  auto add_channel = [&](int node, const char* path_name, int output) {
+    tinygltf::AnimationSampler sampler;
+    sampler.input = input;
+    sampler.output = output;
+    sampler.interpolation = "LINEAR";
+    anim.samplers.push_back(sampler);
+    tinygltf::AnimationChannel channel;
+    channel.sampler = static_cast<int>(anim.samplers.size()) - 1;
+    channel.target_node = node;
+    channel.target_path = path_name;
+    anim.channels.push_back(channel);
+  };
+  // Joint nodes are 0..16 in JointId order (model/template_io.cpp); check by name anyway.
+  for (int j = 0; j < kJointCount; ++j) {
+    if (j >= static_cast<int>(model.nodes.size()) ||
+        model.nodes[j].name != std::string(joint_name(j))) {
+      return absl::InternalError("the rigged glb's joint nodes are not in JointId order");
+    }
+    add_channel(j, "rotation", append_accessor(model, rotations[j], TINYGLTF_TYPE_VEC4, 4, false));
+  }
+  add_channel(kRoot, "translation",
+              append_accessor(model, root_translation, TINYGLTF_TYPE_VEC3, 3, false));
+  model.animations.push_back(anim);
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+Status export_rigged_glb(const TriangleMesh& control, const Skeleton& skeleton,
+                         const DisplacementImage* displacement, const GlbAnimation* animation,
+                         const std::string& path, const GlbExportSettings& settings) {
+  if (!control.has_skin()) {
+    return absl::FailedPreconditionError(
+        "the control mesh has no skin: a rigged export needs bone weights");
+  }
+  RiggedGlbOptions options;
+  options.mesh_name = settings.mesh_name;
+  options.generator = settings.generator;
+  SCANRIG_ASSIGN_OR_RETURN(const GlbVertexMap map,
+                           write_rigged_glb(control, skeleton, path, options));
+  (void)map;
+  if (!displacement && !animation) return absl::OkStatus();
+
+  tinygltf::Model model;
+  tinygltf::TinyGLTF gltf;
+  gltf.SetImageLoader(keep_image_undecoded, nullptr);
+  std::string err, warn;
+  bool ok = false;
+  try {
+    ok = gltf.LoadBinaryFromFile(&model, &err, &warn, path);
+  } catch (const std::exception& e) {
+    return absl::InternalError(absl::StrCat("re-reading '", path, "': ", e.what()));
+  }
+  if (!ok) return absl::InternalError(absl::StrCat("re-reading '", path, "': ", err));
+  if (model.buffers.size() != 1) {
+    return absl::InternalError("the rigged glb is expected to have exactly one buffer");
+  }
+  if (displacement) SCANRIG_RETURN_IF_ERROR(add_displacement(model, *displacement, path));
+  if (animation) SCANRIG_RETURN_IF_ERROR(add_animation(model, skeleton, *animation));
+  try {
+    ok = gltf.WriteGltfSceneToFile(&model, path, true, true, false, true);
+  } catch (const std::exception& e) {
+    return absl::InternalError(absl::StrCat("writing '", path, "': ", e.what()));
+  }
+  if (!ok) return absl::PermissionDeniedError(absl::StrCat("cannot write '", path, "'"));
+  return absl::OkStatus();
+}
+
+}  // namespace scanrig
