@@ -6,6 +6,7 @@ set(SCANRIG_GEOMETRY_ROOT ${CMAKE_CURRENT_SOURCE_DIR})
 add_subdirectory(core)         # error model, small vectors, logging, stop tokens
 add_subdirectory(mesh)         # mesh and point-cloud types, topology, subdivision, sampling
 add_subdirectory(io)           # Draco, PLY, OBJ readers and writers with validation
+add_subdirectory(imageio)      # image files via an OpenImageIO plug-in loaded on first use
 add_subdirectory(model)        # skeleton, skinning, landmarks, templates (mannequin, makehuman)
 add_subdirectory(synth)        # synthetic subjects with ground truth
 add_subdirectory(register)     # paper section 3: pose, lengths and face from landmarks

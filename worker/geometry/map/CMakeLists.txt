@@ -4,8 +4,8 @@ scanrig_library(scanrig_map
   DEPS scanrig_mesh
   PRIVATE_DEPS spdlog::spdlog Threads::Threads)
 
-# OpenImageIO only here: binaries linking it start ~0.4 s slower (deps.md).
+# Displacement images as files (16-bit PNG, float EXR) through the imageio plug-in.
 scanrig_library(scanrig_map_image_io
   SOURCES image_io.cpp
   DEPS scanrig_map
-  PRIVATE_DEPS PkgConfig::OIIO)
+  PRIVATE_DEPS scanrig_imageio)

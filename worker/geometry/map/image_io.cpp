@@ -1,9 +1,11 @@
 #include "map/image_io.h"
 
-#include <OpenImageIO/imageio.h>
+#include "imageio/image_file.h"
 
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <exception>
 #include <filesystem>
 #include <optional>
@@ -58,34 +60,22 @@ Status write_impl(const std::string& path, const DisplacementImage& image) {
   }
   DisplacementImage q = image;
   const std::vector<uint16_t> codes = quantise(q);
-  auto out = OIIO::ImageOutput::create(path);
-  if (!out) {
-    return absl::InternalError("displacement image " + path + ": " + OIIO::geterror());
+  ImageBuffer buffer;
+  if (format == Format::kPng) {
+    buffer = ImageBuffer::make(image.width, image.height, 1, PixelType::kUint16);
+    std::memcpy(buffer.data.data(), codes.data(), buffer.data.size());
+  } else {
+    buffer = ImageBuffer::make(image.width, image.height, 1, PixelType::kFloat);
+    std::memcpy(buffer.data.data(), image.d_m.data(), buffer.data.size());
+    buffer.attributes["compression"] = "zip";
   }
-  OIIO::ImageSpec spec(image.width, image.height, 1,
-                       format == Format::kPng ? OIIO::TypeDesc::UINT16 : OIIO::TypeDesc::FLOAT);
-  spec.attribute("scanrig:offset_m", number(q.offset_m));
-  spec.attribute("scanrig:scale_m", number(q.scale_m));
-  spec.attribute("scanrig:quantisation_error_m", number(q.quantisation_error_m));
-  spec.attribute("ImageDescription",
-                 "scanrig displacement: offset_m=" + number(q.offset_m) +
-                     "; scale_m=" + number(q.scale_m) +
-                     "; quantisation_error_m=" + number(q.quantisation_error_m));
-  if (format == Format::kExr) spec.attribute("compression", "zip");
-  if (!out->open(path, spec)) {
-    return absl::InternalError("displacement image " + path + ": " + out->geterror());
-  }
-  const bool ok = format == Format::kPng
-                      ? out->write_image(OIIO::TypeDesc::UINT16, codes.data())
-                      : out->write_image(OIIO::TypeDesc::FLOAT, image.d_m.data());
-  if (!ok) {
-    const std::string err = out->geterror();
-    out->close();
-    return absl::InternalError("displacement image " + path + ": " + err);
-  }
-  if (!out->close()) {
-    return absl::InternalError("displacement image " + path + ": " + out->geterror());
-  }
+  buffer.attributes["scanrig:offset_m"] = number(q.offset_m);
+  buffer.attributes["scanrig:scale_m"] = number(q.scale_m);
+  buffer.attributes["scanrig:quantisation_error_m"] = number(q.quantisation_error_m);
+  buffer.attributes["ImageDescription"] =
+      "scanrig displacement: offset_m=" + number(q.offset_m) + "; scale_m=" + number(q.scale_m) +
+      "; quantisation_error_m=" + number(q.quantisation_error_m);
+  SCANRIG_RETURN_IF_ERROR(annotate(write_image_file(path, buffer), "displacement image " + path));
   return absl::OkStatus();
 }
 
@@ -98,31 +88,28 @@ StatusOr<DisplacementImage> read_impl(const std::string& path, const Displacemen
   if (!std::filesystem::exists(path)) {
     return absl::NotFoundError("displacement image " + path + ": no such file");
   }
-  auto in = OIIO::ImageInput::open(path);
-  if (!in)
-    return absl::InvalidArgumentError("displacement image " + path + ": " + OIIO::geterror());
-  const OIIO::ImageSpec& spec = in->spec();
-  constexpr int64_t kMaxTexels = int64_t{16384} * 16384;
-  if (spec.width <= 0 || spec.height <= 0 || spec.nchannels <= 0 ||
-      static_cast<int64_t>(spec.width) * spec.height > kMaxTexels) {
-    return absl::InvalidArgumentError("displacement image " + path + ": bad size " +
-                                      std::to_string(spec.width) + "x" +
-                                      std::to_string(spec.height));
-  }
+  const bool exr = format == Format::kExr;
+  ImageReadLimits limits;
+  limits.max_channels = 1;
+  SCANRIG_ASSIGN_OR_RETURN(
+      const ImageBuffer buffer,
+      read_image_file(path, exr ? PixelType::kFloat : PixelType::kUint16, limits));
   DisplacementImage image;
-  image.width = spec.width;
-  image.height = spec.height;
-  const std::string desc = spec.get_string_attribute("ImageDescription");
+  image.width = buffer.width;
+  image.height = buffer.height;
+  auto attribute = [&](const std::string& key) -> std::string {
+    const auto it = buffer.attributes.find(key);
+    return it == buffer.attributes.end() ? std::string() : it->second;
+  };
+  const std::string desc = attribute("ImageDescription");
   auto meta = [&](const std::string& key) -> std::optional<double> {
-    if (auto v = parse_number(spec.get_string_attribute("scanrig:" + key))) return v;
+    if (auto v = parse_number(attribute("scanrig:" + key))) return v;
     return from_description(desc, key);
   };
   const size_t n = static_cast<size_t>(image.width) * image.height;
-  if (format == Format::kExr) {
+  if (exr) {
     image.d_m.resize(n);
-    if (!in->read_image(0, 0, 0, 1, OIIO::TypeDesc::FLOAT, image.d_m.data())) {
-      return absl::InvalidArgumentError("displacement image " + path + ": " + in->geterror());
-    }
+    std::memcpy(image.d_m.data(), buffer.data.data(), n * sizeof(float));
     image.offset_m = meta("offset_m").value_or(0);
     image.scale_m = meta("scale_m").value_or(0);
     image.quantisation_error_m = meta("quantisation_error_m").value_or(0.5 * image.scale_m);
@@ -133,9 +120,7 @@ StatusOr<DisplacementImage> read_impl(const std::string& path, const Displacemen
     }
   } else {
     std::vector<uint16_t> codes(n);
-    if (!in->read_image(0, 0, 0, 1, OIIO::TypeDesc::UINT16, codes.data())) {
-      return absl::InvalidArgumentError("displacement image " + path + ": " + in->geterror());
-    }
+    std::memcpy(codes.data(), buffer.data.data(), n * sizeof(uint16_t));
     std::optional<double> offset = meta("offset_m"), scale = meta("scale_m");
     if ((!offset || !scale) && fallback) {
       offset = fallback->offset_m;
@@ -152,14 +137,13 @@ StatusOr<DisplacementImage> read_impl(const std::string& path, const Displacemen
     image.quantisation_error_m = 0.5 * image.scale_m;
     dequantise(image, codes);
   }
-  in->close();
   return image;
 }
 
 }  // namespace
 
-// OIIO reports through geterror(), but a dependency's stray exception must not cross our
-// module boundary.
+// The image plug-in never throws; the try blocks keep a stray std exception (bad_alloc on a
+// huge image) from crossing our module boundary.
 Status write_displacement_image(const std::string& path, const DisplacementImage& image) {
   try {
     return write_impl(path, image);

@@ -1,7 +1,7 @@
 # Module render: a headless software rasteriser (z-buffer, flat / Lambert / unlit shading,
 # orthographic and perspective cameras) writing PNGs for the report pictures (issue 6).
-# OpenImageIO is private and used only by png_io.cpp.
+# PNG files go through the imageio plug-in (png_io.cpp).
 scanrig_library(scanrig_render
   SOURCES render.cpp png_io.cpp
   DEPS scanrig_core
-  PRIVATE_DEPS absl::strings PkgConfig::OIIO)
+  PRIVATE_DEPS absl::strings scanrig_imageio)

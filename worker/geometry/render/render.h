@@ -98,7 +98,7 @@ StatusOr<Image> grey_image(const std::vector<double>& values, int width, int hei
 /// Images side by side (top-aligned), padded with `fill`; for "each level" strips.
 Image concat_horizontal(const std::vector<Image>& images, Rgba8 fill = {255, 255, 255, 255});
 
-/// 8-bit RGBA PNG through OpenImageIO (kept out of this header).
+/// 8-bit RGBA PNG (through the imageio plug-in: imageio/image_file.h).
 Status write_png(const Image& image, const std::string& path);
 StatusOr<Image> read_png(const std::string& path);
 
