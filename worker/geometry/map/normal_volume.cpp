@@ -39,7 +39,7 @@ int cubic_roots_in_unit_interval(double A, double B, double C, double D, double 
   }
   cuts[ncuts++] = 1;
   int n = 0;
-  const double tol = 1e-13;
+  const double tol = 1e-12;  // in t = d / max_distance: 5e-14 m at 5 cm
   for (int i = 0; i + 1 < ncuts; ++i) {
     double lo = cuts[i], hi = cuts[i + 1];
     double flo = f(lo), fhi = f(hi);
@@ -52,28 +52,36 @@ int cubic_roots_in_unit_interval(double A, double B, double C, double D, double 
       continue;
     }
     if ((flo < 0) == (fhi < 0)) continue;
-    int side = 0;
-    double t = lo;
-    for (int it = 0; it < 100 && hi - lo > tol; ++it) {
-      t = (lo * fhi - hi * flo) / (fhi - flo);
-      if (!(t > lo && t < hi)) t = 0.5 * (lo + hi);
-      const double ft = f(t);
-      if (ft == 0) {
-        lo = hi = t;
-        break;
+    // Safeguarded Newton (Numerical Recipes' rtsafe): Newton steps while they stay inside the
+    // bracket and shrink it fast enough, bisection otherwise. Terminates on the step size, not
+    // on the bracket width, which rounding can keep from ever reaching the tolerance.
+    if (flo > 0) {
+      std::swap(lo, hi);  // orient so that f(lo) < 0 < f(hi)
+    }
+    double t = 0.5 * (lo + hi), dx_old = std::abs(hi - lo), dx = dx_old;
+    double ft = f(t), dft = (3 * A * t + 2 * B) * t + C;
+    for (int it = 0; it < 60; ++it) {
+      if ((((t - hi) * dft - ft) * ((t - lo) * dft - ft) > 0) ||
+          std::abs(2 * ft) > std::abs(dx_old * dft)) {
+        dx_old = dx;
+        dx = 0.5 * (hi - lo);
+        t = lo + dx;
+      } else {
+        dx_old = dx;
+        dx = ft / dft;
+        t -= dx;
       }
-      if ((ft < 0) == (flo < 0)) {
+      if (std::abs(dx) < tol) break;
+      ft = f(t);
+      dft = (3 * A * t + 2 * B) * t + C;
+      if (ft == 0) break;
+      if (ft < 0) {
         lo = t;
-        flo = ft;
-        if (side == -1) fhi *= 0.5;
-        side = -1;
       } else {
         hi = t;
-        fhi = ft;
-        if (side == 1) flo *= 0.5;
-        side = 1;
       }
     }
+    lo = hi = t;
     roots[n++] = 0.5 * (lo + hi);
     if (n == 3) break;
   }
@@ -133,6 +141,16 @@ struct NormalVolumeMapper::Impl {
   int nx = 1, ny = 1, nz = 1;
   std::vector<int32_t> cell_start;  // size nx*ny*nz + 1
   std::vector<int32_t> cell_faces;
+  std::vector<Box> boxes;  // per face: cheap rejection before the cubic
+  // Per face, a second rejection test: p = pc + d nc projects into the face's plane within
+  // |d| max_i |n_i - (n_i . N) N| of pc, i.e. inside the triangle grown by that margin.
+  struct PlaneTest {
+    Vec3 origin, e1, e2;   // corner 2, corner 0 - corner 2, corner 1 - corner 2
+    double i11, i12, i22;  // inverse Gram matrix of (e1, e2)
+    double margin[3];      // barycentric slack per corner
+    bool usable;
+  };
+  std::vector<PlaneTest> planes;
 
   int64_t cell_index(int ix, int iy, int iz) const {
     return (static_cast<int64_t>(iz) * ny + iy) * nx + ix;
@@ -215,6 +233,36 @@ StatusOr<NormalVolumeMapper> NormalVolumeMapper::build(const TriangleMesh& contr
   for (int32_t fi = 0; fi < nf; ++fi) {
     for_cells(boxes[fi], [&](int64_t c) { impl->cell_faces[counts[c]++] = fi; });
   }
+  impl->boxes = std::move(boxes);
+  impl->planes.resize(nf);
+  for (int32_t fi = 0; fi < nf; ++fi) {
+    const Face& f = control.faces[fi];
+    Impl::PlaneTest& t = impl->planes[fi];
+    const Vec3 x0 = control.positions[f[0]], x1 = control.positions[f[1]],
+               x2 = control.positions[f[2]];
+    t.origin = x2;
+    t.e1 = x0 - x2;
+    t.e2 = x1 - x2;
+    const Vec3 n = cross(t.e1, t.e2);
+    const double area2 = norm(n);
+    const double g11 = dot(t.e1, t.e1), g12 = dot(t.e1, t.e2), g22 = dot(t.e2, t.e2);
+    const double det = g11 * g22 - g12 * g12;
+    t.usable = area2 > 0 && det > 1e-12 * g11 * g22;
+    if (!t.usable) continue;
+    const Vec3 N = n / area2;
+    double spread = 0;
+    for (int k = 0; k < 3; ++k) {
+      const Vec3 nk = impl->normals[f[k]];
+      spread = std::max(spread, norm(nk - dot(nk, N) * N));
+    }
+    // 1 % and 1 um of extra slack cover rounding; the test only needs to be conservative.
+    const double margin = max_distance_m * spread * 1.01 + 1e-6;
+    t.i11 = g22 / det;
+    t.i12 = -g12 / det;
+    t.i22 = g11 / det;
+    const double edge[3] = {norm(x1 - x2), norm(x2 - x0), norm(x0 - x1)};  // opposite corner k
+    for (int k = 0; k < 3; ++k) t.margin[k] = margin * edge[k] / area2;    // margin / height_k
+  }
   return NormalVolumeMapper(std::move(impl));
 }
 
@@ -229,9 +277,24 @@ NormalVolumeMapping NormalVolumeMapper::map(Vec3 p) const {
   double found_d[8];
   int nfound = 0;
   for (int32_t i = g.cell_start[c]; i < g.cell_start[c + 1]; ++i) {
+    const int32_t face = g.cell_faces[i];
+    // The normal volume for |d| <= max_distance is inside the convex hull of the six offset
+    // corners (each displaced triangle's corners are convex combinations of them), so its box
+    // is a valid rejection test.
+    const Box& box = g.boxes[face];
+    if (p.x < box.lo.x || p.y < box.lo.y || p.z < box.lo.z || p.x > box.hi.x || p.y > box.hi.y ||
+        p.z > box.hi.z) {
+      continue;
+    }
+    const Impl::PlaneTest& t = g.planes[face];
+    if (t.usable) {
+      const Vec3 w = p - t.origin;
+      const double r1 = dot(w, t.e1), r2 = dot(w, t.e2);
+      const double a = t.i11 * r1 + t.i12 * r2, b = t.i12 * r1 + t.i22 * r2;
+      if (a < -t.margin[0] || b < -t.margin[1] || 1 - a - b < -t.margin[2]) continue;
+    }
     NormalVolumeCoordinates sol[3];
-    const int ns =
-        solve_normal_volume_face(g.control, g.normals, g.cell_faces[i], p, g.max_distance, sol);
+    const int ns = solve_normal_volume_face(g.control, g.normals, face, p, g.max_distance, sol);
     for (int k = 0; k < ns; ++k) {
       const NormalVolumeCoordinates& s = sol[k];
       if (s.a < -kInsideTolerance || s.b < -kInsideTolerance || 1 - s.a - s.b < -kInsideTolerance) {
