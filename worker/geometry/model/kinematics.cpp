@@ -2,6 +2,8 @@
 
 #include <cmath>
 
+#include "mesh/normals.h"
+
 namespace scanrig {
 namespace {
 
@@ -36,23 +38,6 @@ Vec3 joint_omega(const JointSpec& spec, const double* theta) {
 
 Mat3 stretch_matrix(Vec3 axis, double scale) {
   return Mat3::identity() + (scale - 1.0) * outer(axis, axis);
-}
-
-// Area-weighted vertex normals. Kept private so that model does not wait on mesh/normals.h;
-// the cross product of two edges is twice the area times the unit normal, so summing it weights
-// by area.
-std::vector<Vec3> area_weighted_normals(const std::vector<Vec3>& positions,
-                                        const std::vector<Face>& faces) {
-  std::vector<Vec3> n(positions.size());
-  for (const Face& f : faces) {
-    const Vec3 c = cross(positions[f[1]] - positions[f[0]], positions[f[2]] - positions[f[0]]);
-    for (int k = 0; k < 3; ++k) n[f[k]] += c;
-  }
-  for (Vec3& v : n) {
-    v = normalized(v);
-    if (squared_norm(v) == 0.0) v = {0, 0, 1};  // isolated or degenerate: any unit vector
-  }
-  return n;
 }
 
 }  // namespace
@@ -159,7 +144,7 @@ std::vector<Vec3> skin_positions(const Skeleton& skeleton, const TriangleMesh& r
 TriangleMesh pose_mesh(const Skeleton& skeleton, const TriangleMesh& rest, const Pose& pose) {
   TriangleMesh out = rest;
   out.positions = skin_positions(skeleton, rest, pose);
-  out.normals = area_weighted_normals(out.positions, out.faces);
+  compute_vertex_normals(out);
   return out;
 }
 
