@@ -2,9 +2,13 @@
 
 #include <gtest/gtest.h>
 
+#include <optional>
+
 #include "model/kinematics.h"
+#include "model/makehuman_import.h"
 #include "model/mannequin.h"
 #include "register/register_support.h"
+#include "support/test_data.h"
 
 namespace scanrig {
 namespace {
@@ -25,9 +29,30 @@ const Template& mannequin() {
   return t;
 }
 
-const Template& template_named(const std::string& name) {
-  return name == "mannequin" ? mannequin() : fixture();
+// The makehuman template, imported once from ../shared/data/base_model; null where absent.
+const Template* makehuman() {
+  static const std::optional<Template> t = []() -> std::optional<Template> {
+    const auto dir = testing::shared_data_dir();
+    if (!dir) return std::nullopt;
+    auto imported = import_makehuman((*dir / "base_model").string());
+    if (!imported.ok()) {
+      ADD_FAILURE() << "makehuman import failed: " << message(imported.status());
+      return std::nullopt;
+    }
+    return *std::move(imported);
+  }();
+  return t ? &*t : nullptr;
 }
+
+const Template* template_named(const std::string& name) {
+  if (name == "makehuman") return makehuman();
+  return name == "mannequin" ? &mannequin() : &fixture();
+}
+
+#define TEMPLATE_OR_SKIP(t)                                                                  \
+  const Template* t##_ptr = template_named(GetParam());                                      \
+  if (t##_ptr == nullptr) GTEST_SKIP() << "../shared/data is absent: no makehuman template"; \
+  const Template& t = *t##_ptr
 
 TEST(RegisterSettingsTest, DefaultsAreValid) {
   const RegisterSettings s;
@@ -46,7 +71,7 @@ class RegisterAcceptanceTest : public ::testing::TestWithParam<std::string> {};
 // Issue 3 acceptance: exact landmarks -> joint-landmark RMS <= 1 mm and median joint-angle
 // error <= 1 degree; facial landmarks within 0.1 mm after the warp.
 TEST_P(RegisterAcceptanceTest, ExactLandmarksRecoverThePose) {
-  const Template& t = template_named(GetParam());
+  TEMPLATE_OR_SKIP(t);
   std::vector<double> angles;
   double worst_rms = 0, worst_facial = 0;
   for (uint32_t seed = 1; seed <= 20; ++seed) {
@@ -92,7 +117,7 @@ double noisy_joint_rms_mm(const Template& t, double sigma_per_axis_m) {
 }
 
 TEST_P(RegisterAcceptanceTest, NoisyLandmarksKeepJointsClose) {
-  const Template& t = template_named(GetParam());
+  TEMPLATE_OR_SKIP(t);
   const double rms3d = noisy_joint_rms_mm(t, 0.005 / std::sqrt(3.0));
   EXPECT_LE(rms3d, 6.0) << "joint-position RMS with 5 mm (3D RMS) landmark noise";
   const double rms_axis = noisy_joint_rms_mm(t, 0.005);
@@ -104,7 +129,7 @@ TEST_P(RegisterAcceptanceTest, NoisyLandmarksKeepJointsClose) {
 }
 
 INSTANTIATE_TEST_SUITE_P(Templates, RegisterAcceptanceTest,
-                         ::testing::Values("fixture", "mannequin"));
+                         ::testing::Values("fixture", "mannequin", "makehuman"));
 
 TEST(RegisterTest, WarpStaysOnTheHead) {
   const Template& t = fixture();
