@@ -23,7 +23,8 @@ struct TriangleClosest {
 // mesh/triangle_geometry.h has the same algorithm (with feature classification); this copy
 // exists so that the compiler can inline it into the Embree callbacks, the innermost loop of
 // the evaluation (~10 calls per query), which a call into another translation unit prevents.
-TriangleClosest closest_on_triangle(Vec3 p, Vec3 a, Vec3 b, Vec3 c) {
+// Always inlined: it is the innermost loop of every query (see above).
+[[gnu::always_inline]] inline TriangleClosest closest_on_triangle(Vec3 p, Vec3 a, Vec3 b, Vec3 c) {
   const Vec3 ab = b - a, ac = c - a, ap = p - a;
   const double d1 = dot(ab, ap), d2 = dot(ac, ap);
   auto make = [&](double u, double v, double w) {
@@ -78,8 +79,12 @@ TriangleClosest closest_on_triangle(Vec3 p, Vec3 a, Vec3 b, Vec3 c) {
 }
 
 struct ClosestPointIndexData {
-  std::vector<Vec3> positions;
-  std::vector<Face> faces;
+  // Each face's corners side by side (72 bytes): one or two cache lines per triangle test
+  // instead of an index lookup and three scattered vertex reads.
+  std::vector<std::array<Vec3, 3>> corners;
+  // Bounding sphere per face (centroid, radius): a cheap rejection in the gather callback,
+  // which Embree calls for every triangle of a leaf whose box meets the query sphere.
+  std::vector<std::array<double, 4>> spheres;
 };
 
 struct QueryState {
@@ -91,9 +96,8 @@ struct QueryState {
 
 bool query_callback(RTCPointQueryFunctionArguments* args) {
   auto* state = static_cast<QueryState*>(args->userPtr);
-  const Face& f = state->data->faces[args->primID];
-  const auto& x = state->data->positions;
-  const TriangleClosest c = closest_on_triangle(state->p, x[f[0]], x[f[1]], x[f[2]]);
+  const auto& t = state->data->corners[args->primID];
+  const TriangleClosest c = closest_on_triangle(state->p, t[0], t[1], t[2]);
   if (c.squared_distance < state->best_squared) {
     state->best_squared = c.squared_distance;
     state->hit.face = static_cast<int32_t>(args->primID);
@@ -111,6 +115,7 @@ bool query_callback(RTCPointQueryFunctionArguments* args) {
 struct GatherState {
   const ClosestPointIndexData* data;
   Vec3 center;
+  double radius;
   double radius_sq;
   size_t limit;
   bool overflow;
@@ -120,9 +125,13 @@ struct GatherState {
 bool gather_callback(RTCPointQueryFunctionArguments* args) {
   auto* state = static_cast<GatherState*>(args->userPtr);
   if (state->overflow) return false;
-  const Face& f = state->data->faces[args->primID];
-  const auto& x = state->data->positions;
-  const TriangleClosest c = closest_on_triangle(state->center, x[f[0]], x[f[1]], x[f[2]]);
+  const auto& sphere = state->data->spheres[args->primID];
+  const double dx = state->center.x - sphere[0], dy = state->center.y - sphere[1],
+               dz = state->center.z - sphere[2];
+  const double reach = state->radius + sphere[3];
+  if (dx * dx + dy * dy + dz * dz > reach * reach) return false;
+  const auto& t = state->data->corners[args->primID];
+  const TriangleClosest c = closest_on_triangle(state->center, t[0], t[1], t[2]);
   if (c.squared_distance > state->radius_sq) return false;
   if (state->out->size() >= state->limit) {
     state->overflow = true;
@@ -151,14 +160,24 @@ ClosestPointIndex& ClosestPointIndex::operator=(ClosestPointIndex&&) noexcept = 
 ClosestPointIndex::~ClosestPointIndex() = default;
 
 int32_t ClosestPointIndex::face_count() const {
-  return static_cast<int32_t>(impl_->data.faces.size());
+  return static_cast<int32_t>(impl_->data.corners.size());
 }
 
 StatusOr<ClosestPointIndex> ClosestPointIndex::build(const TriangleMesh& mesh) {
   SCANRIG_RETURN_IF_ERROR(annotate(validate_mesh(mesh), "closest-point index"));
   auto impl = std::make_unique<Impl>();
-  impl->data.positions = mesh.positions;
-  impl->data.faces = mesh.faces;
+  impl->data.corners.resize(mesh.faces.size());
+  for (size_t f = 0; f < mesh.faces.size(); ++f) {
+    for (int k = 0; k < 3; ++k) impl->data.corners[f][k] = mesh.positions[mesh.faces[f][k]];
+  }
+  impl->data.spheres.resize(mesh.faces.size());
+  for (size_t f = 0; f < mesh.faces.size(); ++f) {
+    const auto& t = impl->data.corners[f];
+    const Vec3 c = (t[0] + t[1] + t[2]) / 3.0;
+    const double r = std::sqrt(
+        std::max({squared_norm(t[0] - c), squared_norm(t[1] - c), squared_norm(t[2] - c)}));
+    impl->data.spheres[f] = {c.x, c.y, c.z, r * (1 + 1e-9)};
+  }
   impl->device = rtcNewDevice(nullptr);
   if (!impl->device) {
     return absl::InternalError("closest-point index: Embree device creation failed (error " +
@@ -198,7 +217,7 @@ StatusOr<ClosestPointIndex> ClosestPointIndex::build(const TriangleMesh& mesh) {
 bool ClosestPointIndex::faces_within(Vec3 center, double radius_m, size_t limit,
                                      std::vector<std::pair<double, int32_t>>* out) const {
   out->clear();
-  GatherState state{&impl_->data, center, radius_m * radius_m, limit, false, out};
+  GatherState state{&impl_->data, center, radius_m, radius_m * radius_m, limit, false, out};
   RTCPointQuery query;
   query.x = static_cast<float>(center.x);
   query.y = static_cast<float>(center.y);
@@ -208,25 +227,45 @@ bool ClosestPointIndex::faces_within(Vec3 center, double radius_m, size_t limit,
   RTCPointQueryContext context;
   rtcInitPointQueryContext(&context);
   rtcPointQuery(impl_->scene, &query, &context, gather_callback, &state);
-  std::sort(out->begin(), out->end());
+  // Insertion sort: the lists are short (at most `limit`), where it beats std::sort.
+  for (size_t i = 1; i < out->size(); ++i) {
+    const auto item = (*out)[i];
+    size_t j = i;
+    for (; j > 0 && (*out)[j - 1].first > item.first; --j) (*out)[j] = (*out)[j - 1];
+    (*out)[j] = item;
+  }
   return !state.overflow;
 }
 
+double ClosestPointIndex::distance_among(
+    Vec3 p, Vec3 center, const std::vector<std::pair<double, int32_t>>& candidates) const {
+  const double delta = norm(p - center);
+  double best_sq = std::numeric_limits<double>::infinity(), best = best_sq;
+  for (const auto& [dc, face] : candidates) {
+    if (dc - delta >= best) break;  // sorted by dc: no later face can be closer
+    const auto& t = impl_->data.corners[face];
+    const double d2 = closest_on_triangle(p, t[0], t[1], t[2]).squared_distance;
+    if (d2 < best_sq) {
+      best_sq = d2;
+      best = std::sqrt(d2);
+    }
+  }
+  return best;
+}
+
 double ClosestPointIndex::squared_distance_to_face(int32_t face, Vec3 p, Vec3* barycentric) const {
-  const Face& f = impl_->data.faces[face];
-  const auto& x = impl_->data.positions;
-  const TriangleClosest c = closest_on_triangle(p, x[f[0]], x[f[1]], x[f[2]]);
+  const auto& t = impl_->data.corners[face];
+  const TriangleClosest c = closest_on_triangle(p, t[0], t[1], t[2]);
   if (barycentric) *barycentric = c.barycentric;
   return c.squared_distance;
 }
 
 SurfaceHit ClosestPointIndex::closest(Vec3 p, double max_distance_m, int32_t hint_face) const {
   QueryState state{&impl_->data, p, {}, max_distance_m * max_distance_m};
-  const auto& faces = impl_->data.faces;
-  const auto& x = impl_->data.positions;
-  if (hint_face >= 0 && hint_face < static_cast<int32_t>(faces.size())) {
-    const Face& f = faces[hint_face];
-    const TriangleClosest c = closest_on_triangle(p, x[f[0]], x[f[1]], x[f[2]]);
+  const auto& corners = impl_->data.corners;
+  if (hint_face >= 0 && hint_face < static_cast<int32_t>(corners.size())) {
+    const auto& t = corners[hint_face];
+    const TriangleClosest c = closest_on_triangle(p, t[0], t[1], t[2]);
     if (c.squared_distance <= state.best_squared) {
       state.best_squared = c.squared_distance;
       state.hit = {hint_face, c.point, c.barycentric, 0};

@@ -174,17 +174,7 @@ StatusOr<DirectionalDistance> one_direction(const TriangleMesh& from, const Clos
           add(hit.distance_m);
           return;
         }
-        const double delta = norm(p - centre);
-        double best_sq = std::numeric_limits<double>::infinity(), best = best_sq;
-        for (const auto& [dc, face] : candidates) {
-          if (dc - delta >= best) break;
-          const double d2 = to.squared_distance_to_face(face, p);
-          if (d2 < best_sq) {
-            best_sq = d2;
-            best = std::sqrt(d2);
-          }
-        }
-        add(best);
+        add(to.distance_among(p, centre, candidates));
       });
     }
     acc.cpu_seconds = thread_cpu_seconds() - cpu0;
