@@ -1,7 +1,7 @@
 # Tests of bench.
 scanrig_benchmark(metrics_bench SOURCES metrics_bench.cpp LIBS scanrig_metrics)
 scanrig_benchmark(io_bench SOURCES io_bench.cpp LIBS scanrig_io)
-scanrig_benchmark(fit_bench SOURCES fit_bench.cpp LIBS scanrig_fit)
+scanrig_benchmark(fit_bench SOURCES fit_bench.cpp LIBS scanrig_fit scanrig_io scanrig_metrics)
 scanrig_benchmark(map_bench SOURCES map_bench.cpp LIBS scanrig_map)
 scanrig_benchmark(reconstruct_bench SOURCES reconstruct_bench.cpp LIBS scanrig_reconstruct scanrig_map)
 scanrig_benchmark(synth_bench SOURCES synth_bench.cpp LIBS scanrig_synth scanrig_model)

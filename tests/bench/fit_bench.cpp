@@ -28,6 +28,15 @@ std::string data_dir() {
   return SCANRIG_SHARED_DATA_DIR;
 }
 
+// CPU time of the process (user + sys, all threads): on a loaded shared machine the wall time
+// also counts other jobs' time slices.
+double cpu_seconds() {
+  rusage u{};
+  getrusage(RUSAGE_SELF, &u);
+  return static_cast<double>(u.ru_utime.tv_sec + u.ru_stime.tv_sec) +
+         1e-6 * static_cast<double>(u.ru_utime.tv_usec + u.ru_stime.tv_usec);
+}
+
 double peak_rss_mib() {
   rusage u{};
   getrusage(RUSAGE_SELF, &u);
@@ -36,47 +45,45 @@ double peak_rss_mib() {
 
 bool load_pair(TriangleMesh& source, TriangleMesh& target) {
   const std::string d = data_dir();
-  if (!read_ply(d + "/pairs/pair_zenobia_source.ply", source) ||
-      !read_ply(d + "/scans_fullbody/zenobia_figure.ply", target)) {
+  if (!read_any(d + "/pairs/pair_zenobia_source.ply", source) ||
+      !read_any(d + "/scans_fullbody/zenobia_figure.ply", target)) {
     std::fprintf(stderr, "fit_bench: cannot read the Zenobia pair under %s\n", d.c_str());
     return false;
   }
   return true;
 }
 
-DistanceSummary surface_distance(const TriangleMesh& fitted, const TriangleMesh& target) {
-  return points_to_surface(sample_surface(fitted, 200000, 0), target);
+DirectionalDistance surface_distance(const TriangleMesh& fitted, const TriangleMesh& target) {
+  return surface_to_surface(fitted, target, 200000);
 }
 
 int bench_pair() {
   TriangleMesh source, target;
   if (!load_pair(source, target)) return 1;
   const PointCloud scan = scan_from_mesh(target);
-  const DistanceSummary before = surface_distance(source, target);
+  const DirectionalDistance before = surface_distance(source, target);
   std::printf("Zenobia pair: source %d vertices / %d faces, target %d vertices / %d faces\n",
               source.vertex_count(), source.face_count(), target.vertex_count(),
               target.face_count());
-  std::printf("%-6s %9s %9s %7s %7s %8s %6s %9s %9s\n", "mode", "mean_mm", "rms_mm", "flips",
-              "degen", "minang", "iters", "fit_s", "setup_s");
-  std::printf("%-6s %9.3f %9.3f %7s %7s %8s %6s %9s %9s\n", "input", 1000 * before.mean,
-              1000 * before.rms, "-", "-", "-", "-", "-", "-");
+  std::printf("%-6s %9s %9s %7s %7s %8s %6s %9s %9s %9s\n", "mode", "mean_mm", "rms_mm", "flips",
+              "degen", "minang", "iters", "wall_s", "cpu_s", "setup_s");
+  std::printf("%-6s %9.3f %9.3f %7s %7s %8s %6s %9s %9s %9s\n", "input", 1000 * before.mean_m,
+              1000 * before.rms_m, "-", "-", "-", "-", "-", "-", "-");
   for (FitMode mode : {FitMode::kIcp, FitMode::kConstrainedIcp, FitMode::kRpm}) {
     FitSettings s;
     s.mode = mode;
-    if (const char* env = std::getenv("FIT_COVERAGE")) s.coverage = std::atoi(env) != 0;
-    if (const char* env = std::getenv("FIT_LAMBDA")) s.lambda = std::atof(env);
-    if (const char* env = std::getenv("FIT_SLACK")) s.slack_distance_factor = std::atof(env);
-    if (const char* env = std::getenv("FIT_THREADS")) s.threads = std::atoi(env);
+    const double cpu0 = cpu_seconds();
     auto r = fit(source, scan, s);
+    const double cpu = cpu_seconds() - cpu0;
     if (!r.ok()) {
       std::fprintf(stderr, "fit failed: %s\n", std::string(r.status().message()).c_str());
       return 1;
     }
-    const DistanceSummary d = surface_distance(r->mesh, target);
+    const DirectionalDistance d = surface_distance(r->mesh, target);
     const MeshQuality& q = r->report.output_quality;
-    std::printf("%-6s %9.3f %9.3f %7d %7d %8.2f %6d %9.3f %9.3f\n", fit_mode_name(mode),
-                1000 * d.mean, 1000 * d.rms, q.flipped_triangles, q.degenerate_triangles,
-                q.min_angle_deg, r->report.iterations, r->report.total_seconds,
+    std::printf("%-6s %9.3f %9.3f %7d %7d %8.2f %6d %9.3f %9.3f %9.3f\n", fit_mode_name(mode),
+                1000 * d.mean_m, 1000 * d.rms_m, q.flipped_triangles, q.degenerate_triangles,
+                q.min_angle_deg, r->report.iterations, r->report.total_seconds, cpu,
                 r->report.setup_seconds);
   }
   std::printf(
@@ -92,12 +99,12 @@ int bench_distance(const std::string& fitted_path) {
     std::fprintf(stderr, "fit_bench: cannot read %s\n", fitted_path.c_str());
     return 1;
   }
-  const DistanceSummary d = surface_distance(fitted, target);
+  const DirectionalDistance d = surface_distance(fitted, target);
   const MeshQuality q = measure_mesh_quality(fitted, source);
   std::printf(
       "%s: mean %.3f mm, RMS %.3f mm, max %.3f mm; flipped %d, reversed vs source %d, "
       "degenerate %d, min angle %.2f deg (source %.2f)\n",
-      fitted_path.c_str(), 1000 * d.mean, 1000 * d.rms, 1000 * d.max, q.flipped_triangles,
+      fitted_path.c_str(), 1000 * d.mean_m, 1000 * d.rms_m, 1000 * d.max_m, q.flipped_triangles,
       q.reversed_vs_reference, q.degenerate_triangles, q.min_angle_deg,
       measure_mesh_quality(source, source).min_angle_deg);
   return 0;
@@ -139,18 +146,20 @@ int bench_speed() {
   const double rss_before = peak_rss_mib();
   std::printf("speed: control mesh %d vertices, scan %zu points\n", source.vertex_count(),
               scan.positions.size());
-  std::printf("%-6s %8s %9s %9s %6s %11s %9s %12s\n", "mode", "threads", "fit_s", "setup_s",
-              "iters", "mean_v2s_mm", "flips", "peak_rss_MiB");
+  std::printf("%-6s %8s %9s %9s %9s %6s %11s %9s %12s\n", "mode", "threads", "wall_s", "cpu_s",
+              "setup_s", "iters", "mean_v2s_mm", "flips", "peak_rss_MiB");
   for (int threads : {1, 2}) {
     FitSettings s;
     s.threads = threads;
+    const double cpu0 = cpu_seconds();
     auto r = fit(source, scan, s);
+    const double cpu = cpu_seconds() - cpu0;
     if (!r.ok()) {
       std::fprintf(stderr, "fit failed: %s\n", std::string(r.status().message()).c_str());
       return 1;
     }
-    std::printf("%-6s %8d %9.3f %9.3f %6d %11.3f %9d %12.1f\n", "rpm", threads,
-                r->report.total_seconds, r->report.setup_seconds, r->report.iterations,
+    std::printf("%-6s %8d %9.3f %9.3f %9.3f %6d %11.3f %9d %12.1f\n", "rpm", threads,
+                r->report.total_seconds, cpu, r->report.setup_seconds, r->report.iterations,
                 1000 * r->report.final_distances.mean_m, r->report.output_quality.flipped_triangles,
                 peak_rss_mib());
   }
@@ -171,12 +180,14 @@ int main(int argc, char** argv) {
     const PointCloud scan = scan_from_mesh(target);
     for (int rep = 0; rep < 5; ++rep) {
       FitSettings s;
-      if (const char* env = std::getenv("FIT_THREADS")) s.threads = std::atoi(env);
+      const double cpu0 = cpu_seconds();
       auto r = fit(source, scan, s);
       if (!r.ok()) return 1;
-      std::printf("rpm fit %.3f s (setup %.3f s), %d iterations, %d levels, T_init %.3g\n",
-                  r->report.total_seconds, r->report.setup_seconds, r->report.iterations,
-                  r->report.scan_levels, r->report.initial_temperature_m2);
+      std::printf(
+          "rpm fit %.3f s wall, %.3f s CPU (setup %.3f s), %d iterations, %d levels, "
+          "T_init %.3g\n",
+          r->report.total_seconds, cpu_seconds() - cpu0, r->report.setup_seconds,
+          r->report.iterations, r->report.scan_levels, r->report.initial_temperature_m2);
       if (rep == 0)
         for (const FitTemperatureReport& t : r->report.temperatures)
           std::printf("  T %9.3g it %3d conv %d step %8.3g matched %.3f spacing %.4f\n",

@@ -16,46 +16,8 @@ namespace {
 
 using namespace fit_testing;
 
-// Developer knob: FIT_SET="lambda=2,k_nearest=16" overrides settings (no effect when unset).
-void apply_overrides(FitSettings& s) {
-  const char* env = std::getenv("FIT_SET");
-  if (!env) return;
-  std::string all(env);
-  size_t pos = 0;
-  while (pos < all.size()) {
-    size_t end = all.find(',', pos);
-    if (end == std::string::npos) end = all.size();
-    const std::string kv = all.substr(pos, end - pos);
-    const size_t eq = kv.find('=');
-    const std::string k = kv.substr(0, eq);
-    const double v = std::stod(kv.substr(eq + 1));
-    if (k == "lambda") s.lambda = v;
-    if (k == "k_nearest") s.k_nearest = static_cast<int>(v);
-    if (k == "step_size") s.step_size = v;
-    if (k == "annealing_rate") s.annealing_rate = v;
-    if (k == "slack_distance_factor") s.slack_distance_factor = v;
-    if (k == "sinkhorn_iterations") s.sinkhorn_iterations = static_cast<int>(v);
-    if (k == "convergence_fraction") s.convergence_fraction = v;
-    if (k == "coarse_to_fine") s.coarse_to_fine = v != 0;
-    if (k == "coverage") s.coverage = v != 0;
-    if (k == "max_iterations_per_temperature")
-      s.max_iterations_per_temperature = static_cast<int>(v);
-    if (k == "max_iterations") s.max_iterations = static_cast<int>(v);
-    pos = end + 1;
-  }
-}
-
-void print_temperatures(const FitReport& r) {
-  std::printf("  T_init %.3g, levels %d, spacing %.4f, setup %.3f s\n", r.initial_temperature_m2,
-              r.scan_levels, r.scan_spacing_m, r.setup_seconds);
-  for (const FitTemperatureReport& t : r.temperatures) {
-    std::printf(
-        "  T %10.3g it %3d conv %d data %10.4g shape %10.4g entropy %10.4g step %9.3g "
-        "matched %.3f spacing %.4f\n",
-        t.temperature_m2, t.iterations, t.converged ? 1 : 0, t.data_energy_m2, t.shape_energy_m2,
-        t.entropy_term_m2, t.largest_step_m, t.matched_fraction, t.scan_spacing_m);
-  }
-}
+// Area-uniform samples of each head scan (both meshes have fewer vertices than this).
+constexpr int64_t kFig7ScanSamples = 60000;
 
 TEST(FitSettings, DefaultsAreValidAndBadValuesRejected) {
   EXPECT_TRUE(FitSettings{}.validate().ok()) << "the documented defaults must be valid";
@@ -76,65 +38,61 @@ TEST(FitSettings, DefaultsAreValidAndBadValuesRejected) {
 }
 
 // Fig. 7: a regular sphere fitted to head scans by ICP, constrained ICP and constrained RPM.
-// Acceptance of issue 4 asks for RPM below constrained ICP as well and no flips; that is NOT
-// met yet (see the printed table: on nefertiti constrained ICP has the lower RMS, and every mode
-// folds some triangles around the ears/crown). What holds, and is asserted: RPM beats plain ICP.
-TEST(FitFig7, SphereToHeadsTableRpmBeatsPlainIcp) {
+// The scans are given as area-uniform samples of the scan meshes (a scanner's point cloud;
+// nefertiti's own vertices crowd in the face); the distance is the Metro scan-to-mesh RMS.
+// Acceptance (issue 4): RPM has the lowest RMS, and no flipped or degenerate triangles.
+TEST(FitFig7, SphereToHeadsRpmLowestRmsWithoutFolds) {
   SCANRIG_SHARED_DATA_OR_SKIP(data);
   std::printf("\nFig. 7: icosphere (2562 vertices) to head scans; scan-to-mesh distances, mm\n");
   std::printf("%-22s %-5s %8s %8s %8s %6s %6s %8s %6s %7s\n", "scan", "mode", "mean", "rms", "max",
               "flips", "degen", "minang", "iters", "time_s");
   for (const char* name : {"lee_perry_smith_head.obj", "nefertiti_lowres.obj"}) {
     TriangleMesh scan_mesh;
-    ASSERT_TRUE(read_obj((data / "scans_heads" / name).string(), scan_mesh)) << name;
+    ASSERT_TRUE(read_any((data / "scans_heads" / name).string(), scan_mesh)) << name;
     // Nefertiti is in millimetres (about 495 units tall, scans_heads/SOURCES.md); the fit works
     // in metres with T_final = (1 mm)^2.
     if (std::string(name).rfind("nefertiti", 0) == 0)
       for (Vec3& p : scan_mesh.positions) p = 0.001 * p;
-    const PointCloud scan = scan_from_mesh(scan_mesh);
+    const PointCloud scan = uniform_scan(scan_mesh, kFig7ScanSamples);
     const Bounds b = bounds_of(scan.positions);
     const Vec3 half = 0.5 * b.size();
     const TriangleMesh sphere = icosphere(4, std::max({half.x, half.y, half.z}), b.center());
     double rms_by_mode[3] = {0, 0, 0};
+    MeshQuality rpm_quality;
     for (FitMode mode : {FitMode::kIcp, FitMode::kConstrainedIcp, FitMode::kRpm}) {
       FitSettings settings;
       settings.mode = mode;
-      apply_overrides(settings);
+      // The sphere's 54-degree triangles must shear to follow a head: no angle floor beyond
+      // the degenerate one.
+      settings.min_angle_fraction = 0;
       auto r = fit(sphere, scan, settings);
       ASSERT_TRUE(r.ok()) << r.status();
-      const DistanceSummary d = points_to_surface(scan.positions, r->mesh);
+      const DirectionalDistance d = surface_to_surface(scan_mesh, r->mesh);
       const MeshQuality& q = r->report.output_quality;
       std::printf("%-22s %-5s %8.3f %8.3f %8.3f %6d %6d %8.2f %6d %7.3f\n", name,
-                  fit_mode_name(mode), 1000 * d.mean, 1000 * d.rms, 1000 * d.max,
+                  fit_mode_name(mode), 1000 * d.mean_m, 1000 * d.rms_m, 1000 * d.max_m,
                   q.flipped_triangles, q.degenerate_triangles, q.min_angle_deg,
                   r->report.iterations, r->report.total_seconds);
-      rms_by_mode[static_cast<int>(mode)] = d.rms;
-      if (std::getenv("FIT_VERBOSE")) print_temperatures(r->report);
-      if (std::getenv("FIT_REGIONS")) {
-        // Scan-to-mesh RMS in 5 horizontal slabs (bottom to top) and 2 depth halves.
-        SurfaceDistance sd(r->mesh);
-        double sum[10] = {}, cnt[10] = {};
-        for (const Vec3& p : scan.positions) {
-          const int slab = std::clamp(static_cast<int>(5 * (p.y - b.min.y) / b.size().y), 0, 4);
-          const int half_z = p.z > b.center().z ? 1 : 0;
-          const double dd = sd.distance_to(p);
-          sum[slab * 2 + half_z] += dd * dd;
-          cnt[slab * 2 + half_z] += 1;
-        }
-        for (int s = 0; s < 10; ++s)
-          std::printf(" [y%d z%d] %6.2f", s / 2, s % 2,
-                      1000 * std::sqrt(sum[s] / std::max(1.0, cnt[s])));
-        std::printf("\n");
+      rms_by_mode[static_cast<int>(mode)] = d.rms_m;
+      if (mode == FitMode::kRpm) {
+        rpm_quality = q;
+        for (const FitTemperatureReport& t : r->report.temperatures)
+          std::printf("    T %9.3g: %3d iterations%s, step %8.3g m, matched %.3f\n",
+                      t.temperature_m2, t.iterations, t.converged ? " (converged)" : "",
+                      t.largest_step_m, t.matched_fraction);
+        std::printf("    %lld vertex steps held back by the fold guard; %s\n",
+                    static_cast<long long>(r->report.guarded_vertex_steps),
+                    r->report.message.c_str());
       }
     }
-    EXPECT_LT(rms_by_mode[static_cast<int>(FitMode::kRpm)],
-              rms_by_mode[static_cast<int>(FitMode::kIcp)])
+    const double rpm = rms_by_mode[static_cast<int>(FitMode::kRpm)];
+    EXPECT_LT(rpm, rms_by_mode[static_cast<int>(FitMode::kIcp)])
         << name << ": RPM must have a lower scan-to-mesh RMS than ICP";
-    std::printf("%s: RPM %s constrained ICP in scan-to-mesh RMS\n", name,
-                rms_by_mode[static_cast<int>(FitMode::kRpm)] <
-                        rms_by_mode[static_cast<int>(FitMode::kConstrainedIcp)]
-                    ? "beats"
-                    : "does NOT beat");
+    EXPECT_LT(rpm, rms_by_mode[static_cast<int>(FitMode::kConstrainedIcp)])
+        << name << ": RPM must have a lower scan-to-mesh RMS than constrained ICP";
+    EXPECT_EQ(rpm_quality.flipped_triangles, 0) << name << ": RPM must not fold triangles";
+    EXPECT_EQ(rpm_quality.degenerate_triangles, 0)
+        << name << ": RPM must not leave degenerate triangles";
   }
 }
 
@@ -194,24 +152,19 @@ TEST(FitSynthetic, NoisyScanWithHolesWithinTwoMillimetres) {
   const SyntheticSubject subject = make_subject(3);
   TriangleMesh tmpl = icosphere(4);
   for (Vec3& p : tmpl.positions) p = ellipsoid_point(p, {0.15, 0.25, 0.14}, false);
-  // The template starts close to the scan (as after registration), so the outlier threshold
-  // can be tight: vertices over a hole then go to the slack instead of being dragged to its rim.
-  FitSettings settings;
-  settings.slack_distance_factor = 3;
-  apply_overrides(settings);
-  auto r = fit(tmpl, subject.scan, settings);
+  auto r = fit(tmpl, subject.scan, FitSettings{});
   ASSERT_TRUE(r.ok()) << r.status();
-  const DistanceSummary d = points_to_surface(sample_surface(r->mesh, 20000, 1), subject.truth);
-  const DistanceSummary d0 = points_to_surface(sample_surface(tmpl, 20000, 1), subject.truth);
+  const DirectionalDistance d = surface_to_surface(r->mesh, subject.truth);
+  const DirectionalDistance d0 = surface_to_surface(tmpl, subject.truth);
   const MeshQuality& q = r->report.output_quality;
   std::printf(
       "synthetic ellipsoid: %zu scan points; fitted-to-truth mean %.3f mm RMS %.3f mm "
       "(template %.3f mm); flips %d, min angle %.2f deg (template %.2f), %d iterations, "
       "%.3f s, %s\n",
-      subject.scan.positions.size(), 1000 * d.mean, 1000 * d.rms, 1000 * d0.mean,
+      subject.scan.positions.size(), 1000 * d.mean_m, 1000 * d.rms_m, 1000 * d0.mean_m,
       q.flipped_triangles, q.min_angle_deg, r->report.input_quality.min_angle_deg,
       r->report.iterations, r->report.total_seconds, r->report.message.c_str());
-  EXPECT_LE(d.mean, 0.002) << "the fitted mesh must lie within 2 mm mean of the clean truth";
+  EXPECT_LE(d.mean_m, 0.002) << "the fitted mesh must lie within 2 mm mean of the clean truth";
   EXPECT_EQ(q.flipped_triangles, 0) << "the fit must not fold triangles";
   EXPECT_GE(q.min_angle_deg, 0.5 * r->report.input_quality.min_angle_deg)
       << "the minimum angle must stay above half the template's";
@@ -238,10 +191,10 @@ TEST(FitRobustness, PointCloudWithoutNormalsAndOutliers) {
   for (Vec3& p : tmpl.positions) p = ellipsoid_point(p, {0.15, 0.25, 0.14}, false);
   auto r = fit(tmpl, cloud, FitSettings{});
   ASSERT_TRUE(r.ok()) << r.status();
-  const DistanceSummary d = points_to_surface(sample_surface(r->mesh, 20000, 1), subject.truth);
-  std::printf("no normals + 2000 outliers: fitted-to-truth mean %.3f mm, flips %d\n", 1000 * d.mean,
-              r->report.output_quality.flipped_triangles);
-  EXPECT_LE(d.mean, 0.004) << "outliers and estimated normals must not wreck the fit";
+  const DirectionalDistance d = surface_to_surface(r->mesh, subject.truth);
+  std::printf("no normals + 2000 outliers: fitted-to-truth mean %.3f mm, flips %d\n",
+              1000 * d.mean_m, r->report.output_quality.flipped_triangles);
+  EXPECT_LE(d.mean_m, 0.004) << "outliers and estimated normals must not wreck the fit";
 }
 
 TEST(FitRobustness, CancellationReturnsPartialResult) {

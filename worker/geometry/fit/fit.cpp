@@ -4,13 +4,16 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <limits>
 #include <memory>
 #include <nanoflann.hpp>
+#include <numbers>
 #include <thread>
+#include <unordered_map>
 #include <utility>
 
 #include "fit/shape_model.h"
@@ -446,6 +449,143 @@ class Matcher {
   std::vector<double> column_;
 };
 
+// ---- Fold guard ------------------------------------------------------------------------------
+
+// Keeps every explicit step free of new folds and slivers: after a step, a face is bad when it
+// is folded (its normal against the summed normals of its edge neighbours, the MeshQuality
+// criterion), has (nearly) zero area, or has an angle below `min_angle` -- and was none of these
+// in the input. The vertices of a bad face and of its edge neighbours have their steps halved,
+// and after kShrinkPasses halvings reverted; a face whose closure is fully reverted is back in
+// the previous (good) state, so the loop ends with no bad face. The data and shape forces
+// then move those vertices again at the next iteration, from a fold-free configuration.
+class FoldGuard {
+ public:
+  FoldGuard(const std::vector<Face>& faces, const std::vector<Vec3>& x0, double min_angle_fraction)
+      : faces_(faces) {
+    const size_t nf = faces.size();
+    neighbours_.assign(nf, {-1, -1, -1});
+    std::unordered_map<uint64_t, std::pair<int32_t, int>> open;
+    open.reserve(2 * nf);
+    for (size_t f = 0; f < nf; ++f)
+      for (int k = 0; k < 3; ++k) {
+        const auto u = static_cast<uint32_t>(faces[f][static_cast<size_t>(k)]);
+        const auto v = static_cast<uint32_t>(faces[f][static_cast<size_t>((k + 1) % 3)]);
+        const uint64_t key = (static_cast<uint64_t>(std::min(u, v)) << 32) | std::max(u, v);
+        auto [it, fresh] = open.try_emplace(key, static_cast<int32_t>(f), k);
+        if (!fresh && it->second.first >= 0) {
+          const auto g = static_cast<size_t>(it->second.first);
+          neighbours_[f][static_cast<size_t>(k)] = static_cast<int32_t>(g);
+          neighbours_[g][static_cast<size_t>(it->second.second)] = static_cast<int32_t>(f);
+          it->second.first = -1;  // a third face on the edge: non-manifold, left unpaired
+        }
+      }
+    double min_angle = std::numbers::pi;
+    normals_.resize(nf);
+    for (size_t f = 0; f < nf; ++f) {
+      normals_[f] = scaled_normal(x0, f);
+      min_angle = std::min(min_angle, smallest_angle(x0, f));
+    }
+    // Never below MeshQuality's degenerate threshold of 0.1 degree (with a margin).
+    min_angle_ = std::max(min_angle_fraction * min_angle, 0.12 * std::numbers::pi / 180);
+    exempt_.resize(nf);
+    for (size_t f = 0; f < nf; ++f) exempt_[f] = bad(x0, f);
+  }
+
+  // Repairs x (after a step from x_old); returns the number of vertices held back.
+  int repair(const std::vector<Vec3>& x_old, std::vector<Vec3>& x) {
+    const size_t nf = faces_.size();
+    for (size_t f = 0; f < nf; ++f) normals_[f] = scaled_normal(x, f);
+    std::vector<size_t> bad_faces;
+    for (size_t f = 0; f < nf; ++f)
+      if (!exempt_[f] && bad(x, f)) bad_faces.push_back(f);
+    if (bad_faces.empty()) return 0;
+    held_.assign(x.size(), 0);
+    int held = 0;
+    for (int pass = 0; !bad_faces.empty(); ++pass) {
+      touched_.clear();
+      for (size_t f : bad_faces) {
+        close_over(f);
+        for (int32_t g : neighbours_[f])
+          if (g >= 0) close_over(static_cast<size_t>(g));
+      }
+      for (int32_t v : touched_) {
+        const auto i = static_cast<size_t>(v);
+        if (held_[i] == 0) ++held;
+        held_[i] = 2;
+        x[i] = pass < kShrinkPasses ? x_old[i] + 0.5 * (x[i] - x_old[i]) : x_old[i];
+      }
+      // Re-examine the faces around the moved vertices (and their neighbours).
+      std::vector<size_t> check;
+      for (int32_t v : touched_) held_[static_cast<size_t>(v)] = 1;
+      for (size_t f = 0; f < nf; ++f) {
+        const Face& fc = faces_[f];
+        if (held_[static_cast<size_t>(fc[0])] == 1 || held_[static_cast<size_t>(fc[1])] == 1 ||
+            held_[static_cast<size_t>(fc[2])] == 1)
+          normals_[f] = scaled_normal(x, f);
+      }
+      bad_faces.clear();
+      for (size_t f = 0; f < nf; ++f)
+        if (!exempt_[f] && near_touched(f) && bad(x, f)) bad_faces.push_back(f);
+      for (int32_t v : touched_) held_[static_cast<size_t>(v)] = 2;
+      if (pass > static_cast<int>(x.size()) + kShrinkPasses) break;  // cannot happen; a bound
+    }
+    return held;
+  }
+
+ private:
+  static constexpr int kShrinkPasses = 2;
+
+  Vec3 scaled_normal(const std::vector<Vec3>& x, size_t f) const {
+    const Face& t = faces_[f];
+    const Vec3 a = x[static_cast<size_t>(t[0])];
+    return cross(x[static_cast<size_t>(t[1])] - a, x[static_cast<size_t>(t[2])] - a);
+  }
+  double smallest_angle(const std::vector<Vec3>& x, size_t f) const {
+    const Face& t = faces_[f];
+    double m = std::numbers::pi;
+    for (int k = 0; k < 3; ++k) {
+      const Vec3 p = x[static_cast<size_t>(t[static_cast<size_t>(k)])];
+      const Vec3 e1 = x[static_cast<size_t>(t[static_cast<size_t>((k + 1) % 3)])] - p;
+      const Vec3 e2 = x[static_cast<size_t>(t[static_cast<size_t>((k + 2) % 3)])] - p;
+      if (!(squared_norm(e1) > 0 && squared_norm(e2) > 0)) return 0;
+      m = std::min(m, std::atan2(norm(cross(e1, e2)), dot(e1, e2)));
+    }
+    return m;
+  }
+  // Uses normals_ (current for f and its neighbours).
+  bool bad(const std::vector<Vec3>& x, size_t f) const {
+    const Vec3 n = normals_[f];
+    if (!(0.5 * norm(n) >= 1e-12)) return true;
+    Vec3 around{};
+    for (int32_t g : neighbours_[f])
+      if (g >= 0) around += normals_[static_cast<size_t>(g)];
+    if (dot(n, around) < 0) return true;
+    return smallest_angle(x, f) < min_angle_;
+  }
+  void close_over(size_t f) {
+    for (int32_t v : faces_[f]) touched_.push_back(v);
+  }
+  bool near_touched(size_t f) const {
+    auto hit = [&](size_t g) {
+      const Face& t = faces_[g];
+      return held_[static_cast<size_t>(t[0])] == 1 || held_[static_cast<size_t>(t[1])] == 1 ||
+             held_[static_cast<size_t>(t[2])] == 1;
+    };
+    if (hit(f)) return true;
+    for (int32_t g : neighbours_[f])
+      if (g >= 0 && hit(static_cast<size_t>(g))) return true;
+    return false;
+  }
+
+  const std::vector<Face>& faces_;
+  std::vector<std::array<int32_t, 3>> neighbours_;
+  std::vector<Vec3> normals_;
+  std::vector<bool> exempt_;
+  std::vector<uint8_t> held_;
+  std::vector<int32_t> touched_;
+  double min_angle_ = 0;
+};
+
 }  // namespace
 
 const char* fit_mode_name(FitMode mode) {
@@ -501,6 +641,10 @@ Status FitSettings::validate() const {
     return bad("sinkhorn_iterations must be in [0, 100]");
   if (!(min_normal_dot >= -1 && min_normal_dot < 1))
     return bad("min_normal_dot must be in [-1, 1)");
+  if (!(final_lambda_fraction > 0 && final_lambda_fraction <= 1))
+    return bad("final_lambda_fraction must be in (0, 1]");
+  if (!(min_angle_fraction >= 0 && min_angle_fraction < 1))
+    return bad("min_angle_fraction must be in [0, 1)");
   if (max_iterations_per_temperature < 1) return bad("max_iterations_per_temperature must be >= 1");
   if (max_iterations < 1) return bad("max_iterations must be >= 1");
   if (!(time_limit_s >= 0)) return bad("time_limit_s must be >= 0 (0 = none)");
@@ -625,8 +769,11 @@ StatusOr<FitResult> fit(const TriangleMesh& model, const PointCloud& scan,
   report.setup_seconds = seconds_since(t0);
 
   Matcher matcher(x.size(), rpm ? settings.k_nearest : 1, settings.threads);
-  std::vector<Vec3> vn(x.size()), data_f(x.size()), target(x.size());
-  const double lambda = constrained ? settings.lambda : 0.0;
+  std::vector<Vec3> vn(x.size()), data_f(x.size()), target(x.size()), x_old;
+  std::unique_ptr<FoldGuard> guard;
+  if (settings.fold_guard && settings.mode != FitMode::kIcp)
+    guard = std::make_unique<FoldGuard>(model.faces, x, settings.min_angle_fraction);
+  const double lambda0 = constrained ? settings.lambda : 0.0;
   const double dt = settings.step_size;
   // Steps are clamped to a quarter of the mean edge length: one vertex can then not jump across
   // its neighbours in one step (a fold), whatever a far candidate or a skewed frame asks for.
@@ -652,6 +799,14 @@ StatusOr<FitResult> fit(const TriangleMesh& model, const PointCloud& scan,
     tr.temperature_m2 = t;
     tr.scan_spacing_m = level->level->spacing_m;
     const double region = std::sqrt(t);
+    // Lambda schedule: the full weight at T_init (a rigid, smooth model while the matches are
+    // fuzzy), decreasing with log T to final_lambda_fraction x at T_final (the data force then
+    // pulls the detail in). ICP modes use their one weight.
+    const double anneal_pos =
+        rpm && log_span > 0 ? std::clamp(std::log(t / t_final) / log_span, 0.0, 1.0) : 1.0;
+    const double lambda =
+        lambda0 * (settings.final_lambda_fraction +
+                   (1 - settings.final_lambda_fraction) * (rpm ? anneal_pos : 1.0));
     const double slack_d =
         settings.slack_distance_factor * std::max(region, level->level->spacing_m);
     const int limit = rpm ? settings.max_iterations_per_temperature : settings.max_iterations;
@@ -685,7 +840,7 @@ StatusOr<FitResult> fit(const TriangleMesh& model, const PointCloud& scan,
       }
       tr.data_energy_m2 = matcher.data_force(x, data_f);
       if (lambda > 0) shape.mean_prediction(x, target);
-      double largest = 0;
+      x_old = x;
       for (size_t i = 0; i < x.size(); ++i) {
         Vec3 f = data_f[i];
         if (lambda > 0) f += lambda * (target[i] - x[i]);
@@ -693,13 +848,17 @@ StatusOr<FitResult> fit(const TriangleMesh& model, const PointCloud& scan,
         const double len2 = squared_norm(step);
         if (len2 > max_step * max_step) step *= max_step / std::sqrt(len2);
         x[i] += step;
-        largest = std::max(largest, squared_norm(step));
       }
+      if (guard) report.guarded_vertex_steps += guard->repair(x_old, x);
+      double largest = 0;
+      for (size_t i = 0; i < x.size(); ++i)
+        largest = std::max(largest, squared_norm(x[i] - x_old[i]));
       largest = std::sqrt(largest);
       ++report.iterations;
       ++tr.iterations;
       tr.largest_step_m = largest;
-      if (largest <= settings.convergence_fraction * region) {
+      // A step at the clamp is still travelling, however small against sqrt(T).
+      if (largest <= settings.convergence_fraction * region && largest < 0.5 * max_step) {
         tr.converged = true;
         break;
       }

@@ -21,6 +21,7 @@
 //      T *= annealing_rate.
 // Modes kIcp and kConstrainedIcp use the same loop with the single nearest half-space point
 // (m = 1) and lambda = 0 (ICP) or lambda (constrained ICP) and no annealing (Fig. 7).
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -45,6 +46,10 @@ struct FitSettings {
   /// local shape and parameterisation more rigidly (smoother fit, less detail); smaller follows
   /// the data more closely and lets noise and holes distort the mesh. Ignored by kIcp.
   double lambda = 1.0;
+  /// RPM: lambda decreases with log T from `lambda` at T_init to final_lambda_fraction x lambda
+  /// at T_final (a stiff model while matches are fuzzy, more detail once they are sharp).
+  /// 1 = constant.
+  double final_lambda_fraction = 0.3;
   /// Candidate scan points per vertex (the k-nearest restriction of section 4.2). More makes
   /// the matching fuzzier at high T and costs proportionally more per iteration.
   int k_nearest = 8;
@@ -81,6 +86,17 @@ struct FitSettings {
   /// also offered to its nearest vertex, so that scan regions outside every vertex's k nearest
   /// points still attract the mesh at high T (the all-neighbours assignment of section 4.2).
   bool coverage = true;
+  /// Fold guard (constrained modes): a step that folds a triangle over its neighbours, or
+  /// leaves it with an angle below the floor (min_angle_fraction) or a zero area, is halved
+  /// (twice) and then withheld for the vertices around that triangle, so the fitted mesh has no
+  /// new flipped or degenerate triangles. Costs a pass over the faces per iteration. Plain ICP
+  /// stays the unguarded baseline of Fig. 7a.
+  bool fold_guard = true;
+  /// Angle floor of the fold guard: this fraction of the input's smallest triangle angle (and
+  /// never below 0.12 degree, the degenerate threshold). 0.55 keeps a template's mesh quality
+  /// (at least half its smallest angle, with a margin); a model that must shear strongly to reach
+  /// the scan (a sphere onto a head, Fig. 7) needs 0, else its triangles lock at the floor.
+  double min_angle_fraction = 0.55;
   /// Iteration limits: per temperature, and in total (all modes).
   int max_iterations_per_temperature = 40;
   int max_iterations = 400;
@@ -138,6 +154,8 @@ struct FitReport {
   int faces_without_frame = 0;
   MeshQuality input_quality;   ///< of the input against itself (min angle, UV stretch)
   MeshQuality output_quality;  ///< of the fitted mesh against the input
+  /// Vertex steps the fold guard shrank or withheld, summed over iterations.
+  int64_t guarded_vertex_steps = 0;
   bool poor_fit = false;
   std::string poor_fit_reason;
   double setup_seconds = 0;  ///< scan levels, kd-trees, shape model
