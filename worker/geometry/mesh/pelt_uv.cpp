@@ -13,6 +13,7 @@
 #include <unordered_set>
 #include <utility>
 
+#include <Eigen/Dense>
 #include <Eigen/Sparse>
 #include <Eigen/SparseCholesky>
 #include <Eigen/SparseLU>
@@ -512,6 +513,192 @@ StatusOr<ArapResult> arap(const std::vector<Triangle2>& tris, const CutMesh& cut
   return result;
 }
 
+struct RefineResult {
+  std::vector<Vec2> uv;
+  int iterations = 0;
+  int crossing_backtracks = 0;  // steps shortened because the boundary would cross itself
+  std::string termination;
+  double energy = 0;
+};
+
+// Symmetric Dirichlet energy of one face, A * (|J|^2 + |J^-1|^2) = A |J|^2 (1 + 1/det^2); +inf
+// for a flipped or degenerate UV triangle (the barrier that keeps the map locally injective).
+double sd_face_energy(const Triangle2& t, const std::array<double, 4>& j) {
+  const double det = j[0] * j[3] - j[1] * j[2];
+  if (!(det > 0)) return std::numeric_limits<double>::infinity();
+  const double f = j[0] * j[0] + j[1] * j[1] + j[2] * j[2] + j[3] * j[3];
+  return t.area * f * (1 + 1 / (det * det));
+}
+
+// Symmetric Dirichlet minimisation by projected Newton (per-face Hessians clamped to positive
+// semi-definite) from an injective chart. The line search never crosses zero area (the step is
+// capped below the first root of every face's det(J(t)), Smith & Schaefer 2015, section 4) and
+// is shortened until the boundary does not cross itself, so every iterate stays injective.
+StatusOr<RefineResult> symmetric_dirichlet(const std::vector<Triangle2>& tris, const CutMesh& cut,
+                                           std::vector<Vec2> uv, const PeltSettings& settings) {
+  const int n = static_cast<int>(uv.size());
+  const size_t nf = cut.uv_faces.size();
+  const std::vector<Edge> boundary = uv_boundary_edges(cut.uv_faces);
+  RefineResult result;
+  // Scale the start to the surface's area: the energy is not scale invariant.
+  double area_3d = 0, area_uv = 0;
+  for (size_t f = 0; f < nf; ++f) {
+    area_3d += std::max(tris[f].area, 0.0);
+    const Face& face = cut.uv_faces[f];
+    area_uv += signed_area(uv[face[0]], uv[face[1]], uv[face[2]]);
+  }
+  if (!(area_uv > 0) || !(area_3d > 0))
+    return absl::FailedPreconditionError("symmetric Dirichlet: degenerate chart");
+  const double s0 = std::sqrt(area_3d / area_uv);
+  for (Vec2& p : uv) p = s0 * p;
+
+  auto face_jacobian = [&](const std::vector<Vec2>& q, size_t f) {
+    const Face& face = cut.uv_faces[f];
+    return jacobian(tris[f], {q[face[0]], q[face[1]], q[face[2]]});
+  };
+  auto total_energy = [&](const std::vector<Vec2>& q) {
+    double e = 0;
+    for (size_t f = 0; f < nf; ++f) {
+      if (tris[f].area <= 0) continue;
+      e += sd_face_energy(tris[f], face_jacobian(q, f));
+      if (!std::isfinite(e)) return e;
+    }
+    return e;
+  };
+  double energy = total_energy(uv);
+  if (!std::isfinite(energy))
+    return absl::FailedPreconditionError("symmetric Dirichlet: the start has a flipped triangle");
+
+  // Fixed sparsity pattern: dof 2i = u, 2i+1 = v of UV vertex i.
+  Triplets pattern;
+  for (size_t f = 0; f < nf; ++f)
+    for (int a = 0; a < 3; ++a)
+      for (int b = 0; b < 3; ++b)
+        for (int da = 0; da < 2; ++da)
+          for (int db = 0; db < 2; ++db)
+            pattern.emplace_back(2 * cut.uv_faces[f][a] + da, 2 * cut.uv_faces[f][b] + db, 0.0);
+  for (int i = 0; i < 2 * n; ++i) pattern.emplace_back(i, i, 0.0);
+  SpMat hessian(2 * n, 2 * n);
+  hessian.setFromTriplets(pattern.begin(), pattern.end());
+  Eigen::SimplicialLDLT<SpMat> solver;
+  solver.analyzePattern(hessian);
+
+  result.termination = "iteration limit";
+  Triplets trip;
+  trip.reserve(nf * 36 + 2 * n);
+  for (int iter = 0; iter < settings.refine_iterations; ++iter) {
+    trip.clear();
+    Eigen::VectorXd grad = Eigen::VectorXd::Zero(2 * n);
+    double diag_scale = 0;
+    for (size_t f = 0; f < nf; ++f) {
+      const Triangle2& t = tris[f];
+      if (t.area <= 0) continue;
+      const auto j = face_jacobian(uv, f);
+      const Eigen::Vector4d jv(j[0], j[1], j[2], j[3]);
+      const double det = j[0] * j[3] - j[1] * j[2];
+      const double fn = jv.squaredNorm();
+      const Eigen::Vector4d gdet(j[3], -j[2], -j[1], j[0]);
+      const double i2 = 1 / (det * det), i3 = i2 / det, i4 = i2 * i2;
+      const Eigen::Vector4d grad_j = t.area * (2 * jv * (1 + i2) - 2 * fn * i3 * gdet);
+      Eigen::Matrix4d hdet = Eigen::Matrix4d::Zero();
+      hdet(0, 3) = hdet(3, 0) = 1;
+      hdet(1, 2) = hdet(2, 1) = -1;
+      Eigen::Matrix4d h = 2 * (1 + i2) * Eigen::Matrix4d::Identity() -
+                          4 * i3 * (jv * gdet.transpose() + gdet * jv.transpose()) +
+                          6 * fn * i4 * gdet * gdet.transpose() - 2 * fn * i3 * hdet;
+      h *= t.area;
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix4d> eig(h);
+      const Eigen::Vector4d lambda = eig.eigenvalues().cwiseMax(0.0);
+      h = eig.eigenvectors() * lambda.asDiagonal() * eig.eigenvectors().transpose();
+      // vec(J) = B q for the face's six dofs (u0, v0, u1, v1, u2, v2).
+      Eigen::Matrix<double, 4, 6> bm = Eigen::Matrix<double, 4, 6>::Zero();
+      for (int k = 0; k < 3; ++k) {
+        bm(0, 2 * k) = t.g[k].x;
+        bm(1, 2 * k) = t.g[k].y;
+        bm(2, 2 * k + 1) = t.g[k].x;
+        bm(3, 2 * k + 1) = t.g[k].y;
+      }
+      const Eigen::Matrix<double, 6, 6> hq = bm.transpose() * h * bm;
+      const Eigen::Matrix<double, 6, 1> gq = bm.transpose() * grad_j;
+      const Face& face = cut.uv_faces[f];
+      for (int a = 0; a < 6; ++a) {
+        const int ra = 2 * face[a / 2] + a % 2;
+        grad[ra] += gq[a];
+        diag_scale = std::max(diag_scale, hq(a, a));
+        for (int b = 0; b < 6; ++b) trip.emplace_back(ra, 2 * face[b / 2] + b % 2, hq(a, b));
+      }
+    }
+    // A tiny ridge removes the translation (and clamped) null space.
+    for (int i = 0; i < 2 * n; ++i) trip.emplace_back(i, i, 1e-9 * diag_scale + 1e-300);
+    hessian.setFromTriplets(trip.begin(), trip.end());
+    solver.factorize(hessian);
+    if (solver.info() != Eigen::Success)
+      return absl::InternalError("symmetric Dirichlet: factorisation failed");
+    const Eigen::VectorXd step = -solver.solve(grad);
+    if (!step.allFinite()) return absl::InternalError("symmetric Dirichlet: solve failed");
+    const double slope = grad.dot(step);
+    if (!(slope < 0)) {
+      result.termination = "converged";
+      break;
+    }
+    std::vector<Vec2> d(n);
+    for (int i = 0; i < n; ++i) d[i] = {step[2 * i], step[2 * i + 1]};
+    // Largest step before any face reaches zero area: det(J + t Jd) = a + b t + c t^2.
+    double t_max = std::numeric_limits<double>::infinity();
+    for (size_t f = 0; f < nf; ++f) {
+      if (tris[f].area <= 0) continue;
+      const auto j = face_jacobian(uv, f);
+      const auto k = face_jacobian(d, f);
+      const double a = j[0] * j[3] - j[1] * j[2];
+      const double b = j[0] * k[3] + k[0] * j[3] - j[1] * k[2] - k[1] * j[2];
+      const double c = k[0] * k[3] - k[1] * k[2];
+      double root = std::numeric_limits<double>::infinity();
+      if (std::abs(c) <= 1e-14 * std::abs(b)) {
+        if (b < 0) root = -a / b;
+      } else {
+        const double disc = b * b - 4 * a * c;
+        if (disc >= 0) {
+          const double sq = std::sqrt(disc);
+          const double q = -0.5 * (b + (b >= 0 ? sq : -sq));
+          for (const double r : {q / c, a / q})
+            if (r > 0 && std::isfinite(r)) root = std::min(root, r);
+        }
+      }
+      t_max = std::min(t_max, root);
+    }
+    double alpha = std::min(1.0, 0.9 * t_max);
+    std::vector<Vec2> next(n);
+    double next_energy = energy;
+    bool accepted = false;
+    for (int trial = 0; trial < 60 && alpha > 1e-12; ++trial, alpha *= 0.5) {
+      for (int i = 0; i < n; ++i) next[i] = uv[i] + alpha * d[i];
+      next_energy = total_energy(next);
+      if (!(next_energy <= energy + 1e-4 * alpha * slope)) continue;
+      if (count_boundary_crossings(next, boundary) != 0) {
+        ++result.crossing_backtracks;
+        continue;
+      }
+      accepted = true;
+      break;
+    }
+    if (!accepted) {
+      result.termination = "line search";
+      break;
+    }
+    uv.swap(next);
+    const double decrease = energy - next_energy;
+    energy = next_energy;
+    result.iterations = iter + 1;
+    if (decrease <= settings.refine_relative_tolerance * energy) {
+      result.termination = "converged";
+      break;
+    }
+  }
+  result.energy = energy;
+  result.uv = std::move(uv);
+  return result;
+}
+
 // Rotates the chart to the smallest square bounding box and fits it into [m, 1-m]^2.
 void pack_unit_square(const std::vector<int32_t>& boundary_loop, double margin,
                       std::vector<Vec2>* uv) {
@@ -553,6 +740,10 @@ Status PeltSettings::validate() const {
     return absl::InvalidArgumentError("PeltSettings.arap_relative_tolerance must be >= 0");
   if (!(min_step > 0 && min_step <= 1))
     return absl::InvalidArgumentError("PeltSettings.min_step must be in (0, 1]");
+  if (refine_iterations < 0)
+    return absl::InvalidArgumentError("PeltSettings.refine_iterations must be >= 0");
+  if (!(refine_relative_tolerance >= 0))
+    return absl::InvalidArgumentError("PeltSettings.refine_relative_tolerance must be >= 0");
   if (!(margin >= 0 && margin < 0.25))
     return absl::InvalidArgumentError("PeltSettings.margin must be in [0, 0.25)");
   return absl::OkStatus();
@@ -705,6 +896,9 @@ StatusOr<PeltReport> flatten_disk(const TriangleMesh& mesh, const CutMesh& cut,
     std::string method;
     ArapResult arap;
     UvChartStats stats;
+    int refine_iterations = 0;
+    std::string refine_termination = "not run";
+    int crossing_backtracks = 0;
   };
   std::vector<Candidate> candidates;
   std::string notes;
@@ -735,7 +929,7 @@ StatusOr<PeltReport> flatten_disk(const TriangleMesh& mesh, const CutMesh& cut,
         notes += label + " found no injective iterate; ";
         continue;
       }
-      Candidate c{label, std::move(r), {}};
+      Candidate c{label, std::move(r), {}, 0, "not run", 0};
       c.stats = chart_stats(tris, c.arap.uv, cut.uv_faces);
       candidates.push_back(std::move(c));
     }
@@ -745,6 +939,28 @@ StatusOr<PeltReport> flatten_disk(const TriangleMesh& mesh, const CutMesh& cut,
   SCANRIG_RETURN_IF_ERROR(try_start("tutte", tutte(mesh, cut)));
   if (candidates.empty())
     return absl::InternalError("flatten_disk: no injective parameterisation (" + notes + ")");
+  // Each injective ARAP result is refined by the injectivity-preserving symmetric Dirichlet
+  // minimisation, which removes the concentrated stretch ARAP leaves (ARAP does not penalise
+  // a collapsing triangle more than a stretched one).
+  for (Candidate& c : candidates) {
+    if (settings.refine_iterations == 0) break;
+    StatusOr<RefineResult> r = symmetric_dirichlet(tris, cut, c.arap.uv, settings);
+    if (!r.ok()) {
+      notes += c.method + " refinement: " + std::string(r.status().message()) + "; ";
+      continue;
+    }
+    UvChartStats stats = chart_stats(tris, r->uv, cut.uv_faces);
+    if (stats.flipped_triangles != 0 || stats.boundary_crossings != 0) {
+      notes += c.method + " refinement is not injective; ";
+      continue;
+    }
+    c.method += "+sd";
+    c.arap.uv = std::move(r->uv);
+    c.refine_iterations = r->iterations;
+    c.refine_termination = r->termination;
+    c.crossing_backtracks = r->crossing_backtracks;
+    c.stats = stats;
+  }
   const Candidate* best = &candidates[0];
   for (const Candidate& c : candidates)
     if (c.stats.mean_stretch < best->stats.mean_stretch) best = &c;
@@ -759,6 +975,9 @@ StatusOr<PeltReport> flatten_disk(const TriangleMesh& mesh, const CutMesh& cut,
   report.notes = notes;
   report.termination = best->arap.termination;
   report.arap_energy = best->arap.energy;
+  report.refine_iterations = best->refine_iterations;
+  report.refine_termination = best->refine_termination;
+  report.crossing_backtracks = best->crossing_backtracks;
   report.stats = chart_stats(tris, *uvs, cut.uv_faces);
   report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   if (report.stats.flipped_triangles != 0 || report.stats.boundary_crossings != 0)

@@ -86,6 +86,12 @@ struct PeltSettings {
   /// Smallest fraction of an ARAP step tried by the backtracking that keeps the chart
   /// injective; below it the iterations stop.
   double min_step = 1.0 / 1024;
+  /// Projected-Newton iterations of the symmetric Dirichlet refinement run on each injective
+  /// ARAP result (0 disables it). Each costs one sparse factorisation; templates converge in
+  /// a few dozen.
+  int refine_iterations = 200;
+  /// The refinement stops when the relative energy decrease of an iteration falls below this.
+  double refine_relative_tolerance = 1e-6;
   /// Empty border kept on each side of [0,1]^2 (texels for filtering and mip-mapping).
   double margin = 0.01;
   Status validate() const;
@@ -104,7 +110,13 @@ struct PeltReport {
   std::string termination;
   /// Starts that were not usable and why (e.g. "lscm start is not injective").
   std::string notes;
-  double arap_energy = 0;  ///< sum over faces of area * |J - R|_F^2 at the end (m^2)
+  double arap_energy = 0;  ///< sum over faces of area * |J - R|_F^2 of the ARAP iterate (m^2)
+  /// Symmetric Dirichlet refinement of the winner: iterations, why it stopped ("converged",
+  /// "iteration limit", "line search", or "not run") and how many steps were shortened
+  /// because the boundary would have crossed itself.
+  int refine_iterations = 0;
+  std::string refine_termination;
+  int crossing_backtracks = 0;
   UvChartStats stats;
   double seconds = 0;
 };
