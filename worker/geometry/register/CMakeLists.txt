@@ -1,5 +1,6 @@
 # Module register: see DESIGN.md section 2.
 scanrig_library(scanrig_register
-  SOURCES register.cpp face_warp.cpp medial_surface.cpp
+  SOURCES register.cpp face_warp.cpp medial_surface.cpp report_json.cpp
   DEPS scanrig_model scanrig_mesh scanrig_core
-  PRIVATE_DEPS Ceres::ceres Eigen3::Eigen spdlog::spdlog absl::strings)
+  PRIVATE_DEPS Ceres::ceres Eigen3::Eigen spdlog::spdlog absl::strings
+               nlohmann_json::nlohmann_json)
