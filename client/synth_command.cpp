@@ -8,7 +8,7 @@
 #include <string>
 
 #include "client/command.h"
-#include "model/mannequin.h"
+#include "model/template.h"
 #include "synth/synth.h"
 
 namespace scanrig::cli {
@@ -20,18 +20,13 @@ struct SynthOptions {
   SynthSettings settings;
 };
 
-StatusOr<Template> template_by_name(const std::string& name) {
-  if (name == "mannequin") return make_mannequin();
-  return absl::InvalidArgumentError("unknown template \"" + name + "\" (available: mannequin)");
-}
-
 int run_synth(const SynthOptions& o) {
   const auto fail = [](const Status& s) {
     std::fprintf(stderr, "scanrig synth: %s\n", std::string(s.message()).c_str());
     return kExitFailed;
   };
   if (const Status s = o.settings.validate(); !s.ok()) return fail(s);
-  StatusOr<Template> tmpl = template_by_name(o.template_name);
+  StatusOr<Template> tmpl = load_template(o.template_name);
   if (!tmpl.ok()) return fail(tmpl.status());
   StatusOr<Subject> subject = make_subject(*tmpl, o.settings);
   if (!subject.ok()) return fail(subject.status());
@@ -57,7 +52,9 @@ void add_synth_command(CLI::App& app, CommandResult& result) {
   CLI::App* cmd = app.add_subcommand(
       "synth", "Make a synthetic subject with ground truth (pose, lengths, clean surface)");
   SynthSettings& s = o->settings;
-  cmd->add_option("--template", o->template_name, "template name")->capture_default_str();
+  cmd->add_option("--template", o->template_name,
+                  "mannequin, makehuman (from $SCANRIG_MAKEHUMAN_DIR) or a NAME.glb path")
+      ->capture_default_str();
   cmd->add_option("--seed", s.seed, "random seed (same seed, same bytes)")->capture_default_str();
   cmd->add_option("--triangles", s.target_triangles, "triangles of the surface, 10^4 .. 10^6")
       ->capture_default_str();
