@@ -1,0 +1,15 @@
+#!/usr/bin/env bash
+# The embedded one-machine service: a front end with SQLite and a blob folder under DATA, plus N
+# scanrig-worker processes it supervises (restarted if they die). Ctrl-C or SIGTERM drains.
+#
+#   bash deploy/launch.sh [DATA_DIR] [WORKERS] [LISTEN]       # defaults: ./scanrig-data 2 127.0.0.1:7443
+#   export SCANRIG_TOKEN=$(cat scanrig-data/client.token) SCANRIG_SERVER=$(cat scanrig-data/server.addr)
+#   build/client/scanrig submit scan.drc --landmarks landmarks.json --wait
+set -euo pipefail
+cd "$(dirname "$0")/.."
+build=${SCANRIG_BUILD_DIR:-build}
+data=${1:-scanrig-data}
+workers=${2:-2}
+listen=${3:-127.0.0.1:7443}
+exec "$build/server/scanrig-server" --data "$data" --workers "$workers" --listen "$listen" \
+  --worker-exe "$build/worker/scanrig-worker" --scanrig-exe "$build/client/scanrig"
