@@ -5,6 +5,7 @@
 //                                  200k area-uniform samples (exact point-triangle distance)
 //   fit_bench distance FITTED.ply  the same measure for a mesh written by `scanrig fit`, so the
 //                                  whole-process run can be timed on its own (/usr/bin/time)
+//   fit_bench MODE key=value ...   any of the above with settings overridden (see main)
 //   fit_bench speed                a 1.5k-vertex control mesh to a 250k-point scan: wall time and
 //                                  peak RSS (getrusage)
 #include <sys/resource.h>
@@ -14,6 +15,8 @@
 #include <cstring>
 #include <random>
 #include <string>
+#include <utility>
+#include <vector>
 
 #include "fit/fit.h"
 #include "fit/fit_test_support.h"
@@ -57,6 +60,42 @@ DirectionalDistance surface_distance(const TriangleMesh& fitted, const TriangleM
   return surface_to_surface(fitted, target, 200000);
 }
 
+// Settings overrides from the command line ("lambda=2 tangential_weight=0.1"), for trying
+// alternatives to the defaults on the same data. Unknown keys are an error.
+std::vector<std::pair<std::string, double>> g_overrides;
+
+bool apply_overrides(FitSettings& s) {
+  for (const auto& [k, v] : g_overrides) {
+    if (k == "lambda")
+      s.lambda = v;
+    else if (k == "final_lambda_fraction")
+      s.final_lambda_fraction = v;
+    else if (k == "tangential_weight")
+      s.tangential_weight = v;
+    else if (k == "k_nearest")
+      s.k_nearest = static_cast<int>(v);
+    else if (k == "step_size")
+      s.step_size = v;
+    else if (k == "annealing_rate")
+      s.annealing_rate = v;
+    else if (k == "convergence_fraction")
+      s.convergence_fraction = v;
+    else if (k == "slack_distance_factor")
+      s.slack_distance_factor = v;
+    else if (k == "sinkhorn_iterations")
+      s.sinkhorn_iterations = static_cast<int>(v);
+    else if (k == "min_angle_fraction")
+      s.min_angle_fraction = v;
+    else if (k == "threads")
+      s.threads = static_cast<int>(v);
+    else {
+      std::fprintf(stderr, "fit_bench: unknown setting '%s'\n", k.c_str());
+      return false;
+    }
+  }
+  return true;
+}
+
 int bench_pair() {
   TriangleMesh source, target;
   if (!load_pair(source, target)) return 1;
@@ -72,6 +111,7 @@ int bench_pair() {
   for (FitMode mode : {FitMode::kIcp, FitMode::kConstrainedIcp, FitMode::kRpm}) {
     FitSettings s;
     s.mode = mode;
+    if (!apply_overrides(s)) return 2;
     const double cpu0 = cpu_seconds();
     auto r = fit(source, scan, s);
     const double cpu = cpu_seconds() - cpu0;
@@ -150,6 +190,7 @@ int bench_speed() {
               "setup_s", "iters", "mean_v2s_mm", "flips", "peak_rss_MiB");
   for (int threads : {1, 2}) {
     FitSettings s;
+    if (!apply_overrides(s)) return 2;
     s.threads = threads;
     const double cpu0 = cpu_seconds();
     auto r = fit(source, scan, s);
@@ -171,6 +212,12 @@ int bench_speed() {
 
 int main(int argc, char** argv) {
   const std::string what = argc > 1 ? argv[1] : "pair";
+  for (int a = 2; a < argc; ++a) {
+    const std::string kv = argv[a];
+    const size_t eq = kv.find('=');
+    if (eq == std::string::npos) continue;
+    g_overrides.emplace_back(kv.substr(0, eq), std::atof(kv.c_str() + eq + 1));
+  }
   if (what == "pair") return bench_pair();
   if (what == "distance" && argc > 2) return bench_distance(argv[2]);
   if (what == "speed") return bench_speed();
@@ -180,6 +227,7 @@ int main(int argc, char** argv) {
     const PointCloud scan = scan_from_mesh(target);
     for (int rep = 0; rep < 5; ++rep) {
       FitSettings s;
+      if (!apply_overrides(s)) return 2;
       const double cpu0 = cpu_seconds();
       auto r = fit(source, scan, s);
       if (!r.ok()) return 1;

@@ -400,13 +400,23 @@ class Matcher {
   }
 
   // Eq. 18 data force sum_j m_ij (y_j - x_i); returns sum m_ij |y_j - x_i|^2.
-  double data_force(const std::vector<Vec3>& x, std::vector<Vec3>& force) const {
+  // With tangential_weight < 1 the part of y_j - x_i along the scan's tangent plane at y_j is
+  // damped: a vertex is pulled onto the surface through the point rather than onto the point,
+  // so the fit is not limited by the scan's sample spacing once sqrt(T) is below it.
+  double data_force(const std::vector<Vec3>& x, std::vector<Vec3>& force,
+                    double tangential_weight) const {
     const ScanLevel& s = *level_->level;
     double energy = 0;
     for (size_t i = 0; i < x.size(); ++i) {
       Vec3 f{};
       for (size_t a = 0; a < count_[i]; ++a) {
-        const Vec3 d = s.point(cand_[i * stride_ + a]) - x[i];
+        const uint32_t j = cand_[i * stride_ + a];
+        Vec3 d = s.point(j) - x[i];
+        if (tangential_weight < 1) {
+          const Vec3 n = s.point_normal(j);
+          const Vec3 along = dot(d, n) * n;
+          d = along + tangential_weight * (d - along);
+        }
         f += m_[i * stride_ + a] * d;
         energy += m_[i * stride_ + a] * squared_norm(d);
       }
@@ -643,6 +653,8 @@ Status FitSettings::validate() const {
     return bad("min_normal_dot must be in [-1, 1)");
   if (!(final_lambda_fraction > 0 && final_lambda_fraction <= 1))
     return bad("final_lambda_fraction must be in (0, 1]");
+  if (!(tangential_weight >= 0 && tangential_weight <= 1))
+    return bad("tangential_weight must be in [0, 1]");
   if (!(min_angle_fraction >= 0 && min_angle_fraction < 1))
     return bad("min_angle_fraction must be in [0, 1)");
   if (max_iterations_per_temperature < 1) return bad("max_iterations_per_temperature must be >= 1");
@@ -838,7 +850,10 @@ StatusOr<FitResult> fit(const TriangleMesh& model, const PointCloud& scan,
       } else {
         matcher.nearest_weights();
       }
-      tr.data_energy_m2 = matcher.data_force(x, data_f);
+      // Point-to-plane once the matching region is finer than the scan's sample spacing.
+      const double tangential =
+          use_normals && region < level->level->spacing_m ? settings.tangential_weight : 1.0;
+      tr.data_energy_m2 = matcher.data_force(x, data_f, tangential);
       if (lambda > 0) shape.mean_prediction(x, target);
       x_old = x;
       for (size_t i = 0; i < x.size(); ++i) {

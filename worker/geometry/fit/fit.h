@@ -72,6 +72,11 @@ struct FitSettings {
   /// slack_distance_factor * max(sqrt(T), scan spacing). Smaller rejects outliers and
   /// wrong-surface matches harder but lets more vertices lose their data force.
   double slack_distance_factor = 10.0;
+  /// Once sqrt(T) is below the scan's sample spacing, the data force's component along the
+  /// scan's tangent plane (at each matched point) is scaled by this: vertices settle onto the
+  /// surface between samples instead of onto the samples (point-to-plane). 1 = point-to-point
+  /// throughout; 0 leaves tangential motion to the shape force alone.
+  double tangential_weight = 0.2;
   /// Sinkhorn balancing sweeps (row then column normalisation) per match update.
   int sinkhorn_iterations = 4;
   /// Match only scan points with dot(n_point, n_vertex) > min_normal_dot (0 = the half-space of
