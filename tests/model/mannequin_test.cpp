@@ -10,6 +10,7 @@
 #include <set>
 
 #include "mesh/measure.h"
+#include "mesh/pelt_uv.h"
 #include "mesh/topology.h"
 #include "mesh/triangle_geometry.h"
 #include "mesh/validate.h"
@@ -74,6 +75,17 @@ TEST(Mannequin, SizeIsAControlMesh) {
   EXPECT_EQ(m.face_count(), 2 * m.vertex_count() - 4) << "a closed genus-0 triangle mesh";
   ASSERT_EQ(m.normals.size(), m.positions.size()) << "normals missing";
   for (const Vec3& n : m.normals) ASSERT_NEAR(norm(n), 1.0, 1e-9) << "normal not unit";
+}
+
+TEST(Mannequin, HasOnePeltChartWithoutFlips) {
+  const Template& t = mannequin();
+  ASSERT_TRUE(t.mesh.has_uvs()) << "the mannequin has no UV chart";
+  const UvChartStats st = uv_chart_stats(t.mesh);
+  EXPECT_EQ(st.chart_count, 1) << "the pelt must be a single chart";
+  EXPECT_EQ(st.flipped_triangles, 0) << "flipped UV triangles";
+  EXPECT_EQ(st.boundary_crossings, 0) << "the chart overlaps itself";
+  const Status v = validate_template(t);
+  EXPECT_TRUE(v.ok()) << v.message();
 }
 
 TEST(Mannequin, OutwardOrientationAndOnTheImplicitSurface) {

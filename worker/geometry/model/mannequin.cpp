@@ -1040,6 +1040,14 @@ Template build_mannequin() {
   t.mesh.normals = vertex_normals(m);
   t.mesh.skin = skin_weights(m, t.skeleton);
   t.landmarks = landmark_definitions(m, t.skeleton);
+  t.provenance = "scanrig make_mannequin (implicit body, marching tetrahedra, isotropic remesh)";
+  // The single pelt chart (seams from the skeleton's sites, model/template.h).
+  if (const StatusOr<PeltReport> uv = apply_humanoid_pelt_uv(&t); uv.ok()) {
+    spdlog::debug("mannequin: pelt UV {}, stretch mean {:.3f} max {:.3f}", uv->method,
+                  uv->stats.mean_stretch, uv->stats.max_stretch);
+  } else {
+    spdlog::warn("mannequin: no pelt UV: {}", std::string(uv.status().message()));
+  }
   const auto t3 = std::chrono::steady_clock::now();
   const auto ms = [](auto a, auto b) {
     return std::chrono::duration<double, std::milli>(b - a).count();

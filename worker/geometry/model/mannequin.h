@@ -16,7 +16,8 @@
 // anatomical DOF axes and ranges (model/skeleton.h), the 9 length groups with +-30 % bounds,
 // and the five sites. Skin weights are smooth (part labels diffused over the mesh, <= 4
 // influences, sum 1). Every landmark of the vocabulary (model/landmarks.h) is defined: joints
-// as joints, extremities as sites, facial points as surface points.
+// as joints, extremities as sites, facial points as surface points. The pelt UV (one chart) is
+// cut by apply_humanoid_pelt_uv (model/template.h).
 #include "core/vec.h"
 #include "model/template.h"
 
