@@ -5,9 +5,10 @@ scanrig_library(scanrig_animate
   DEPS scanrig_core scanrig_model scanrig_reconstruct
   PRIVATE_DEPS absl::strings Eigen3::Eigen)
 
-# The rigged export: its own library because it links OpenImageIO (through the displacement
+# The rigged export and `scanrig animate` on a result folder: its own library because it links OpenImageIO (through the displacement
 # PNG) and tinygltf, which binaries that only animate need not load.
 scanrig_library(scanrig_animate_export
-  SOURCES export_glb.cpp
+  SOURCES export_glb.cpp animate_result.cpp
   DEPS scanrig_animate scanrig_model scanrig_map
-  PRIVATE_DEPS absl::strings Eigen3::Eigen TinyGLTF::TinyGLTF scanrig_map_image_io)
+  PRIVATE_DEPS absl::strings Eigen3::Eigen TinyGLTF::TinyGLTF scanrig_map_image_io scanrig_io
+               scanrig_render nlohmann_json::nlohmann_json)

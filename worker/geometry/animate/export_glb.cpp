@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <sstream>
 
 #include "absl/strings/str_cat.h"
 #include "map/image_io.h"
@@ -20,12 +21,6 @@ namespace scanrig {
 namespace {
 
 namespace fs = std::filesystem;
-
-// tinygltf decodes images with stb when it loads; we only pass images through.
-bool keep_image_undecoded(tinygltf::Image*, const int, std::string*, std::string*, int, int,
-                          const unsigned char*, int, void*) {
-  return true;
-}
 
 // Appends bytes as a new 4-byte aligned buffer view of buffer 0.
 int append_view(tinygltf::Model& model, const void* data, size_t bytes) {
@@ -209,11 +204,17 @@ Status export_rigged_glb(const TriangleMesh& control, const Skeleton& skeleton,
 
   tinygltf::Model model;
   tinygltf::TinyGLTF gltf;
-  gltf.SetImageLoader(keep_image_undecoded, nullptr);
   std::string err, warn;
   bool ok = false;
+  // From memory and to a stream: the file-system callbacks of tinygltf's header are not
+  // needed (and are not reliably set when several translation units include it).
+  std::ifstream in(path, std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (bytes.empty()) return absl::InternalError(absl::StrCat("re-reading '", path, "' failed"));
   try {
-    ok = gltf.LoadBinaryFromFile(&model, &err, &warn, path);
+    ok = gltf.LoadBinaryFromMemory(&model, &err, &warn,
+                                   reinterpret_cast<const unsigned char*>(bytes.data()),
+                                   static_cast<unsigned int>(bytes.size()));
   } catch (const std::exception& e) {
     return absl::InternalError(absl::StrCat("re-reading '", path, "': ", e.what()));
   }
@@ -223,12 +224,17 @@ Status export_rigged_glb(const TriangleMesh& control, const Skeleton& skeleton,
   }
   if (displacement) SCANRIG_RETURN_IF_ERROR(add_displacement(model, *displacement, path));
   if (animation) SCANRIG_RETURN_IF_ERROR(add_animation(model, skeleton, *animation));
+  std::ostringstream glb;
   try {
-    ok = gltf.WriteGltfSceneToFile(&model, path, true, true, false, true);
+    ok = gltf.WriteGltfSceneToStream(&model, glb, false, true);
   } catch (const std::exception& e) {
     return absl::InternalError(absl::StrCat("writing '", path, "': ", e.what()));
   }
-  if (!ok) return absl::PermissionDeniedError(absl::StrCat("cannot write '", path, "'"));
+  if (!ok) return absl::InternalError(absl::StrCat("cannot serialise '", path, "'"));
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  const std::string data = glb.str();
+  out.write(data.data(), static_cast<std::streamsize>(data.size()));
+  if (!out) return absl::PermissionDeniedError(absl::StrCat("cannot write '", path, "'"));
   return absl::OkStatus();
 }
 

@@ -1,0 +1,65 @@
+#pragma once
+// `scanrig animate RESULT_DIR --bvh FILE --level L --out DIR` as library functions (issue 6,
+// paper 6.2): load what a pipeline run left in its output folder, drive it with a BVH clip,
+// and write one reconstructed detail mesh per frame, the rigged .glb with the clip, and a few
+// rendered frames.
+#include <string>
+#include <vector>
+
+#include "animate/bvh.h"
+#include "animate/retarget.h"
+#include "core/status.h"
+#include "map/displacement_image.h"
+#include "mesh/triangle_mesh.h"
+#include "model/skeleton.h"
+
+namespace scanrig {
+
+/// A fitted result ready to animate: the control mesh in the skeleton's rest pose (with skin
+/// and the pelt chart), the skeleton, the subject's segment lengths and the detail layer.
+struct AnimatableResult {
+  std::string template_name;
+  TriangleMesh rest_control;
+  Skeleton skeleton;
+  std::vector<double> lengths_m;  ///< the fitted pose's lengths (Pose::lengths_m order)
+  DisplacementImage displacement;
+  /// Largest distance between the stored fitted mesh and the rest control re-posed by the
+  /// fitted pose (inverse-skinning round trip), m.
+  double unpose_residual_m = 0;
+};
+
+/// Reads a pipeline output folder (pipeline/run.h): report.json (input.template and the
+/// registered pose), fitted.obj (the fitted control mesh, in the registered pose) and
+/// displacement.png. The fitted mesh is brought back to the rest pose by inverting its linear
+/// blend skinning (the template's weights: the fit keeps the template's topology).
+/// Errors: NotFound for a missing file; FailedPrecondition for a result whose template has no
+/// skin or whose fitted mesh does not have the template's topology.
+StatusOr<AnimatableResult> load_animatable_result(const std::string& result_dir,
+                                                  const std::string& makehuman_dir = "");
+
+struct AnimateFilesSettings {
+  int level = 2;                   ///< reconstruction level of the per-frame meshes (0-6)
+  RetargetSettings retarget;       ///< frame range / step; lengths come from the result
+  bool write_frame_meshes = true;  ///< DIR/frame_NNNN.ply, the detail surface per frame
+  bool write_glb = true;           ///< DIR/animated.glb: rigged control + displacement + clip
+  int pictures = 4;                ///< rendered frames (DIR/frame_NNNN.png), evenly spaced
+  int picture_size = 384;          ///< pixels (height; width is 3/4 of it)
+
+  Status validate() const;
+};
+
+struct AnimateFilesReport {
+  RetargetReport retarget;
+  int frames = 0;
+  int64_t detail_vertices = 0;
+  std::vector<std::string> files;  ///< written, relative to the output folder
+  double seconds = 0;
+};
+
+/// Retargets `clip` onto `result`, reconstructs the detail per frame following the posed
+/// control mesh's continuous normal, and writes the files into `out_dir` (created).
+StatusOr<AnimateFilesReport> animate_to_files(const AnimatableResult& result, const BvhClip& clip,
+                                              const std::string& out_dir,
+                                              const AnimateFilesSettings& settings = {});
+
+}  // namespace scanrig
