@@ -16,6 +16,7 @@ target_link_libraries(scanrig PRIVATE scanrig_fit scanrig_io)  # scanrig fit (cl
 target_link_libraries(scanrig PRIVATE scanrig_synth scanrig_model)  # scanrig synth
 target_link_libraries(scanrig PRIVATE scanrig_model)  # scanrig template
 target_link_libraries(scanrig PRIVATE scanrig_metrics scanrig_io)  # scanrig evaluate
+target_link_libraries(scanrig PRIVATE scanrig_animate_export scanrig_animate)  # scanrig animate
 
 # The service commands' gRPC calls (issue 7), kept out of the command files (CLI11) and out of
 # the pipeline: one library the CLI links.
