@@ -49,9 +49,10 @@ TEST(MakeHumanTest, ImportsAValidClosedTemplate) {
   EXPECT_EQ(uv.chart_count, 1) << "one chart";
   EXPECT_EQ(uv.flipped_triangles, 0) << "no flips";
   EXPECT_EQ(uv.boundary_crossings, 0) << "no overlap";
-  // Known weakness: the injectivity guard stops ARAP early (see pelt_uv.h); the bound only
-  // catches a broken parameterisation.
-  EXPECT_LT(uv.mean_stretch, 10.0) << "pelt too distorted";
+  // ARAP alone stalls here (mean 5.3, max 20863); the symmetric Dirichlet refinement with its
+  // boundary barrier (mesh/pelt_uv.h) must keep these bounds.
+  EXPECT_LT(uv.mean_stretch, 1.35) << "pelt too distorted (symmetric Dirichlet gives 1.23)";
+  EXPECT_LT(uv.max_stretch, 6.0) << "pelt has a badly stretched triangle (measured 3.83)";
   std::printf("makehuman: %d vertices, %d faces, %zu UVs, stretch mean %.3f max %.3f\n",
               t.mesh.vertex_count(), t.mesh.face_count(), t.mesh.uvs.size(), uv.mean_stretch,
               uv.max_stretch);

@@ -120,9 +120,10 @@ TEST(TemplateTest, MannequinSatisfiesEveryInvariant) {
   EXPECT_EQ(uv.chart_count, 1) << "the pelt is not one chart";
   EXPECT_EQ(uv.flipped_triangles, 0) << "flipped UV triangles";
   EXPECT_EQ(uv.boundary_crossings, 0) << "the chart overlaps itself";
-  // Known weakness (see the report): the injectivity guard stops ARAP early on a body, so the
-  // stretch is far from isometric. The bound only catches a broken parameterisation.
-  EXPECT_LT(uv.mean_stretch, 10.0) << "pelt too distorted";
+  // The symmetric Dirichlet refinement with its boundary barrier (mesh/pelt_uv.h); these
+  // bounds fail if it regresses to the ARAP-only chart (mean 1.41, max 14.8).
+  EXPECT_LT(uv.mean_stretch, 1.25) << "pelt too distorted (symmetric Dirichlet gives 1.16)";
+  EXPECT_LT(uv.max_stretch, 4.0) << "pelt has a badly stretched triangle (measured 2.76)";
   std::printf("mannequin: %d vertices, %d faces, %zu UVs, stretch mean %.3f max %.3f\n",
               t.mesh.vertex_count(), t.mesh.face_count(), t.mesh.uvs.size(), uv.mean_stretch,
               uv.max_stretch);

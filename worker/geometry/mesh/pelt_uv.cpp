@@ -565,23 +565,71 @@ StatusOr<RefineResult> symmetric_dirichlet(const std::vector<Triangle2>& tris, c
     }
     return e;
   };
-  double energy = total_energy(uv);
+  // Boundary barrier (Smith & Schaefer 2015, section 5): for a boundary vertex closer than
+  // eps to a non-incident boundary edge, w (eps/d - 1)^2, which grows without bound as the
+  // boundary is about to cross itself, so the optimiser slides past instead of stalling.
+  // Its Hessian is taken as phi''(d) grad(d) grad(d)^T (positive; the distance's own curvature
+  // is dropped).
+  std::vector<int32_t> loop = cut.boundary_loop;
+  double boundary_length = 0;
+  for (const Edge& e : boundary) boundary_length += norm(uv[e[1]] - uv[e[0]]);
+  const double eps =
+      settings.boundary_barrier_fraction * boundary_length / std::max<size_t>(boundary.size(), 1);
+  const double weight = area_3d / static_cast<double>(nf);
+  auto barrier = [&](const std::vector<Vec2>& q, Eigen::VectorXd* grad, Triplets* trip) {
+    if (!(eps > 0)) return 0.0;
+    double e = 0;
+    for (int32_t v : loop) {
+      const Vec2 p = q[v];
+      for (const Edge& edge : boundary) {
+        const int32_t a = edge[0], b = edge[1];
+        if (v == a || v == b) continue;
+        const Vec2 qa = q[a], qb = q[b];
+        if (p.x < std::min(qa.x, qb.x) - eps || p.x > std::max(qa.x, qb.x) + eps ||
+            p.y < std::min(qa.y, qb.y) - eps || p.y > std::max(qa.y, qb.y) + eps)
+          continue;
+        const Vec2 ab = qb - qa;
+        const double len2 = dot(ab, ab);
+        const double t = len2 > 0 ? std::clamp(dot(p - qa, ab) / len2, 0.0, 1.0) : 0.0;
+        const Vec2 diff = p - (qa + t * ab);
+        const double d = norm(diff);
+        if (d >= eps) continue;
+        if (!(d > 0)) return std::numeric_limits<double>::infinity();
+        const double x = eps / d - 1;
+        e += weight * x * x;
+        if (grad == nullptr) continue;
+        const double d1 = -2 * weight * x * eps / (d * d);
+        const double d2 = weight * (2 * eps * eps / (d * d * d * d) + 4 * x * eps / (d * d * d));
+        const Vec2 nrm = (1.0 / d) * diff;
+        const std::array<int32_t, 3> ids{v, a, b};
+        const std::array<double, 3> coef{1.0, -(1 - t), -t};
+        std::array<double, 6> gd{};
+        std::array<int, 6> dof{};
+        for (int k = 0; k < 3; ++k) {
+          gd[2 * k] = coef[k] * nrm.x, gd[2 * k + 1] = coef[k] * nrm.y;
+          dof[2 * k] = 2 * ids[k], dof[2 * k + 1] = 2 * ids[k] + 1;
+        }
+        for (int r = 0; r < 6; ++r) {
+          (*grad)[dof[r]] += d1 * gd[r];
+          for (int c = 0; c < 6; ++c) trip->emplace_back(dof[r], dof[c], d2 * gd[r] * gd[c]);
+        }
+      }
+    }
+    return e;
+  };
+  auto full_energy = [&](const std::vector<Vec2>& q) {
+    const double e = total_energy(q);
+    return std::isfinite(e) ? e + barrier(q, nullptr, nullptr) : e;
+  };
+
+  double energy = full_energy(uv);
   if (!std::isfinite(energy))
     return absl::FailedPreconditionError("symmetric Dirichlet: the start has a flipped triangle");
 
-  // Fixed sparsity pattern: dof 2i = u, 2i+1 = v of UV vertex i.
-  Triplets pattern;
-  for (size_t f = 0; f < nf; ++f)
-    for (int a = 0; a < 3; ++a)
-      for (int b = 0; b < 3; ++b)
-        for (int da = 0; da < 2; ++da)
-          for (int db = 0; db < 2; ++db)
-            pattern.emplace_back(2 * cut.uv_faces[f][a] + da, 2 * cut.uv_faces[f][b] + db, 0.0);
-  for (int i = 0; i < 2 * n; ++i) pattern.emplace_back(i, i, 0.0);
+  // Dof 2i = u, 2i+1 = v of UV vertex i. The barrier changes the sparsity, so each iteration
+  // is analysed afresh (cheap at template size).
   SpMat hessian(2 * n, 2 * n);
-  hessian.setFromTriplets(pattern.begin(), pattern.end());
   Eigen::SimplicialLDLT<SpMat> solver;
-  solver.analyzePattern(hessian);
 
   result.termination = "iteration limit";
   Triplets trip;
@@ -628,10 +676,11 @@ StatusOr<RefineResult> symmetric_dirichlet(const std::vector<Triangle2>& tris, c
         for (int b = 0; b < 6; ++b) trip.emplace_back(ra, 2 * face[b / 2] + b % 2, hq(a, b));
       }
     }
+    barrier(uv, &grad, &trip);
     // A tiny ridge removes the translation (and clamped) null space.
     for (int i = 0; i < 2 * n; ++i) trip.emplace_back(i, i, 1e-9 * diag_scale + 1e-300);
     hessian.setFromTriplets(trip.begin(), trip.end());
-    solver.factorize(hessian);
+    solver.compute(hessian);
     if (solver.info() != Eigen::Success)
       return absl::InternalError("symmetric Dirichlet: factorisation failed");
     const Eigen::VectorXd step = -solver.solve(grad);
@@ -670,12 +719,14 @@ StatusOr<RefineResult> symmetric_dirichlet(const std::vector<Triangle2>& tris, c
     std::vector<Vec2> next(n);
     double next_energy = energy;
     bool accepted = false;
+    bool blocked = false;  // shortened because of the boundary: not a sign of convergence
     for (int trial = 0; trial < 60 && alpha > 1e-12; ++trial, alpha *= 0.5) {
       for (int i = 0; i < n; ++i) next[i] = uv[i] + alpha * d[i];
-      next_energy = total_energy(next);
+      next_energy = full_energy(next);
       if (!(next_energy <= energy + 1e-4 * alpha * slope)) continue;
       if (count_boundary_crossings(next, boundary) != 0) {
         ++result.crossing_backtracks;
+        blocked = true;
         continue;
       }
       accepted = true;
@@ -689,7 +740,7 @@ StatusOr<RefineResult> symmetric_dirichlet(const std::vector<Triangle2>& tris, c
     const double decrease = energy - next_energy;
     energy = next_energy;
     result.iterations = iter + 1;
-    if (decrease <= settings.refine_relative_tolerance * energy) {
+    if (!blocked && decrease <= settings.refine_relative_tolerance * energy) {
       result.termination = "converged";
       break;
     }
@@ -744,6 +795,8 @@ Status PeltSettings::validate() const {
     return absl::InvalidArgumentError("PeltSettings.refine_iterations must be >= 0");
   if (!(refine_relative_tolerance >= 0))
     return absl::InvalidArgumentError("PeltSettings.refine_relative_tolerance must be >= 0");
+  if (!(boundary_barrier_fraction >= 0 && boundary_barrier_fraction <= 10))
+    return absl::InvalidArgumentError("PeltSettings.boundary_barrier_fraction must be in [0, 10]");
   if (!(margin >= 0 && margin < 0.25))
     return absl::InvalidArgumentError("PeltSettings.margin must be in [0, 0.25)");
   return absl::OkStatus();

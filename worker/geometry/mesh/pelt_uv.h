@@ -18,10 +18,12 @@
 //                          with the lowest mean stretch wins. Then the chart is rotated to its
 //                          smallest bounding square and packed into [0,1]^2.
 //
-// Known limit: on a coarse body whose ARAP optimum overlaps itself (the makehuman proxy: the
-// unguarded runs end with a few boundary crossings), the kept iterate is an early, injective
-// one and its stretch is high; removing that needs a boundary barrier or scaffold (SLIM /
-// Jiang et al. 2017), not implemented.
+//   4. every injective ARAP result is refined by minimising the symmetric Dirichlet energy
+//      sum A (|J|^2 + |J^-1|^2) with projected Newton; the line search never crosses zero
+//      area and a boundary barrier keeps the boundary from crossing itself (Smith & Schaefer
+//      2015, "Bijective parameterization with free boundaries"). ARAP alone stalls against
+//      boundary overlaps on the coarse makehuman proxy (kept an early iterate, max stretch
+//      ~2e4); the refinement brings it to ~4.
 //
 // The body-specific choice of seam end points (hands, feet, head) is in model/template.h.
 #include <array>
@@ -92,6 +94,11 @@ struct PeltSettings {
   int refine_iterations = 200;
   /// The refinement stops when the relative energy decrease of an iteration falls below this.
   double refine_relative_tolerance = 1e-6;
+  /// Range of the refinement's boundary barrier as a fraction of the mean boundary edge
+  /// length: a boundary vertex nearer than this to another boundary edge is pushed away.
+  /// Larger keeps the seams' two sides further apart in UV; 0 disables it (the line search
+  /// still rejects crossings, but then often stalls against them).
+  double boundary_barrier_fraction = 0.5;
   /// Empty border kept on each side of [0,1]^2 (texels for filtering and mip-mapping).
   double margin = 0.01;
   Status validate() const;
