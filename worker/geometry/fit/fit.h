@@ -49,7 +49,7 @@ struct FitSettings {
   /// RPM: lambda decreases with log T from `lambda` at T_init to final_lambda_fraction x lambda
   /// at T_final (a stiff model while matches are fuzzy, more detail once they are sharp).
   /// 1 = constant.
-  double final_lambda_fraction = 0.3;
+  double final_lambda_fraction = 0.15;
   /// Candidate scan points per vertex (the k-nearest restriction of section 4.2). More makes
   /// the matching fuzzier at high T and costs proportionally more per iteration.
   int k_nearest = 8;
@@ -76,7 +76,7 @@ struct FitSettings {
   /// scan's tangent plane (at each matched point) is scaled by this: vertices settle onto the
   /// surface between samples instead of onto the samples (point-to-plane). 1 = point-to-point
   /// throughout; 0 leaves tangential motion to the shape force alone.
-  double tangential_weight = 0.2;
+  double tangential_weight = 0.5;
   /// Sinkhorn balancing sweeps (row then column normalisation) per match update.
   int sinkhorn_iterations = 4;
   /// Match only scan points with dot(n_point, n_vertex) > min_normal_dot (0 = the half-space of
