@@ -1,8 +1,10 @@
 #include "mesh/pelt_uv.h"
+#include <cstdio>
 
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <set>
 
 namespace scanrig {
@@ -44,6 +46,34 @@ TEST(PeltUvTest, DefaultSettingsAreValid) {
   EXPECT_TRUE(PeltSettings{}.validate().ok()) << "default pelt settings rejected";
   EXPECT_TRUE(SeamTreeSettings{}.validate().ok()) << "default seam settings rejected";
   EXPECT_FALSE(PeltSettings{.margin = 0.5}.validate().ok()) << "a margin of 0.5 leaves no chart";
+  EXPECT_FALSE(PeltSettings{.refine_iterations = -1}.validate().ok())
+      << "negative refinement iterations accepted";
+  EXPECT_FALSE(PeltSettings{.boundary_barrier_fraction = -1}.validate().ok())
+      << "negative barrier range accepted";
+}
+
+TEST(PeltUvTest, SymmetricDirichletRefinementLowersStretchAndStaysInjective) {
+  TriangleMesh mesh = test_capsule();
+  const int32_t north = mesh.vertex_count() - 1;
+  auto seams = seam_tree(mesh, {0, north}, {}, {});
+  ASSERT_TRUE(seams.ok()) << seams.status();
+  TriangleMesh plain_mesh = mesh;
+  auto plain = pelt_uv(&plain_mesh, *seams, PeltSettings{.refine_iterations = 0});
+  ASSERT_TRUE(plain.ok()) << plain.status();
+  EXPECT_EQ(plain->refine_termination, "not run") << "refinement ran although disabled";
+  auto refined = pelt_uv(&mesh, *seams);
+  ASSERT_TRUE(refined.ok()) << refined.status();
+  EXPECT_GT(refined->refine_iterations, 0) << "refinement did not run: " << refined->notes;
+  EXPECT_NE(refined->method.find("+sd"), std::string::npos) << "winner not refined";
+  EXPECT_EQ(refined->stats.flipped_triangles, 0) << "refinement flipped a triangle";
+  EXPECT_EQ(refined->stats.boundary_crossings, 0) << "refinement made the boundary cross";
+  // Only the mean is compared: symmetric Dirichlet trades a little peak stretch on this
+  // smooth capsule for a lower average (on the bodies it removes the peaks, template tests).
+  EXPECT_LE(refined->stats.mean_stretch, plain->stats.mean_stretch + 1e-9)
+      << "refinement raised the mean stretch";
+  std::printf("capsule stretch: ARAP mean %.3f max %.3f; refined mean %.3f max %.3f\n",
+              plain->stats.mean_stretch, plain->stats.max_stretch, refined->stats.mean_stretch,
+              refined->stats.max_stretch);
 }
 
 TEST(PeltUvTest, CapsuleCutAlongMeridianIsAFlipFreeSingleChart) {
