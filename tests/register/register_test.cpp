@@ -184,6 +184,29 @@ TEST(RegisterTest, MissingOptionalLandmarksDropOut) {
   EXPECT_EQ(r->report.landmarks.size(), 12u) << "only the given landmarks are reported";
 }
 
+// Statues hide knees under drapery (../shared/data/scans_fullbody: zenobia's l_knee): a hidden
+// elbow or knee is estimated from its limb's ends and the mirror side's segment lengths.
+TEST(RegisterTest, HiddenKneeIsEstimatedFromItsLimbAndTheMirrorSide) {
+  const Template& t = mannequin();
+  for (uint32_t seed : {3u, 8u, 21u}) {
+    auto subject = make_subject(t, seed);
+    LandmarkSet s = subject.landmarks;
+    const Vec3 true_knee = s.points.at("l_knee");
+    s.points.erase("l_knee");
+    const auto r = register_to_landmarks(t, s);
+    ASSERT_TRUE(r.ok()) << "seed " << seed << ": " << message(r.status());
+    ASSERT_EQ(r->report.estimated_joints.size(), 1u) << "the hidden knee is reported";
+    EXPECT_EQ(r->report.estimated_joints[0], "l_knee");
+    EXPECT_LE(r->report.joint_rms_mm, 2.0) << "seed " << seed << ": the other joints still fit";
+    const SkeletonState st = forward_kinematics(t.skeleton, r->pose);
+    const double knee_error_mm = 1e3 * distance(st.joint_world[kLKnee].translation, true_knee);
+    EXPECT_LE(knee_error_mm, 60.0) << "seed " << seed << ": the estimated knee is " << knee_error_mm
+                                   << " mm from the true one";
+    EXPECT_NEAR(r->pose.lengths_m[kThigh], subject.truth.lengths_m[kThigh], 2e-3)
+        << "seed " << seed << ": the thigh length comes from the mirror side";
+  }
+}
+
 TEST(RegisterTest, BadInputGivesClearErrors) {
   const Template& t = fixture();
   const auto subject = make_subject(t, 5);
@@ -197,7 +220,16 @@ TEST(RegisterTest, BadInputGivesClearErrors) {
     LandmarkSet s = subject.landmarks;
     s.points.erase("l_wrist");
     s.points.erase("r_knee");
-    expect_error(s, "missing required landmarks: l_wrist, r_knee", "missing");
+    s.points.erase("l_knee");  // with its mirror gone too, a knee cannot be estimated
+    expect_error(s, "missing required landmarks: ", "missing");
+    expect_error(s, "l_wrist", "missing wrist named");
+    expect_error(s, "r_knee", "missing knee named");
+  }
+  {
+    LandmarkSet s = subject.landmarks;
+    s.points.erase("l_hip");
+    s.points.erase("r_knee");  // its limb lacks a hip: not recoverable
+    expect_error(s, "missing required landmarks: ", "missing hip and knee");
   }
   {
     LandmarkSet s = subject.landmarks;

@@ -67,6 +67,7 @@ json to_json(const RegisterReport& r) {
   }
   return {{"landmarks", landmarks},
           {"unused_landmarks", r.unused_landmarks},
+          {"estimated_joints", r.estimated_joints},
           {"joint_rms_mm", r.joint_rms_mm},
           {"joint_max_mm", r.joint_max_mm},
           {"facial_rms_before_warp_mm", r.facial_rms_before_warp_mm},

@@ -105,7 +105,11 @@ FieldTable fit_fields(FitSettings& s) {
       .number("max_iterations", &s.max_iterations)
       .number("time_limit_s", &s.time_limit_s)
       .number("threads", &s.threads)
-      .number("poor_fit_distance_m", &s.poor_fit_distance_m);
+      .number("poor_fit_distance_m", &s.poor_fit_distance_m)
+      .number("final_lambda_fraction", &s.final_lambda_fraction)
+      .number("tangential_weight", &s.tangential_weight)
+      .number("fold_guard", &s.fold_guard)
+      .number("min_angle_fraction", &s.min_angle_fraction);
   return t;
 }
 

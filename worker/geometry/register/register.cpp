@@ -310,6 +310,21 @@ class InitContext {
   std::map<std::string, const LandmarkDefinition*> defs_;
 };
 
+// True for a missing elbow or knee whose limb ends and mirror joint are present.
+bool hidden_middle_joint_is_recoverable(const std::string& name, const LandmarkSet& points) {
+  const auto given = [&](int joint) {
+    return points.points.count(std::string(joint_name(joint))) != 0;
+  };
+  for (size_t i = 0; i < std::size(kLimbs); ++i) {
+    const Limb& limb = kLimbs[i];
+    if (joint_name(limb.middle) != name) continue;
+    const Limb& mirror = kLimbs[i ^ 1];  // kLimbs pairs left and right
+    return given(limb.base) && given(limb.end) && given(mirror.base) && given(mirror.middle) &&
+           given(mirror.end);
+  }
+  return false;
+}
+
 Status check_degenerate(const InitContext& ctx, const RegisterSettings& settings) {
   auto check = [&](const std::string& a, const std::string& b) -> Status {
     const auto pa = ctx.target(a), pb = ctx.target(b);
@@ -419,18 +434,41 @@ void init_limbs(const Template& t, const InitContext& ctx, Pose* pose) {
     const auto yb = ctx.target(std::string(joint_name(limb.base)));
     const auto ym = ctx.target(std::string(joint_name(limb.middle)));
     const auto ye = ctx.target(std::string(joint_name(limb.end)));
-    if (!yb || !ym || !ye) continue;
+    if (!yb || !ye) continue;
     const SkeletonState st = forward_kinematics(s, *pose);
     const Mat3 gpar = st.joint_world[s.joints[limb.base].parent].linear;
-    const Vec3 u = gpar.transposed() * (*ym - *yb);
-    const Vec3 l = gpar.transposed() * (*ye - *ym);
     const JointSpec& base = s.joints[limb.base];
     const JointSpec& mid = s.joints[limb.middle];
     const Vec3 u0 = st.stretch[limb.base] * (mid.rest_position - base.rest_position);
     const Vec3 l0 =
         st.stretch[limb.middle] * (s.joints[limb.end].rest_position - mid.rest_position);
-    // 1-DOF middle joint: match the angle between the segments (grid, then golden section).
     const DofSpec& hinge = mid.dofs[0];
+    if (!ym) {
+      // A hidden middle joint (a knee under drapery): the segment lengths are known from the
+      // other side, so the base-to-end distance fixes the bend; the swing about the base-end
+      // axis is left as in the rest pose, for the solver and its prior to settle.
+      const Vec3 reach = gpar.transposed() * (*ye - *yb);
+      const double want = norm(reach);
+      auto reach_err = [&](double th) {
+        return std::abs(norm(u0 + rotation_exp(th * hinge.axis) * l0) - want);
+      };
+      double best = 0, best_err = reach_err(0);
+      constexpr int kSteps = 180;
+      for (int i = 0; i <= kSteps; ++i) {
+        const double th = hinge.lower_rad + (hinge.upper_rad - hinge.lower_rad) * i / kSteps;
+        if (const double e = reach_err(th); e < best_err - 1e-12) {
+          best = th;
+          best_err = e;
+        }
+      }
+      pose->dofs[s.dof_offset(limb.middle)] = best;
+      const Mat3 r = rotation_between(u0 + rotation_exp(best * hinge.axis) * l0, reach);
+      set_joint_rotation(base, rotation_log(r), &pose->dofs[s.dof_offset(limb.base)]);
+      continue;
+    }
+    const Vec3 u = gpar.transposed() * (*ym - *yb);
+    const Vec3 l = gpar.transposed() * (*ye - *ym);
+    // 1-DOF middle joint: match the angle between the segments (grid, then golden section).
     const double want = angle_between(u, l);
     auto err = [&](double th) {
       return std::abs(angle_between(u0, rotation_exp(th * hinge.axis) * l0) - want);
@@ -736,12 +774,18 @@ StatusOr<RegisterResult> register_to_landmarks(const Template& tmpl, const Landm
   }
   if (control.cancelled()) return absl::CancelledError("registration cancelled");
 
-  // Required landmarks.
+  // Required landmarks. An elbow or knee hidden under clothing (statues: drapery) may be
+  // left out when its limb's ends and its mirror joint are given: the mirror fixes the
+  // symmetric segment lengths, and the ends then fix the bend (init_limbs).
   std::vector<std::string> missing;
   for (const LandmarkInfo& info : landmark_vocabulary()) {
-    if (info.required && points.points.count(std::string(info.name)) == 0) {
-      missing.emplace_back(info.name);
+    const std::string name(info.name);
+    if (!info.required || points.points.count(name) != 0) continue;
+    if (hidden_middle_joint_is_recoverable(name, points)) {
+      report.estimated_joints.push_back(name);
+      continue;
     }
+    missing.emplace_back(info.name);
   }
   if (!missing.empty()) {
     return invalid(absl::StrCat("missing required landmark", missing.size() > 1 ? "s" : "", ": ",

@@ -90,6 +90,9 @@ struct RegisterReport {
   std::vector<LandmarkResidual> landmarks;
   /// Landmarks in the file that the template does not define (they drop out, as the issue asks).
   std::vector<std::string> unused_landmarks;
+  /// Required elbows/knees that were not given (hidden under clothing) and were estimated from
+  /// their limb's ends and the mirror side's lengths.
+  std::vector<std::string> estimated_joints;
   double joint_rms_mm = 0;  ///< joints and extremities, after the fit
   double joint_max_mm = 0;
   double facial_rms_before_warp_mm = 0;
