@@ -10,11 +10,11 @@ add_executable(scanrig
   animate_command.cpp   # scanrig animate (BVH motion capture onto a result)
   service_commands.cpp) # scanrig submit / status / watch / list / cancel / fetch
 target_include_directories(scanrig PRIVATE ${CMAKE_SOURCE_DIR})
-target_link_libraries(scanrig PRIVATE scanrig_core CLI11::CLI11 spdlog::spdlog)
+target_link_libraries(scanrig PRIVATE scanrig_core scanrig_pipeline CLI11::CLI11 spdlog::spdlog
+                                      nlohmann_json::nlohmann_json)
 scanrig_warnings(scanrig)
-target_link_libraries(scanrig PRIVATE scanrig_fit scanrig_io)  # scanrig fit (client/fit_command.cpp)
 target_link_libraries(scanrig PRIVATE scanrig_synth scanrig_model)  # scanrig synth
-target_link_libraries(scanrig PRIVATE scanrig_model)  # scanrig template
+target_link_libraries(scanrig PRIVATE scanrig_fit scanrig_io)  # scanrig fit (client/fit_command.cpp)
 target_link_libraries(scanrig PRIVATE scanrig_metrics scanrig_io)  # scanrig evaluate
 target_link_libraries(scanrig PRIVATE scanrig_animate_export scanrig_animate)  # scanrig animate
 
