@@ -96,12 +96,20 @@ void print_job(const v1::Job& j) {
     std::printf("  artifact %-32s %10lld bytes  sha256 %s\n", a.name().c_str(),
                 static_cast<long long>(a.size()), a.sha256().substr(0, 16).c_str());
   }
+  if (j.levels_size() > 0) {
+    std::printf("  %-9s %10s %10s %14s %14s %14s\n", "level", "vertices", "triangles",
+                "fwd rms (mm)", "bwd rms (mm)", "hausdorff (mm)");
+  }
   for (const auto& l : j.levels()) {
-    std::printf("  level %d:", l.level());
-    std::vector<std::pair<std::string, double>> metrics(l.metrics().begin(), l.metrics().end());
-    std::sort(metrics.begin(), metrics.end());
-    for (const auto& [k, v] : metrics) std::printf("  %s=%g", k.c_str(), v);
-    std::printf("\n");
+    auto get = [&](const char* key) {
+      auto it = l.metrics().find(key);
+      return it == l.metrics().end() ? -1.0 : it->second;
+    };
+    std::string name = l.name();
+    if (name.empty()) name.append("L").append(std::to_string(l.level()));
+    std::printf("  %-9s %10.0f %10.0f %14.3f %14.3f %14.3f\n", name.c_str(), get("vertices"),
+                get("triangles"), 1e3 * get("forward.rms_m"), 1e3 * get("backward.rms_m"),
+                1e3 * get("hausdorff_m"));
   }
 }
 

@@ -34,6 +34,7 @@ struct ArtifactRecord {
 
 struct LevelRecord {
   int level = 0;
+  std::string name;  ///< "L0".."L4", "adaptive"
   std::map<std::string, double> metrics;
 };
 

@@ -352,6 +352,7 @@ class WorkerServiceImpl final : public v1::WorkerService::Service {
     for (const auto& l : req->levels()) {
       LevelRecord r;
       r.level = l.level();
+      r.name = l.name().substr(0, 64);
       for (const auto& [k, v] : l.metrics()) r.metrics[k] = v;
       levels.push_back(std::move(r));
     }
@@ -417,6 +418,7 @@ void to_proto(const JobRecord& j, v1::Job* out) {
   for (const auto& l : j.levels) {
     auto* pl = out->add_levels();
     pl->set_level(l.level);
+    pl->set_name(l.name);
     for (const auto& [k, v] : l.metrics) (*pl->mutable_metrics())[k] = v;
   }
   out->set_created_ms(j.created_ms);

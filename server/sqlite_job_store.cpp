@@ -155,7 +155,8 @@ std::vector<ArtifactRecord> artifacts_from_json(const std::string& text) {
 
 std::string levels_to_json(const std::vector<LevelRecord>& levels) {
   nlohmann::json out = nlohmann::json::array();
-  for (const auto& l : levels) out.push_back({{"level", l.level}, {"metrics", l.metrics}});
+  for (const auto& l : levels)
+    out.push_back({{"level", l.level}, {"name", l.name}, {"metrics", l.metrics}});
   return out.dump();
 }
 
@@ -166,6 +167,7 @@ std::vector<LevelRecord> levels_from_json(const std::string& text) {
   for (const auto& l : j) {
     LevelRecord r;
     r.level = l.value("level", 0);
+    r.name = l.value("name", "");
     if (l.contains("metrics") && l["metrics"].is_object()) {
       for (const auto& [k, v] : l["metrics"].items()) {
         if (v.is_number()) r.metrics[k] = v.get<double>();

@@ -1,1 +1,10 @@
-# Tests of integration.
+# Tests of integration: the service with real processes on 127.0.0.1 (issue 7).
+scanrig_test(service_integration_test
+  SOURCES service_test.cpp service_cluster.cpp
+  LIBS scanrig_proto scanrig_service_core nlohmann_json::nlohmann_json
+  LABELS integration)
+target_compile_definitions(service_integration_test PRIVATE
+  SCANRIG_SERVER_EXE="$<TARGET_FILE:scanrig-server>"
+  SCANRIG_WORKER_EXE="$<TARGET_FILE:scanrig-worker>"
+  SCANRIG_CLI_EXE="$<TARGET_FILE:scanrig>")
+add_dependencies(service_integration_test scanrig-server scanrig-worker scanrig)

@@ -42,7 +42,7 @@ TEST_F(JobStoreTest, InsertFindAndRoundTripEveryField) {
   j.settings_json = R"({"fit":{}})";
   j.landmarks_json = R"({"points":{}})";
   j.artifacts = {{"report.json", 12, BlobDigest(std::string(64, 'b'))}};
-  j.levels = {{0, {{"rms_error_mm", 1.5}}}};
+  j.levels = {{0, "L0", {{"rms_error_mm", 1.5}}}};
   auto made = store_.insert_job(j);
   ASSERT_TRUE(made.ok()) << made.status();
   EXPECT_TRUE(made->created) << "a new key creates a job";
@@ -54,6 +54,7 @@ TEST_F(JobStoreTest, InsertFindAndRoundTripEveryField) {
   EXPECT_EQ((*found)->artifacts[0].digest, j.artifacts[0].digest) << "artifact digest";
   ASSERT_EQ((*found)->levels.size(), 1u) << "levels survive the round trip";
   EXPECT_DOUBLE_EQ((*found)->levels[0].metrics.at("rms_error_mm"), 1.5) << "level metric";
+  EXPECT_EQ((*found)->levels[0].name, "L0") << "level name";
 }
 
 TEST_F(JobStoreTest, SameKeyReturnsTheFirstJobPerTenant) {

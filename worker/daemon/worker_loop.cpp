@@ -4,7 +4,9 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
 #include <csignal>
+#include <cstdlib>
 
 #include <filesystem>
 #include <fstream>
@@ -59,33 +61,39 @@ bool parse_progress(const std::string& line, v1::JobProgress* out) {
   return true;
 }
 
-// report.json's per-level table, if present: {"levels": [{"level": 0, "rms_error_mm": ...}]}
-// (or under "evaluate"/"metrics"). Every numeric field of a row becomes a metric.
+// Numeric leaves of `v` as metrics, nested keys joined with '.'.
+void flatten(const nlohmann::json& v, const std::string& prefix,
+             google::protobuf::Map<std::string, double>* out) {
+  if (v.is_number()) {
+    (*out)[prefix] = v.get<double>();
+  } else if (v.is_object()) {
+    for (const auto& [k, x] : v.items()) flatten(x, prefix.empty() ? k : prefix + "." + k, out);
+  }
+}
+
+// report.json's per-level table: {"levels": [{"level": "L0", "vertices": ..., "metrics":
+// {"hausdorff_m": ..., "forward": {"rms_m": ...}}}, ..., {"level": "adaptive", ...}]}.
 void parse_levels(const fs::path& report, v1::CompleteRequest* out) {
   const auto j = nlohmann::json::parse(read_text(report, 64 << 20), nullptr, false);
-  if (!j.is_object()) return;
-  const nlohmann::json* levels = nullptr;
-  for (const char* key : {"levels", "evaluate", "metrics"}) {
-    if (!j.contains(key)) continue;
-    const auto& v = j[key];
-    if (v.is_array()) {
-      levels = &v;
-      break;
-    }
-    if (v.is_object() && v.contains("levels") && v["levels"].is_array()) {
-      levels = &v["levels"];
-      break;
-    }
-  }
-  if (!levels) return;
+  if (!j.is_object() || !j.contains("levels") || !j["levels"].is_array()) return;
   int index = 0;
-  for (const auto& row : *levels) {
+  for (const auto& row : j["levels"]) {
     if (!row.is_object()) continue;
     auto* l = out->add_levels();
-    l->set_level(row.contains("level") && row["level"].is_number_integer() ? row["level"].get<int>()
-                                                                           : index);
+    int level = index;
+    if (row.contains("level") && row["level"].is_number_integer()) {
+      level = row["level"].get<int>();
+    } else if (row.contains("level") && row["level"].is_string()) {
+      const std::string name = row["level"].get<std::string>();
+      l->set_name(name);
+      level = name.size() > 1 && name[0] == 'L' && std::isdigit(static_cast<unsigned char>(name[1]))
+                  ? std::atoi(name.c_str() + 1)
+                  : -1;
+    }
+    l->set_level(level);
     for (const auto& [k, v] : row.items()) {
-      if (v.is_number() && k != "level") (*l->mutable_metrics())[k] = v.get<double>();
+      if (k == "level") continue;
+      flatten(v, k == "metrics" ? "" : k, l->mutable_metrics());
     }
     ++index;
   }
@@ -312,6 +320,10 @@ void Worker::Impl::run_job(const v1::LeaseResponse& lease, const std::atomic<boo
                                    "--progress-fd",
                                    std::to_string(kChildProgressFd)};
   (void)write_text(dir / "landmarks.json", lease.landmarks_json());
+  if (!s.pipeline_until.empty()) {
+    argv.push_back("--until");
+    argv.push_back(s.pipeline_until);
+  }
   if (!lease.settings_json().empty()) {
     (void)write_text(dir / "settings.json", lease.settings_json());
     argv.push_back("--settings");

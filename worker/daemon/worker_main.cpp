@@ -48,6 +48,8 @@ int main(int argc, char** argv) {
   app.add_option("--max-wall-seconds", s.max_wall_seconds, "wall-clock limit of one job, s")
       ->capture_default_str();
   app.add_option("--lease-wait-ms", s.lease_wait_ms, "long-poll length, ms")->capture_default_str();
+  app.add_option("--pipeline-until", s.pipeline_until,
+                 "stop each job's pipeline after this stage (fast test mode; default: all)");
   app.add_option("--max-jobs", s.max_jobs, "exit after this many jobs (0 = never)");
   app.add_flag("--keep-work", s.keep_work, "keep each job's folder");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")

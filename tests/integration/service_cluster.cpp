@@ -1,0 +1,285 @@
+#include "integration/service_cluster.h"
+
+// g++ 12 reports a false -Wrestrict on std::string concatenation at -O3 (GCC PR 105651).
+#pragma GCC diagnostic ignored "-Wrestrict"
+
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+#include <thread>
+
+#include "proto/rpc_util.h"
+#include "server/blob_store.h"
+#include "server/ids.h"
+
+namespace scanrig::testing {
+namespace fs = std::filesystem;
+namespace v1 = scanrig::v1;
+
+namespace {
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+int free_port() {
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  addr.sin_port = 0;
+  bind(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr);
+  socklen_t len = sizeof addr;
+  getsockname(fd, reinterpret_cast<sockaddr*>(&addr), &len);
+  const int port = ntohs(addr.sin_port);
+  close(fd);
+  return port;
+}
+
+pid_t spawn(const std::vector<std::string>& argv, const std::vector<std::string>& env,
+            const std::string& out_path, const std::string& err_path) {
+  std::vector<std::string> args = argv;
+  std::vector<char*> cargs;
+  for (auto& a : args) cargs.push_back(a.data());
+  cargs.push_back(nullptr);
+  const pid_t pid = fork();
+  if (pid == 0) {
+    for (const auto& e : env) putenv(strdup(e.c_str()));
+    const int out = open(out_path.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+    const int err = open(err_path.c_str(), O_WRONLY | O_CREAT | O_APPEND, 0644);
+    dup2(out, 1);
+    dup2(err, 2);
+    const int null_fd = open("/dev/null", O_RDONLY);
+    dup2(null_fd, 0);
+    execv(cargs[0], cargs.data());
+    _exit(127);
+  }
+  return pid;
+}
+
+int wait_for(pid_t pid, int timeout_ms) {
+  for (int waited = 0; waited <= timeout_ms; waited += 10) {
+    int status = 0;
+    if (waitpid(pid, &status, WNOHANG) == pid) {
+      return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+    }
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  kill(pid, SIGKILL);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return -1;
+}
+
+}  // namespace
+
+void prepare_call(grpc::ClientContext& ctx, const std::string& token) {
+  if (!token.empty()) ctx.AddMetadata("authorization", "Bearer " + token);
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(10));
+}
+
+const Subject& small_subject() {
+  static const Subject subject = [] {
+    const std::string dir =
+        (fs::temp_directory_path() / ("scanrig-subject-" + service::random_hex(4))).string();
+    const std::string log = dir + ".log";
+    const pid_t pid =
+        spawn({SCANRIG_CLI_EXE, "synth", "--triangles", "10000", "--seed", "3", "--out", dir}, {},
+              log, log);
+    const int code = wait_for(pid, 120'000);
+    EXPECT_EQ(code, 0) << "scanrig synth failed: " << slurp(log);
+    return Subject{dir + "/scan.drc", dir + "/landmarks.json"};
+  }();
+  return subject;
+}
+
+Cluster::Cluster(ClusterOptions options) : options_(options) {
+  dir_ = (fs::temp_directory_path() / ("scanrig-cluster-" + service::random_hex(6))).string();
+  fs::create_directories(dir_ + "/data");
+  address_ = "127.0.0.1:" + std::to_string(free_port());
+  std::ofstream(dir_ + "/config.json")
+      << R"({"listen": ")" << address_ << R"(", "data_dir": ")" << dir_ << R"(/data",
+ "drain_grace_ms": 5000,
+ "tokens": [
+  {"token": "client-token-tenant-a", "tenant": "tenant-a", "role": "client"},
+  {"token": "client-token-tenant-b", "tenant": "tenant-b", "role": "client"},
+  {"token": "operator-token-0001", "tenant": "ops", "role": "operator"},
+  {"token": "worker-token-00001", "tenant": "workers", "role": "worker"}],
+ "limits": {"max_scan_bytes": )"
+      << options_.max_scan_bytes << R"(, "max_concurrent_uploads_per_tenant": 4},
+ "queue": {"lease_ttl_ms": )"
+      << options_.lease_ttl_ms << R"(, "heartbeat_interval_ms": )" << options_.heartbeat_interval_ms
+      << R"(, "sweep_interval_ms": )" << options_.sweep_interval_ms << R"(, "max_attempts": )"
+      << options_.max_attempts
+      << R"(, "retry_base_ms": 100, "retry_cap_ms": 1000, "max_lease_wait_ms": 5000}}
+)";
+}
+
+Cluster::~Cluster() {
+  for (size_t i = 0; i < workers_.size(); ++i) {
+    if (workers_[i] > 0) {
+      kill(workers_[i], SIGCONT);
+      kill(workers_[i], SIGKILL);
+      wait_for(workers_[i], 5000);
+    }
+  }
+  if (server_ > 0) {
+    kill(server_, SIGKILL);
+    wait_for(server_, 5000);
+  }
+  if (!std::getenv("SCANRIG_KEEP_TEST_DIRS")) {
+    std::error_code ec;
+    fs::remove_all(dir_, ec);
+  }
+}
+
+void Cluster::start_server() {
+  ASSERT_LE(server_, 0) << "server already running";
+  std::error_code ec;
+  fs::remove(dir_ + "/data/server.addr", ec);
+  server_ = spawn({SCANRIG_SERVER_EXE, "--config", dir_ + "/config.json", "--log-level", "info"},
+                  {}, dir_ + "/server.out", dir_ + "/server.log");
+  for (int i = 0; i < 1000 && !fs::exists(dir_ + "/data/server.addr"); ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
+  }
+  ASSERT_TRUE(fs::exists(dir_ + "/data/server.addr"))
+      << "scanrig-server did not start: " << slurp(dir_ + "/server.log");
+}
+
+int Cluster::stop_server(int sig) {
+  if (server_ <= 0) return -1;
+  kill(server_, sig);
+  const int code = wait_for(server_, 20'000);
+  server_ = -1;
+  return code;
+}
+
+pid_t Cluster::start_worker(int index, const std::vector<std::string>& extra) {
+  if (static_cast<int>(workers_.size()) <= index)
+    workers_.resize(static_cast<size_t>(index) + 1, -1);
+  std::vector<std::string> argv = {SCANRIG_WORKER_EXE,
+                                   "--server",
+                                   address_,
+                                   "--scanrig",
+                                   SCANRIG_CLI_EXE,
+                                   "--work-dir",
+                                   dir_ + "/work" + std::to_string(index),
+                                   "--worker-id",
+                                   "w" + std::to_string(index),
+                                   "--lease-wait-ms",
+                                   "2000",
+                                   "--max-memory-mb",
+                                   "8192"};
+  if (!options_.pipeline_until.empty()) {
+    argv.push_back("--pipeline-until");
+    argv.push_back(options_.pipeline_until);
+  }
+  argv.insert(argv.end(), extra.begin(), extra.end());
+  const std::string log = dir_ + "/worker" + std::to_string(index) + ".log";
+  workers_[static_cast<size_t>(index)] = spawn(argv, {"SCANRIG_TOKEN=" + worker_token()}, log, log);
+  return workers_[static_cast<size_t>(index)];
+}
+
+void Cluster::signal_worker(int index, int sig) { kill(worker_pid(index), sig); }
+
+void Cluster::kill_worker(int index) {
+  const pid_t pid = worker_pid(index);
+  if (pid <= 0) return;
+  kill(pid, SIGKILL);
+  wait_for(pid, 5000);
+  workers_[static_cast<size_t>(index)] = -1;
+}
+
+pid_t Cluster::worker_pid(int index) const {
+  return index < static_cast<int>(workers_.size()) ? workers_[static_cast<size_t>(index)] : -1;
+}
+
+bool Cluster::worker_alive(int index) {
+  const pid_t pid = worker_pid(index);
+  if (pid <= 0) return false;
+  int status = 0;
+  return waitpid(pid, &status, WNOHANG) == 0;
+}
+
+CliResult Cluster::cli(const std::vector<std::string>& args, const std::string& token) {
+  std::vector<std::string> argv = {SCANRIG_CLI_EXE};
+  argv.insert(argv.end(), args.begin(), args.end());
+  const std::string id = service::random_hex(4);
+  const std::string out = dir_ + "/cli-" + id + ".out", err = dir_ + "/cli-" + id + ".err";
+  const pid_t pid = spawn(
+      argv,
+      {"SCANRIG_SERVER=" + address_, "SCANRIG_TOKEN=" + (token.empty() ? client_token() : token)},
+      out, err);
+  CliResult r;
+  r.exit_code = wait_for(pid, 240'000);
+  r.out = slurp(out);
+  r.err = slurp(err);
+  return r;
+}
+
+std::unique_ptr<v1::JobService::Stub> Cluster::job_stub() const {
+  return v1::JobService::NewStub(rpc::make_channel(address_));
+}
+
+std::unique_ptr<v1::WorkerService::Stub> Cluster::worker_stub() const {
+  return v1::WorkerService::NewStub(rpc::make_channel(address_));
+}
+
+v1::Job Cluster::get_job(const std::string& id) const {
+  auto stub = job_stub();
+  grpc::ClientContext ctx;
+  prepare_call(ctx, operator_token());
+  v1::GetJobRequest req;
+  req.set_job_id(id);
+  v1::Job job;
+  if (!stub->GetJob(&ctx, req, &job).ok()) return v1::Job();
+  return job;
+}
+
+std::vector<v1::Job> Cluster::wait_terminal(const std::vector<std::string>& ids,
+                                            int timeout_s) const {
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(timeout_s);
+  std::vector<v1::Job> jobs(ids.size());
+  while (true) {
+    bool all = true;
+    for (size_t i = 0; i < ids.size(); ++i) {
+      jobs[i] = get_job(ids[i]);
+      const auto s = jobs[i].state();
+      if (s != v1::JOB_STATE_SUCCEEDED && s != v1::JOB_STATE_FAILED &&
+          s != v1::JOB_STATE_CANCELLED) {
+        all = false;
+      }
+    }
+    if (all || std::chrono::steady_clock::now() > deadline) return jobs;
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  }
+}
+
+std::unique_ptr<service::SqliteJobStore> Cluster::open_store() const {
+  auto store = std::make_unique<service::SqliteJobStore>();
+  const Status s = store->open(dir_ + "/data/jobs.db", /*read_only=*/true);
+  EXPECT_TRUE(s.ok()) << s;
+  return store;
+}
+
+int64_t Cluster::blob_count() const {
+  return service::BlobStore(dir_ + "/data/blobs").count_blobs();
+}
+
+int64_t Cluster::temp_blob_count() const {
+  return service::BlobStore(dir_ + "/data/blobs").count_temporary();
+}
+
+}  // namespace scanrig::testing

@@ -1,0 +1,96 @@
+#pragma once
+// Real processes on 127.0.0.1 for the service's integration tests: a front end
+// (scanrig-server), workers (scanrig-worker running the real `scanrig run`), and the CLI.
+//
+//   Cluster c({.max_attempts = 10});
+//   c.start_server();
+//   c.start_worker(0); c.start_worker(1);
+//   CliResult r = c.cli({"submit", subject.scan, "--landmarks", subject.landmarks});
+//   c.kill_worker(0, SIGKILL);
+//   c.stop_server();                          // SIGTERM, waits
+//   auto store = c.open_store();              // read-only, for invariant checks
+#include <signal.h>
+#include <sys/types.h>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "scanrig/v1/job_service.grpc.pb.h"
+#include "scanrig/v1/worker_service.grpc.pb.h"
+#include "server/sqlite_job_store.h"
+
+namespace scanrig::testing {
+
+struct ClusterOptions {
+  int max_attempts = 3;
+  int64_t lease_ttl_ms = 3000;
+  int64_t heartbeat_interval_ms = 400;
+  int64_t sweep_interval_ms = 300;
+  int64_t max_scan_bytes = 8 << 20;
+  /// Workers run `scanrig run --until` this stage ("" = the whole pipeline).
+  std::string pipeline_until;
+};
+
+struct CliResult {
+  int exit_code = -1;
+  std::string out;  ///< stdout
+  std::string err;  ///< stderr
+};
+
+/// A synthetic subject made once per test binary with `scanrig synth` (small).
+struct Subject {
+  std::string scan;       ///< scan.drc
+  std::string landmarks;  ///< landmarks.json
+};
+const Subject& small_subject();
+
+class Cluster {
+ public:
+  explicit Cluster(ClusterOptions options = {});
+  ~Cluster();  // kills whatever is still running, removes the folder
+
+  void start_server();
+  /// SIGTERM (drain) or SIGKILL; waits for the exit.
+  int stop_server(int sig = SIGTERM);
+  pid_t start_worker(int index, const std::vector<std::string>& extra = {});
+  void signal_worker(int index, int sig);
+  /// SIGKILL and reap.
+  void kill_worker(int index);
+  pid_t worker_pid(int index) const;
+  bool worker_alive(int index);
+
+  /// Runs the CLI with --server and the tenant-A client token in the environment.
+  CliResult cli(const std::vector<std::string>& args, const std::string& token = "");
+
+  const std::string& address() const { return address_; }
+  const std::string& dir() const { return dir_; }
+  std::string client_token() const { return "client-token-tenant-a"; }
+  std::string other_tenant_token() const { return "client-token-tenant-b"; }
+  std::string operator_token() const { return "operator-token-0001"; }
+  std::string worker_token() const { return "worker-token-00001"; }
+
+  std::unique_ptr<scanrig::v1::JobService::Stub> job_stub() const;
+  std::unique_ptr<scanrig::v1::WorkerService::Stub> worker_stub() const;
+  /// GetJob with the operator token; the job or a default Job on error.
+  scanrig::v1::Job get_job(const std::string& id) const;
+  /// Polls until every job is terminal or `timeout_s` passes; returns the last states.
+  std::vector<scanrig::v1::Job> wait_terminal(const std::vector<std::string>& ids,
+                                              int timeout_s) const;
+  /// The job store, opened read-only (stop the server first for a settled view).
+  std::unique_ptr<service::SqliteJobStore> open_store() const;
+  int64_t blob_count() const;
+  int64_t temp_blob_count() const;
+
+ private:
+  ClusterOptions options_;
+  std::string dir_;
+  std::string address_;
+  pid_t server_ = -1;
+  std::vector<pid_t> workers_;
+};
+
+/// Sets `authorization` on a context with a 10 s deadline.
+void prepare_call(grpc::ClientContext& ctx, const std::string& token);
+
+}  // namespace scanrig::testing
