@@ -123,7 +123,7 @@ namespace {
 TEST(ShapeModel, ZenobiaSourceFrames) {
   SCANRIG_SHARED_DATA_OR_SKIP(data);
   TriangleMesh m;
-  ASSERT_TRUE(fit_testing::read_ply((data / "pairs" / "pair_zenobia_source.ply").string(), m));
+  ASSERT_TRUE(fit_testing::read_any((data / "pairs" / "pair_zenobia_source.ply").string(), m));
   auto model = ShapeModel::build(m);
   ASSERT_TRUE(model.ok()) << model.status();
   const MeshQuality q = measure_mesh_quality(m, m);
