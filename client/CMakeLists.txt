@@ -22,6 +22,6 @@ target_link_libraries(scanrig PRIVATE scanrig_animate_export scanrig_animate)  #
 # the pipeline: one library the CLI links.
 add_library(scanrig_service_client STATIC service_client.cpp)
 target_include_directories(scanrig_service_client PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(scanrig_service_client PRIVATE scanrig_proto scanrig_service_core)
+target_link_libraries(scanrig_service_client PRIVATE scanrig_proto scanrig_service_core scanrig_io)
 scanrig_warnings(scanrig_service_client)
 target_link_libraries(scanrig PRIVATE scanrig_service_client)

@@ -10,6 +10,8 @@
 #include <thread>
 
 #include "client/command.h"
+#include "io/draco_io.h"
+#include "io/mesh_file.h"
 #include "proto/rpc_util.h"
 #include "scanrig/v1/job_service.grpc.pb.h"
 #include "server/ids.h"
@@ -174,17 +176,46 @@ int follow(const ServiceEndpoint& ep, const std::string& job_id, FILE* out, cons
   }
 }
 
+// A .ply or .obj scan is read (with every check of io/) and Draco-encoded into a temporary
+// file, so the service always receives Draco; a .drc is sent as it is.
+StatusOr<std::string> draco_scan_path(const std::string& path, std::string* temporary) {
+  std::string ext = fs::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(),
+                 [](unsigned char c) { return std::tolower(c); });
+  if (ext == ".drc") return path;
+  if (ext != ".ply" && ext != ".obj") {
+    return absl::InvalidArgumentError("scan " + path + " must be .drc, .ply or .obj");
+  }
+  SCANRIG_ASSIGN_OR_RETURN(const Scan scan, read_scan(path));
+  SCANRIG_ASSIGN_OR_RETURN(const std::string bytes,
+                           scan.is_mesh() ? encode_draco(scan.mesh) : encode_draco(scan.cloud));
+  std::string name = (fs::temp_directory_path() / "scanrig-submit-XXXXXX").string();
+  const int fd = ::mkstemp(name.data());
+  if (fd < 0) return absl::InternalError("cannot create a temporary file for the Draco scan");
+  ::close(fd);
+  *temporary = name;  // removed by the caller whatever happens next
+  std::ofstream out(name, std::ios::binary | std::ios::trunc);
+  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  if (!out.flush()) return absl::InternalError("cannot write the Draco scan to " + name);
+  return name;
+}
+
 }  // namespace
 
-int submit_job(const ServiceEndpoint& ep, const SubmitArgs& args, bool wait) {
+int submit_job(const ServiceEndpoint& ep, const SubmitArgs& original_args, bool wait) {
   const char* cmd = "submit";
-  const std::string ext = fs::path(args.scan_path).extension().string();
-  if (ext != ".drc") {
-    return print_error(
-        cmd,
-        "scan " + args.scan_path + " must be a Draco (.drc) file; encode .ply/.obj scans first",
-        kExitFailed);
-  }
+  std::string temporary;
+  const StatusOr<std::string> drc = draco_scan_path(original_args.scan_path, &temporary);
+  if (!drc.ok()) return print_error(cmd, std::string(drc.status().message()), kExitFailed);
+  struct RemoveTemporary {
+    const std::string& path;
+    ~RemoveTemporary() {
+      std::error_code ignored;
+      if (!path.empty()) fs::remove(path, ignored);
+    }
+  } remove_temporary{temporary};
+  SubmitArgs args = original_args;
+  args.scan_path = *drc;
   std::error_code ec;
   const auto size = fs::file_size(args.scan_path, ec);
   if (ec) return print_error(cmd, "cannot read scan " + args.scan_path, kExitFailed);

@@ -18,7 +18,7 @@ struct ServiceEndpoint {
 };
 
 struct SubmitArgs {
-  std::string scan_path;       ///< .drc, sent as is
+  std::string scan_path;       ///< .drc sent as is; .ply / .obj are Draco-encoded first
   std::string landmarks_path;  ///< landmark JSON
   std::string template_name = "mannequin";
   std::string settings_path;    ///< optional settings JSON

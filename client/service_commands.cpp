@@ -37,7 +37,10 @@ void add_service_commands(CLI::App& app, CommandResult& result) {
 
   CLI::App* s =
       app.add_subcommand("submit", "upload a Draco scan and landmarks; prints the job id");
-  s->add_option("scan", submit->scan_path, "the scan (.drc)")->required()->check(CLI::ExistingFile);
+  s->add_option("scan", submit->scan_path,
+                "the scan: .drc as is, or .ply / .obj (Draco-encoded before upload)")
+      ->required()
+      ->check(CLI::ExistingFile);
   s->add_option("--landmarks", submit->landmarks_path, "landmark JSON")
       ->required()
       ->check(CLI::ExistingFile);
