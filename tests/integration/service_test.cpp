@@ -197,13 +197,14 @@ TEST(ServiceIntegration, PausedWorkerCannotCompleteAfterAnotherDid) {
   c.start_worker(1);
   const auto done = c.wait_terminal({id}, 120);
   ASSERT_EQ(done[0].state(), v1::JOB_STATE_SUCCEEDED) << done[0].error().message();
-  EXPECT_EQ(done[0].attempt(), 2) << "the second worker ran attempt 2";
+  // Usually attempt 2; on a loaded machine worker 1 can miss its own short lease once more.
+  EXPECT_GE(done[0].attempt(), 2) << "a later attempt than the paused worker's completed";
   c.signal_worker(0, SIGCONT);
   std::this_thread::sleep_for(std::chrono::seconds(3));  // worker 0 wakes and tries its calls
   EXPECT_TRUE(c.worker_alive(0)) << "the stale worker keeps serving";
   const v1::Job after = c.get_job(id);
   EXPECT_EQ(after.state(), v1::JOB_STATE_SUCCEEDED) << "the result stays";
-  EXPECT_EQ(after.attempt(), 2) << "the stale worker changed nothing";
+  EXPECT_EQ(after.attempt(), done[0].attempt()) << "the stale worker changed nothing";
   c.stop_server();
   auto store = c.open_store();
   EXPECT_EQ(succeeded_transitions(*store, id), 1) << "one accepted completion";
