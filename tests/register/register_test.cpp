@@ -153,21 +153,6 @@ TEST(RegisterTest, WarpStaysOnTheHead) {
   EXPECT_GT(moved_on_head, 0) << "the facial warp moved nothing";
 }
 
-TEST(RegisterTest, ReportJsonCarriesResidualsAndPose) {
-  const Template& t = fixture();
-  const auto subject = make_subject(t, 12);
-  const auto r = register_to_landmarks(t, subject.landmarks);
-  ASSERT_TRUE(r.ok()) << message(r.status());
-  const std::string json = register_report_to_json(*r, t.skeleton);
-  for (const char* key : {"\"joint_rms_mm\"", "\"termination\"", "\"l_elbow.flexion\"",
-                          "\"upper_arm\"", "\"residual_mm\"", "\"fdp_9.3\""}) {
-    EXPECT_NE(json.find(key), std::string::npos) << "report JSON lacks " << key;
-  }
-  EXPECT_FALSE(r->report.termination.empty()) << "termination reason recorded";
-  EXPECT_GT(r->report.iterations, 0) << "iterations recorded";
-  EXPECT_GT(r->report.time_total_ms, 0) << "timing recorded";
-}
-
 TEST(RegisterTest, MissingOptionalLandmarksDropOut) {
   const Template& t = mannequin();
   auto subject = make_subject(t, 33);

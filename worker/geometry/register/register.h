@@ -134,11 +134,6 @@ StatusOr<RegisterResult> register_to_landmarks(const Template& tmpl, const Landm
 StatusOr<Pose> initial_pose(const Template& tmpl, const LandmarkSet& points,
                             const RegisterSettings& settings = {});
 
-/// The report and the fitted parameters as JSON for the job's report.json: per-landmark
-/// residuals (mm), solver outcome, timings, every DOF by name (rad), every length group (m), the
-/// root translation (m).
-std::string register_report_to_json(const RegisterResult& result, const Skeleton& skeleton);
-
 /// Model position of landmark `def` for `pose` (joint centre, site, or skinned surface point).
 Vec3 landmark_model_position(const Template& tmpl, const LandmarkDefinition& def, const Pose& pose);
 
