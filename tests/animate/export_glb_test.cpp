@@ -10,8 +10,10 @@
 #include <iterator>
 #include <sstream>
 
+#include "animate/gltf_validator.h"
 #include "animate/retarget.h"
 #include "animate/test_pelt.h"
+#include "map/image_io.h"
 #include "model/mannequin.h"
 #include "model/template_io.h"
 #include "support/test_data.h"
@@ -32,26 +34,7 @@ DisplacementImage ripple_map(int size) {
   return im;
 }
 
-// Runs the Khronos glTF-Validator (deploy/gltf-validator.sh) on `path`. The script installs
-// the pinned npm package into the build dir on first use; without node/npm or registry access
-// it exits 2, and the test fails (CI has both).
-::testing::AssertionResult passes_gltf_validator(const fs::path& path) {
-  const std::string log = (fs::path(::testing::TempDir()) / "gltf-validator.log").string();
-  const std::string cmd = std::string("SCANRIG_GLTF_VALIDATOR_DIR='") + SCANRIG_BINARY_DIR +
-                          "/tools/gltf-validator' bash '" + SCANRIG_SOURCE_DIR +
-                          "/deploy/gltf-validator.sh' '" + path.string() + "' > '" + log + "' 2>&1";
-  const int rc = std::system(cmd.c_str());
-  std::ifstream in(log);
-  std::stringstream text;
-  text << in.rdbuf();
-  std::printf("%s", text.str().c_str());
-  if (rc != 0) {
-    return ::testing::AssertionFailure()
-           << "gltf-validator exit status " << rc << " for " << path << ":\n"
-           << text.str();
-  }
-  return ::testing::AssertionSuccess() << text.str();
-}
+using testing::passes_gltf_validator;
 
 Template mannequin_with_chart() {
   Template t = make_mannequin();
@@ -85,14 +68,9 @@ TEST(ExportGlb, MannequinWithDisplacementAndAnimationIsValidGltf) {
   EXPECT_TRUE(passes_gltf_validator(out));
 
   // The extension is there, used but not required, and carries the quantisation. Read from
-  // the glb's JSON chunk directly (12-byte header, then chunk length, type "JSON", text).
-  std::ifstream in(out, std::ios::binary);
-  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  ASSERT_GT(bytes.size(), 20u);
-  uint32_t json_length = 0;
-  std::memcpy(&json_length, bytes.data() + 12, 4);
-  ASSERT_EQ(bytes.compare(16, 4, "JSON"), 0) << "first chunk is JSON";
-  const nlohmann::json g = nlohmann::json::parse(bytes.substr(20, json_length));
+  // the glb's JSON chunk directly.
+  const nlohmann::json g = testing::glb_json_chunk(out);
+  ASSERT_FALSE(g.is_discarded()) << "a glb with a JSON chunk";
   ASSERT_EQ(g["materials"].size(), 1u);
   const nlohmann::json& ext = g["materials"][0]["extensions"][kDisplacementExtension];
   ASSERT_TRUE(ext.is_object()) << "material extension";
@@ -131,6 +109,38 @@ TEST(ExportGlb, RetargetedWalkOnBothTemplatesIsValidGltf) {
     ASSERT_TRUE(s.ok()) << t.name << ": " << s;
     EXPECT_TRUE(passes_gltf_validator(out)) << t.name;
   }
+}
+
+TEST(ExportGlb, EmbedsAnExistingDisplacementPngAndChecksItsSize) {
+  const Template t = mannequin_with_chart();
+  const DisplacementImage map = ripple_map(96);
+  const fs::path dir = fs::path(::testing::TempDir());
+  const fs::path png = dir / "existing_displacement.png";
+  ASSERT_TRUE(write_displacement_image(png.string(), map).ok());
+  std::ifstream in(png, std::ios::binary);
+  const std::string png_bytes((std::istreambuf_iterator<char>(in)),
+                              std::istreambuf_iterator<char>());
+  GlbExportSettings settings;
+  settings.displacement_png_path = png.string();
+  const fs::path out = dir / "existing_png.glb";
+  const Status s = export_rigged_glb(t.mesh, t.skeleton, &map, nullptr, out.string(), settings);
+  ASSERT_TRUE(s.ok()) << s;
+  EXPECT_TRUE(passes_gltf_validator(out));
+  const nlohmann::json g = testing::glb_json_chunk(out);
+  ASSERT_FALSE(g.is_discarded());
+  ASSERT_EQ(g["images"].size(), 1u);
+  const int view = g["images"][0]["bufferView"].get<int>();
+  EXPECT_EQ(g["bufferViews"][view]["byteLength"].get<size_t>(), png_bytes.size())
+      << "the given PNG is embedded byte for byte";
+
+  const DisplacementImage other = ripple_map(64);
+  EXPECT_EQ(export_rigged_glb(t.mesh, t.skeleton, &other, nullptr, out.string(), settings).code(),
+            absl::StatusCode::kInvalidArgument)
+      << "a PNG of another size than the image";
+  settings.displacement_png_path = (dir / "existing_png.glb").string();
+  EXPECT_EQ(export_rigged_glb(t.mesh, t.skeleton, &map, nullptr, out.string(), settings).code(),
+            absl::StatusCode::kInvalidArgument)
+      << "a file that is not a PNG";
 }
 
 TEST(ExportGlb, RejectsAMeshWithoutSkinAndBadAnimations) {

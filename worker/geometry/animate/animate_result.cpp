@@ -71,6 +71,44 @@ StatusOr<json> read_json(const fs::path& path) {
 
 }  // namespace
 
+StatusOr<AnimatableResult> make_animatable_result(const Template& tmpl, const TriangleMesh& fitted,
+                                                  const Pose& fitted_pose,
+                                                  DisplacementImage displacement) {
+  if (!tmpl.mesh.has_skin()) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("template '", tmpl.name, "' has no skin: the result cannot be animated"));
+  }
+  if (fitted.vertex_count() != tmpl.mesh.vertex_count() || fitted.faces != tmpl.mesh.faces) {
+    return absl::FailedPreconditionError(
+        absl::StrCat("the fitted mesh (", fitted.vertex_count(),
+                     " vertices) does not have the topology of template '", tmpl.name, "' (",
+                     tmpl.mesh.vertex_count(), " vertices)"));
+  }
+  if (static_cast<int>(fitted_pose.dofs.size()) != tmpl.skeleton.dof_count()) {
+    return absl::InvalidArgumentError(absl::StrCat("the fitted pose has ", fitted_pose.dofs.size(),
+                                                   " DOFs, the template's skeleton ",
+                                                   tmpl.skeleton.dof_count()));
+  }
+  SCANRIG_RETURN_IF_ERROR(check_pose_in_bounds(tmpl.skeleton, fitted_pose));
+  SCANRIG_ASSIGN_OR_RETURN(const std::vector<Vec3> rest,
+                           unpose(tmpl.skeleton, tmpl.mesh, fitted.positions, fitted_pose));
+  AnimatableResult result;
+  result.template_name = tmpl.name;
+  result.rest_control = tmpl.mesh;  // skin, UV chart and topology of the template
+  result.rest_control.positions = rest;
+  result.rest_control.normals.clear();
+  result.skeleton = tmpl.skeleton;
+  result.lengths_m.assign(fitted_pose.lengths_m.begin(), fitted_pose.lengths_m.end());
+  const std::vector<Vec3> again = skin_positions(tmpl.skeleton, result.rest_control, fitted_pose);
+  for (size_t i = 0; i < again.size(); ++i) {
+    result.unpose_residual_m =
+        std::max(result.unpose_residual_m, distance(again[i], fitted.positions[i]));
+  }
+  compute_vertex_normals(result.rest_control);  // the normal volume's normals, at rest
+  result.displacement = std::move(displacement);
+  return result;
+}
+
 StatusOr<AnimatableResult> load_animatable_result(const std::string& result_dir,
                                                   const std::string& makehuman_dir) {
   const fs::path dir(result_dir);
@@ -89,13 +127,8 @@ StatusOr<AnimatableResult> load_animatable_result(const std::string& result_dir,
     return absl::FailedPreconditionError(
         "report.json has no registered pose: the run stopped before registration");
   }
-  AnimatableResult result;
-  result.template_name = name->get<std::string>();
-  SCANRIG_ASSIGN_OR_RETURN(const Template tmpl, load_template(result.template_name, makehuman_dir));
-  if (!tmpl.mesh.has_skin()) {
-    return absl::FailedPreconditionError(absl::StrCat(
-        "template '", result.template_name, "' has no skin: the result cannot be animated"));
-  }
+  const std::string template_name = name->get<std::string>();
+  SCANRIG_ASSIGN_OR_RETURN(const Template tmpl, load_template(template_name, makehuman_dir));
   std::vector<double> v;
   for (const json& x : report["pose"]["vector"]) {
     if (!x.is_number()) return absl::InvalidArgumentError("report.json pose.vector: not numbers");
@@ -107,38 +140,20 @@ StatusOr<AnimatableResult> load_animatable_result(const std::string& result_dir,
                                                    " entries, the template's pose ",
                                                    fitted_pose.parameter_count()));
   }
-  SCANRIG_RETURN_IF_ERROR(check_pose_in_bounds(tmpl.skeleton, fitted_pose));
-
   const fs::path fitted_path = dir / "fitted.obj";
   if (!fs::exists(fitted_path)) {
     return absl::NotFoundError("the result has no fitted.obj: the run stopped before the fit");
   }
   SCANRIG_ASSIGN_OR_RETURN(const TriangleMesh fitted, read_mesh(fitted_path));
-  if (fitted.vertex_count() != tmpl.mesh.vertex_count() || fitted.faces != tmpl.mesh.faces) {
-    return absl::FailedPreconditionError(
-        absl::StrCat("fitted.obj (", fitted.vertex_count(),
-                     " vertices) does not have the topology of template '", result.template_name,
-                     "' (", tmpl.mesh.vertex_count(), " vertices)"));
-  }
-  SCANRIG_ASSIGN_OR_RETURN(const std::vector<Vec3> rest,
-                           unpose(tmpl.skeleton, tmpl.mesh, fitted.positions, fitted_pose));
-  result.rest_control = tmpl.mesh;  // skin, UV chart and topology of the template
-  result.rest_control.positions = rest;
-  result.rest_control.normals.clear();
-  result.skeleton = tmpl.skeleton;
-  result.lengths_m.assign(fitted_pose.lengths_m.begin(), fitted_pose.lengths_m.end());
-  const std::vector<Vec3> again = skin_positions(tmpl.skeleton, result.rest_control, fitted_pose);
-  for (size_t i = 0; i < again.size(); ++i) {
-    result.unpose_residual_m =
-        std::max(result.unpose_residual_m, distance(again[i], fitted.positions[i]));
-  }
-  compute_vertex_normals(result.rest_control);  // the normal volume's normals, at rest
-
   const fs::path image_path = dir / "displacement.png";
   if (!fs::exists(image_path)) {
     return absl::NotFoundError("the result has no displacement.png: the run stopped before map");
   }
-  SCANRIG_ASSIGN_OR_RETURN(result.displacement, read_displacement_image(image_path.string()));
+  SCANRIG_ASSIGN_OR_RETURN(DisplacementImage displacement,
+                           read_displacement_image(image_path.string()));
+  StatusOr<AnimatableResult> result =
+      make_animatable_result(tmpl, fitted, fitted_pose, std::move(displacement));
+  if (!result.ok()) return annotate(result.status(), (dir / "fitted.obj").string());
   return result;
 }
 

@@ -15,6 +15,8 @@
 
 namespace scanrig {
 
+struct Template;
+
 /// A fitted result ready to animate: the control mesh in the skeleton's rest pose (with skin
 /// and the pelt chart), the skeleton, the subject's segment lengths and the detail layer.
 struct AnimatableResult {
@@ -28,10 +30,21 @@ struct AnimatableResult {
   double unpose_residual_m = 0;
 };
 
+/// The one place a fitted control mesh is unposed (used by `scanrig run`'s export stage on the
+/// meshes in memory and by load_animatable_result on a result folder): `fitted` has the
+/// template's topology and is posed by `fitted_pose` (the registered pose, section 3); every
+/// vertex is brought back to the skeleton's rest pose by inverting its linear blend skinning
+/// (Eq. 1, the template's weights: the fit keeps the template's topology). The rest control
+/// takes the template's skin, UV chart and faces, and fresh vertex normals; `displacement` is
+/// carried over as is. Errors: FailedPrecondition for a template without skin, a mesh of other
+/// topology or a singular blended bone transform; InvalidArgument for a pose out of bounds.
+StatusOr<AnimatableResult> make_animatable_result(const Template& tmpl, const TriangleMesh& fitted,
+                                                  const Pose& fitted_pose,
+                                                  DisplacementImage displacement);
+
 /// Reads a pipeline output folder (pipeline/run.h): report.json (input.template and the
 /// registered pose), fitted.obj (the fitted control mesh, in the registered pose) and
-/// displacement.png. The fitted mesh is brought back to the rest pose by inverting its linear
-/// blend skinning (the template's weights: the fit keeps the template's topology).
+/// displacement.png, and unposes the fitted mesh with make_animatable_result.
 /// Errors: NotFound for a missing file; FailedPrecondition for a result whose template has no
 /// skin or whose fitted mesh does not have the template's topology.
 StatusOr<AnimatableResult> load_animatable_result(const std::string& result_dir,

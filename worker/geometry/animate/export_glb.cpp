@@ -6,6 +6,7 @@
 #include <tiny_gltf.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <exception>
 #include <filesystem>
@@ -56,14 +57,37 @@ int append_accessor(tinygltf::Model& model, const std::vector<float>& values, in
   return static_cast<int>(model.accessors.size()) - 1;
 }
 
+std::vector<unsigned char> file_bytes(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  return std::vector<unsigned char>((std::istreambuf_iterator<char>(in)),
+                                    std::istreambuf_iterator<char>());
+}
+
 StatusOr<std::vector<unsigned char>> png_bytes(const DisplacementImage& image,
-                                               const std::string& near_path) {
+                                               const std::string& near_path,
+                                               const std::string& existing_png) {
+  if (!existing_png.empty()) {
+    std::vector<unsigned char> bytes = file_bytes(existing_png);
+    static const unsigned char kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+    if (bytes.size() < 24 || !std::equal(kSignature, kSignature + 8, bytes.begin())) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("displacement_png_path '", existing_png, "' is not a PNG file"));
+    }
+    // The IHDR chunk comes first: big-endian width and height at bytes 16 and 20.
+    auto be32 = [&](size_t at) {
+      return (uint32_t(bytes[at]) << 24) | (uint32_t(bytes[at + 1]) << 16) |
+             (uint32_t(bytes[at + 2]) << 8) | uint32_t(bytes[at + 3]);
+    };
+    if (be32(16) != uint32_t(image.width) || be32(20) != uint32_t(image.height)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("displacement_png_path '", existing_png, "' is ", be32(16), " x ", be32(20),
+                       ", the displacement image ", image.width, " x ", image.height));
+    }
+    return bytes;
+  }
   const std::string tmp = absl::StrCat(near_path, ".displacement.tmp.png");
   SCANRIG_RETURN_IF_ERROR(write_displacement_image(tmp, image));
-  std::ifstream in(tmp, std::ios::binary);
-  std::vector<unsigned char> bytes((std::istreambuf_iterator<char>(in)),
-                                   std::istreambuf_iterator<char>());
-  in.close();
+  std::vector<unsigned char> bytes = file_bytes(tmp);
   std::error_code ec;
   fs::remove(tmp, ec);
   if (bytes.empty()) return absl::InternalError("the displacement PNG came out empty");
@@ -71,13 +95,13 @@ StatusOr<std::vector<unsigned char>> png_bytes(const DisplacementImage& image,
 }
 
 Status add_displacement(tinygltf::Model& model, const DisplacementImage& image,
-                        const std::string& path) {
+                        const std::string& path, const std::string& existing_png) {
   if (image.empty() || image.d_m.size() != size_t(image.width) * image.height) {
     return absl::InvalidArgumentError("the displacement image is empty or its size is wrong");
   }
   DisplacementImage quantised = image;
   quantise(quantised);  // the PNG's offset and scale, which the extension must carry
-  SCANRIG_ASSIGN_OR_RETURN(const auto bytes, png_bytes(image, path));
+  SCANRIG_ASSIGN_OR_RETURN(const auto bytes, png_bytes(image, path, existing_png));
   tinygltf::Image gimage;
   gimage.name = "displacement";
   gimage.mimeType = "image/png";
@@ -222,7 +246,10 @@ Status export_rigged_glb(const TriangleMesh& control, const Skeleton& skeleton,
   if (model.buffers.size() != 1) {
     return absl::InternalError("the rigged glb is expected to have exactly one buffer");
   }
-  if (displacement) SCANRIG_RETURN_IF_ERROR(add_displacement(model, *displacement, path));
+  if (displacement) {
+    SCANRIG_RETURN_IF_ERROR(
+        add_displacement(model, *displacement, path, settings.displacement_png_path));
+  }
   if (animation) SCANRIG_RETURN_IF_ERROR(add_animation(model, skeleton, *animation));
   std::ostringstream glb;
   try {

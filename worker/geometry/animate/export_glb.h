@@ -32,6 +32,10 @@ struct GlbAnimation {
 struct GlbExportSettings {
   std::string generator = "scanrig";
   std::string mesh_name = "control_mesh";
+  /// If set, this file is embedded as the displacement image instead of encoding the image
+  /// anew (which costs ~0.3 s for a 2048^2 map): it must be write_displacement_image's 16-bit
+  /// PNG of the same image, as the pipeline's map stage leaves it (displacement.png).
+  std::string displacement_png_path;
 };
 
 /// Writes `control` (rest pose, with skin and UVs) rigged to `skeleton`, with the displacement

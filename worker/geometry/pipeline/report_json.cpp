@@ -6,6 +6,7 @@
 #include "map/map_scan.h"
 #include "metrics/surface_distance.h"
 #include "model/skeleton.h"
+#include "pipeline/export.h"
 #include "reconstruct/reconstruct.h"
 #include "register/register.h"
 
@@ -184,7 +185,28 @@ json to_json(const MetricReport& r) {
           {"threads", r.threads},
           {"build_seconds", r.build_seconds},
           {"query_seconds", r.query_seconds},
+          {"query_cpu_seconds", r.query_cpu_seconds},
           {"samples_per_second", r.samples_per_second}};
+}
+
+json to_json(const ExportReport& r) {
+  return {{"files", r.files},
+          {"glb_bytes", r.glb_bytes},
+          {"glb_has_displacement", r.glb_has_displacement},
+          {"unpose_residual_m", r.unpose_residual_m},
+          {"view_width", r.view_width},
+          {"view_height", r.view_height},
+          {"level_pictures", r.level_pictures},
+          {"heat_map_level", r.heat_map_level},
+          {"heat_map_max_error_m", r.heat_map_max_error_m},
+          {"displacement_picture_range_m", r.displacement_picture_range_m},
+          {"triangles_rendered", r.triangles_rendered},
+          {"pixels_covered_fitted", r.pixels_covered_fitted},
+          {"seconds_unpose", r.seconds_unpose},
+          {"seconds_glb", r.seconds_glb},
+          {"seconds_render", r.seconds_render},
+          {"seconds_png", r.seconds_png},
+          {"seconds_total", r.seconds_total}};
 }
 
 }  // namespace scanrig

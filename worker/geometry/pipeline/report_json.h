@@ -13,6 +13,7 @@ struct MapReport;
 struct AdaptiveReport;
 struct MetricReport;
 struct MeshQuality;
+struct ExportReport;
 
 nlohmann::json to_json(const RegisterReport& report);
 /// Joint angles by DOF name, lengths by group name, the root translation.
@@ -22,5 +23,6 @@ nlohmann::json to_json(const MeshQuality& quality);
 nlohmann::json to_json(const MapReport& report);
 nlohmann::json to_json(const AdaptiveReport& report);
 nlohmann::json to_json(const MetricReport& report);
+nlohmann::json to_json(const ExportReport& report);
 
 }  // namespace scanrig

@@ -7,8 +7,10 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <optional>
 
 #include "absl/strings/str_cat.h"
+#include "absl/strings/str_join.h"
 #include "fit/fit.h"
 #include "io/mesh_file.h"
 #include "map/image_io.h"
@@ -16,6 +18,7 @@
 #include "metrics/surface_distance.h"
 #include "model/landmarks.h"
 #include "model/template.h"
+#include "pipeline/export.h"
 #include "pipeline/report_json.h"
 #include "pipeline/settings.h"
 #include "reconstruct/reconstruct.h"
@@ -137,8 +140,8 @@ bool stops_after(const PipelineRequest& request, const std::string& stage) {
 }  // namespace
 
 const std::vector<std::string>& pipeline_stages() {
-  static const std::vector<std::string> stages = {"decode", "register",    "fit",
-                                                  "map",    "reconstruct", "evaluate"};
+  static const std::vector<std::string> stages = {"decode",      "register", "fit",   "map",
+                                                  "reconstruct", "evaluate", "export"};
   return stages;
 }
 
@@ -149,8 +152,9 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
   if (!request.last_stage.empty()) {
     const auto& stages = pipeline_stages();
     if (std::find(stages.begin(), stages.end(), request.last_stage) == stages.end()) {
-      return absl::InvalidArgumentError("unknown stage '" + request.last_stage +
-                                        "' (decode, register, fit, map, reconstruct, evaluate)");
+      return absl::InvalidArgumentError(
+          "unknown stage '" + request.last_stage +
+          "' (decode, register, fit, map, reconstruct, evaluate, export)");
     }
   }
   PipelineSettings settings;
@@ -245,6 +249,25 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
   }
   if (stops_after(request, "fit")) return finish();
 
+  // The export stage's pictures of the levels are rendered while reconstruct has them.
+  const bool exporting = request.last_stage.empty() || stops_after(request, "export");
+  std::optional<ExportStage> export_stage;
+  if (exporting) export_stage.emplace(settings.export_settings, tmpl, registered.pose, fitted.mesh);
+  // ---- export (issue 6): avatar.glb and the preview pictures -------------------------------
+  auto run_export = [&](DisplacementImage* displacement, const std::vector<uint8_t>* covered,
+                        const std::string& displacement_png) -> Status {
+    control.report("export", 0);
+    SCANRIG_ASSIGN_OR_RETURN(
+        const ExportReport exported,
+        export_stage->finish(request.out_dir, displacement, covered, displacement_png));
+    for (const std::string& name : exported.files) out.record(name);
+    report["stages"]["export"] = to_json(exported);
+    summary += absl::StrCat("export    ", absl::StrJoin(exported.files, ", "), " (",
+                            absl::SixDigits(exported.seconds_total), " s)\n");
+    control.report("export", 1);
+    return absl::OkStatus();
+  };
+
   // ---- map (section 5) ---------------------------------------------------------------------
   if (!scan.is_mesh()) {
     // The displacement image rasterises the scan's triangles (Fig. 9); points alone give the
@@ -252,6 +275,7 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
     report["stages"]["map"] = {{"skipped", true},
                                {"reason", "the scan is a point cloud; the map needs triangles"}};
     summary += "map       skipped: the scan is a point cloud (the map needs its triangles)\n";
+    if (exporting) SCANRIG_RETURN_IF_ERROR(run_export(nullptr, nullptr, ""));
     return finish();
   }
   control.report("map", 0);
@@ -282,8 +306,14 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
       metric_settings.per_vertex_error = heat_map;
       SCANRIG_ASSIGN_OR_RETURN(row.metrics, evaluate(mesh, scan.mesh, metric_settings, control));
       if (heat_map) {
-        SCANRIG_RETURN_IF_ERROR(color_by_error(mesh, row.metrics.vertex_error_m));
+        // The red end at the 98th percentile: a few mm at the fingers or a fold would otherwise
+        // leave the whole body the blue of "below a tenth of the worst".
+        const double red_m = percentile(row.metrics.vertex_error_m, 0.98);
+        SCANRIG_RETURN_IF_ERROR(color_by_error(mesh, row.metrics.vertex_error_m, red_m));
         SCANRIG_RETURN_IF_ERROR(out.write_mesh_artifact("heatmap_" + name + ".ply", mesh));
+        if (export_stage) {
+          SCANRIG_RETURN_IF_ERROR(export_stage->set_heat_map_picture(name, mesh, red_m));
+        }
       }
     }
     levels.push_back(level_json(row));
@@ -297,6 +327,7 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
     const std::string name = absl::StrCat("L", level);
     SCANRIG_RETURN_IF_ERROR(
         out.write_mesh_artifact("level" + std::to_string(level) + ".ply", rec.mesh));
+    if (export_stage) SCANRIG_RETURN_IF_ERROR(export_stage->add_level_picture(rec.mesh));
     // The heat map is of the level the paper's figures show (L3), or the finest if lower.
     SCANRIG_RETURN_IF_ERROR(
         evaluate_level(name, rec.mesh, level == std::min(3, settings.max_level)));
@@ -321,6 +352,12 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
                             settings.adaptive_enabled ? " and adaptive" : "", " written\n");
   }
   control.report("evaluate", 1);
+  if (exporting) {
+    SCANRIG_RETURN_IF_ERROR(save_report());
+    if (control.cancelled()) return cancelled();
+    SCANRIG_RETURN_IF_ERROR(
+        run_export(&mapped.image, &mapped.covered, out.path("displacement.png").string()));
+  }
   spdlog::info("pipeline finished in {:.2f} s", total.seconds());
   return finish();
 }

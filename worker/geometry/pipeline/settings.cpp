@@ -145,6 +145,15 @@ FieldTable metric_fields(MetricSettings& s) {
   return t;
 }
 
+FieldTable export_fields(ExportSettings& s) {
+  FieldTable t;
+  t.number("glb", &s.glb)
+      .number("pictures", &s.pictures)
+      .number("picture_height", &s.picture_height)
+      .number("displacement_picture_size", &s.displacement_picture_size);
+  return t;
+}
+
 FieldTable register_fields(RegisterSettings& s) {
   FieldTable t;
   t.number("max_iterations", &s.max_iterations)
@@ -172,6 +181,7 @@ std::map<std::string, FieldTable> sections(PipelineSettings& p) {
   out.emplace("map", map_fields(p.map));
   out.emplace("adaptive", adaptive_fields(p));
   out.emplace("metrics", metric_fields(p.metrics));
+  out.emplace("export", export_fields(p.export_settings));
   return out;
 }
 
@@ -182,6 +192,7 @@ Status PipelineSettings::validate() const {
   SCANRIG_RETURN_IF_ERROR(annotate(fit.validate(), "fit settings"));
   SCANRIG_RETURN_IF_ERROR(annotate(map.validate(), "map settings"));
   SCANRIG_RETURN_IF_ERROR(annotate(adaptive.validate(), "adaptive settings"));
+  SCANRIG_RETURN_IF_ERROR(export_settings.validate());
   if (max_level < 0 || max_level > kMaxUniformLevel) {
     return absl::InvalidArgumentError(
         absl::StrCat("max_level must be in [0, ", kMaxUniformLevel, "], got ", max_level));
@@ -208,7 +219,7 @@ Status apply_settings_json(std::string_view text, PipelineSettings* settings) {
     if (it == tables.end()) {
       return absl::InvalidArgumentError(
           absl::StrCat("unknown settings section '", key,
-                       "' (known: register, fit, map, adaptive, metrics, max_level)"));
+                       "' (known: register, fit, map, adaptive, metrics, export, max_level)"));
     }
     SCANRIG_RETURN_IF_ERROR(it->second.apply(key, value));
   }

@@ -9,6 +9,7 @@
 #include "fit/fit.h"
 #include "map/map_scan.h"
 #include "metrics/surface_distance.h"
+#include "pipeline/export.h"
 #include "reconstruct/reconstruct.h"
 #include "register/register.h"
 
@@ -23,6 +24,7 @@ struct PipelineSettings {
   AdaptiveSettings adaptive;
   bool adaptive_enabled = true;
   MetricSettings metrics;
+  ExportSettings export_settings;  ///< JSON section "export"
 
   Status validate() const;
 };

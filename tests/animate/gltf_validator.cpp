@@ -1,0 +1,48 @@
+#include "animate/gltf_validator.h"
+
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <iterator>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+
+namespace scanrig::testing {
+
+::testing::AssertionResult passes_gltf_validator(const std::filesystem::path& path) {
+  const std::string log =
+      (std::filesystem::path(::testing::TempDir()) / (path.filename().string() + ".validator.log"))
+          .string();
+  const std::string cmd = std::string("SCANRIG_GLTF_VALIDATOR_DIR='") + SCANRIG_BINARY_DIR +
+                          "/tools/gltf-validator' bash '" + SCANRIG_SOURCE_DIR +
+                          "/deploy/gltf-validator.sh' '" + path.string() + "' > '" + log + "' 2>&1";
+  const int rc = std::system(cmd.c_str());
+  std::ifstream in(log);
+  std::stringstream text;
+  text << in.rdbuf();
+  std::printf("%s", text.str().c_str());
+  if (rc != 0) {
+    return ::testing::AssertionFailure()
+           << "gltf-validator exit status " << rc << " for " << path << ":\n"
+           << text.str();
+  }
+  return ::testing::AssertionSuccess() << text.str();
+}
+
+nlohmann::json glb_json_chunk(const std::filesystem::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (bytes.size() < 20 || bytes.compare(0, 4, "glTF") != 0 || bytes.compare(16, 4, "JSON") != 0) {
+    return nlohmann::json(nlohmann::json::value_t::discarded);
+  }
+  uint32_t json_length = 0;
+  std::memcpy(&json_length, bytes.data() + 12, 4);
+  if (20 + size_t(json_length) > bytes.size()) {
+    return nlohmann::json(nlohmann::json::value_t::discarded);
+  }
+  return nlohmann::json::parse(bytes.substr(20, json_length), nullptr, false);
+}
+
+}  // namespace scanrig::testing

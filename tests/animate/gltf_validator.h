@@ -1,0 +1,19 @@
+#pragma once
+// The Khronos glTF-Validator in tests (issue 6: every exported .glb passes with 0 errors).
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <nlohmann/json_fwd.hpp>
+
+namespace scanrig::testing {
+
+/// Runs deploy/gltf-validator.sh on `path`. The script installs the pinned npm package into
+/// this build dir (tools/gltf-validator) on first use; without node/npm or registry access it
+/// exits 2 and this fails (CI has both): a validation that did not run is not a pass.
+::testing::AssertionResult passes_gltf_validator(const std::filesystem::path& path);
+
+/// The JSON chunk of a .glb (12-byte header, then chunk length, type "JSON", text), read
+/// directly; a discarded value if the file is not a glb.
+nlohmann::json glb_json_chunk(const std::filesystem::path& path);
+
+}  // namespace scanrig::testing

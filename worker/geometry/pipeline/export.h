@@ -1,0 +1,121 @@
+#pragma once
+// The pipeline's last stage, "export" (issue 6): what a web portal or game engine loads and what
+// a person looks at first, beside report.json:
+//   avatar.glb                the fitted control mesh in the skeleton's rest pose, skinned, with
+//                             the pelt UVs and the displacement image (animate/export_glb.h,
+//                             extension SCANRIG_displacement)
+//   preview_fitted.png        the fitted control mesh in the scan's pose (flat shaded)
+//   preview_levels.png        levels 0..max_level side by side, same camera (Tables 1-2)
+//   preview_heatmap_L3.png    the reconstruction error of the evaluated level as colours (Fig. 11)
+//   preview_displacement.png  the displacement map itself (Fig. 10), 0 = mid grey, texels no
+//                             scan triangle wrote (off the chart, holes) in a pale background
+//
+// Level and heat-map pictures are rendered while the pipeline still has those meshes (so the
+// 700k-triangle finest level is not kept until the end); finish() writes everything.
+//
+//   ExportStage stage(settings.export_settings, tmpl, registered.pose, fitted.mesh);
+//   for each level: SCANRIG_RETURN_IF_ERROR(stage.add_level_picture(level_mesh));
+//   SCANRIG_RETURN_IF_ERROR(stage.set_heat_map_picture("L3", coloured_level3, max_error_m));
+//   SCANRIG_ASSIGN_OR_RETURN(ExportReport r,
+//                            stage.finish(out_dir, &mapped.image, &covered,
+//                            "out/displacement.png"));
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/status.h"
+#include "map/displacement_image.h"
+#include "mesh/triangle_mesh.h"
+#include "model/skeleton.h"
+#include "render/render.h"
+
+namespace scanrig {
+
+struct Template;
+
+struct ExportSettings {
+  /// Write avatar.glb (the rigged control mesh with the displacement image).
+  bool glb = true;
+  /// Write the preview PNGs. Each costs a software render: ~0.05 s for the 700k-triangle level 4.
+  bool pictures = true;
+  /// Height of each rendered view in pixels; a view is 3/4 as wide (a standing subject). Larger
+  /// pictures cost render and PNG time in proportion to the pixels.
+  int picture_height = 384;
+  /// The displacement picture's larger side in pixels: the map is box-filtered down to at most
+  /// this (a 2048^2 map as a 512^2 picture), never up.
+  int displacement_picture_size = 512;
+
+  Status validate() const;
+};
+
+struct ExportReport {
+  std::vector<std::string> files;  ///< written, relative to the output folder, in order
+  int64_t glb_bytes = 0;
+  bool glb_has_displacement = false;  ///< false for a point-cloud scan (no map)
+  /// Largest distance between the fitted mesh and its unposed rest mesh re-posed by the fitted
+  /// pose (the inverse-skinning round trip), m.
+  double unpose_residual_m = 0;
+  int view_width = 0, view_height = 0;      ///< pixels of one rendered view
+  int level_pictures = 0;                   ///< views in preview_levels.png
+  std::string heat_map_level;               ///< "L3" (or the finest level when fewer); empty: none
+  double heat_map_max_error_m = 0;          ///< the red end of the heat map's colour ramp
+  double displacement_picture_range_m = 0;  ///< the picture spans d in [-range, +range]
+  int64_t triangles_rendered = 0;
+  int64_t pixels_covered_fitted = 0;  ///< silhouette of preview_fitted.png, pixels
+  double seconds_unpose = 0;
+  double seconds_glb = 0;
+  double seconds_render = 0;  ///< every view, including those rendered during reconstruct
+  double seconds_png = 0;     ///< PNG encoding and writing
+  double seconds_total = 0;   ///< the stage's cost to a run: render + finish()
+};
+
+class ExportStage {
+ public:
+  /// The views look at `fitted` (posed by `pose`) from the subject's front-left, slightly from
+  /// above, in the subject's own frame (the root's orientation), so a scan captured facing any
+  /// direction is pictured alike. References are kept: they must outlive the stage.
+  ExportStage(const ExportSettings& settings, const Template& tmpl, const Pose& pose,
+              const TriangleMesh& fitted);
+
+  /// Renders one reconstruction level for preview_levels.png (call in level order).
+  Status add_level_picture(const TriangleMesh& level);
+  /// Renders a level coloured by its error (metrics/surface_distance.h color_by_error).
+  Status set_heat_map_picture(const std::string& level_name, const TriangleMesh& coloured,
+                              double max_error_m);
+
+  /// Writes avatar.glb and the pictures into `out_dir`. `displacement` (null for a point-cloud
+  /// scan) is moved from; `covered` (map_scan's, may be null) marks the texels a scan triangle
+  /// wrote. `displacement_png`, if not empty, is write_displacement_image's PNG of that image
+  /// (the map stage's displacement.png), embedded in avatar.glb as is rather than encoded
+  /// again. Errors: what unposing or the glb writer report, files that cannot be written.
+  StatusOr<ExportReport> finish(const std::string& out_dir, DisplacementImage* displacement,
+                                const std::vector<uint8_t>* covered,
+                                const std::string& displacement_png = "");
+
+ private:
+  StatusOr<Image> render_view(const TriangleMesh& mesh, RenderSettings::Shading shading,
+                              double ambient, RenderReport* render_report = nullptr);
+
+  const ExportSettings& settings_;
+  const Template& tmpl_;
+  const Pose& pose_;
+  const TriangleMesh& fitted_;
+  Camera camera_;
+  std::vector<Image> levels_;
+  Image heat_map_;
+  ExportReport report_;
+};
+
+/// The value below which `fraction` ([0, 1]) of `values` lie, by rank; 0 for no values. For
+/// the ends of colour ramps that a few extreme values must not stretch.
+double percentile(std::vector<double> values, double fraction);
+
+/// The displacement map as a picture (Fig. 10): box-filtered to at most `max_size` pixels a
+/// side, grey from -range (black) to +range (white) with range the larger magnitude of the 1st
+/// and 99th percentile, so d = 0 is mid grey; texels not `covered` (if given) are `background`.
+StatusOr<Image> displacement_picture(const DisplacementImage& image,
+                                     const std::vector<uint8_t>* covered, int max_size,
+                                     double* range_m = nullptr,
+                                     Rgba8 background = {228, 232, 240, 255});
+
+}  // namespace scanrig
