@@ -86,6 +86,10 @@ bool apply_overrides(FitSettings& s) {
       s.sinkhorn_iterations = static_cast<int>(v);
     else if (k == "min_angle_fraction")
       s.min_angle_fraction = v;
+    else if (k == "surface_refine_iterations")
+      s.surface_refine_iterations = static_cast<int>(v);
+    else if (k == "final_temperature_m2")
+      s.final_temperature_m2 = v;
     else if (k == "threads")
       s.threads = static_cast<int>(v);
     else {
@@ -232,10 +236,12 @@ int main(int argc, char** argv) {
       auto r = fit(source, scan, s);
       if (!r.ok()) return 1;
       std::printf(
-          "rpm fit %.3f s wall, %.3f s CPU (setup %.3f s), %d iterations, %d levels, "
-          "T_init %.3g\n",
+          "rpm fit %.3f s wall, %.3f s CPU (setup %.3f s, surface refinement %d iterations over "
+          "%d points %.3f s), %d iterations, %d levels, T_init %.3g\n",
           r->report.total_seconds, cpu_seconds() - cpu0, r->report.setup_seconds,
-          r->report.iterations, r->report.scan_levels, r->report.initial_temperature_m2);
+          r->report.surface_refine_iterations, r->report.surface_refine_points,
+          r->report.surface_refine_seconds, r->report.iterations, r->report.scan_levels,
+          r->report.initial_temperature_m2);
       if (rep == 0)
         for (const FitTemperatureReport& t : r->report.temperatures)
           std::printf("  T %9.3g it %3d conv %d step %8.3g matched %.3f spacing %.4f\n",

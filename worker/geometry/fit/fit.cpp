@@ -17,6 +17,7 @@
 #include <utility>
 
 #include "fit/shape_model.h"
+#include "mesh/triangle_geometry.h"
 
 namespace scanrig {
 namespace {
@@ -459,6 +460,148 @@ class Matcher {
   std::vector<double> column_;
 };
 
+// ---- Surface refinement ----------------------------------------------------------------------
+
+// Point-to-surface matching after annealing (FitSettings::surface_refine_iterations): each scan
+// point of `level` is matched to its closest point on the mesh (among the faces around its
+// nearest vertex), and each vertex receives the barycentric-weighted mean of the normal
+// residuals of the points on its faces. The fixed point has sum_j b_ij r_j = 0 at every vertex,
+// which is the gradient condition of sum_j |r_j|^2 over the vertex positions: the piecewise-flat
+// mesh straddles the scan instead of being inscribed in it.
+class SurfaceRefiner {
+ public:
+  SurfaceRefiner(const std::vector<Face>& faces, size_t vertex_count, const ScanLevel& level,
+                 double max_distance_m, bool use_normals, int threads)
+      : faces_(faces),
+        level_(level),
+        max_distance2_(max_distance_m * max_distance_m),
+        use_normals_(use_normals),
+        threads_(threads) {
+    ring_start_.assign(vertex_count + 1, 0);
+    for (const Face& f : faces)
+      for (int32_t v : f) ++ring_start_[static_cast<size_t>(v) + 1];
+    for (size_t i = 0; i < vertex_count; ++i) ring_start_[i + 1] += ring_start_[i];
+    ring_.resize(ring_start_.back());
+    std::vector<uint32_t> fill(ring_start_.begin(), ring_start_.end() - 1);
+    for (size_t f = 0; f < faces.size(); ++f)
+      for (int32_t v : faces[f]) ring_[fill[static_cast<size_t>(v)]++] = static_cast<uint32_t>(f);
+  }
+
+  // Fills `step` with each vertex's mean normal residual (zero where no point matched) and
+  // returns the RMS residual of the matched points (m) and their count. The candidate faces of a
+  // point (those around its nearest vertex) are found at the first call and kept: refinement
+  // moves vertices by a fraction of the final tolerance, far less than an edge.
+  std::pair<double, int> residual_steps(const std::vector<Vec3>& x, std::vector<Vec3>& step) {
+    const size_t nv = x.size();
+    if (nearest_.empty()) find_nearest_vertices(x);
+    face_normals_.resize(faces_.size());
+    for (size_t f = 0; f < faces_.size(); ++f) {
+      const Face& t = faces_[f];
+      face_normals_[f] = normalized(triangle_normal_scaled(x[static_cast<size_t>(t[0])],
+                                                           x[static_cast<size_t>(t[1])],
+                                                           x[static_cast<size_t>(t[2])]));
+    }
+    struct Accum {
+      std::vector<Vec3> force;
+      std::vector<double> weight;
+      double sum2 = 0;
+      double count = 0;
+      int points = 0;
+    };
+    Accum parts[2];
+    const int nparts = threads_ > 1 ? 2 : 1;
+    for (int k = 0; k < nparts; ++k) {
+      parts[k].force.assign(nv, Vec3{});
+      parts[k].weight.assign(nv, 0.0);
+    }
+    parallel_for(points_.size(), nparts, [&](size_t begin, size_t end) {
+      Accum& acc = parts[begin == 0 ? 0 : 1];
+      for (size_t s = begin; s < end; ++s) {
+        const size_t j = points_[s];
+        const uint32_t nearest = nearest_[s];
+        const Vec3 p = level_.point(j);
+        double best = std::numeric_limits<double>::infinity();
+        uint32_t best_face = 0;
+        ClosestPointOnTriangle best_hit;
+        for (uint32_t r = ring_start_[nearest]; r < ring_start_[nearest + 1]; ++r) {
+          const Face& t = faces_[ring_[r]];
+          const ClosestPointOnTriangle hit =
+              point_triangle_closest(p, x[static_cast<size_t>(t[0])], x[static_cast<size_t>(t[1])],
+                                     x[static_cast<size_t>(t[2])]);
+          if (hit.squared_distance < best) {
+            best = hit.squared_distance;
+            best_face = ring_[r];
+            best_hit = hit;
+          }
+        }
+        if (!(best <= max_distance2_)) continue;
+        const Vec3 n = face_normals_[best_face];
+        if (use_normals_ && dot(level_.point_normal(j), n) <= 0) continue;
+        const double w = level_.weight[j];
+        const double r = dot(p - best_hit.point, n);
+        const Face& t = faces_[best_face];
+        for (int k = 0; k < 3; ++k) {
+          const double b = w * best_hit.barycentric[k];
+          acc.force[static_cast<size_t>(t[static_cast<size_t>(k)])] += (b * r) * n;
+          acc.weight[static_cast<size_t>(t[static_cast<size_t>(k)])] += b;
+        }
+        acc.sum2 += w * r * r;
+        acc.count += w;
+        ++acc.points;
+      }
+    });
+    for (int k = 1; k < nparts; ++k) {
+      for (size_t i = 0; i < nv; ++i) {
+        parts[0].force[i] += parts[k].force[i];
+        parts[0].weight[i] += parts[k].weight[i];
+      }
+      parts[0].sum2 += parts[k].sum2;
+      parts[0].count += parts[k].count;
+      parts[0].points += parts[k].points;
+    }
+    step.assign(nv, Vec3{});
+    // A vertex needs about half a point's weight on its faces before its mean means anything.
+    for (size_t i = 0; i < nv; ++i)
+      if (parts[0].weight[i] >= 0.5) step[i] = parts[0].force[i] / parts[0].weight[i];
+    const double rms = parts[0].count > 0 ? std::sqrt(parts[0].sum2 / parts[0].count) : 0;
+    return {rms, parts[0].points};
+  }
+
+ private:
+  // At most kPointsPerFace points per face (a regular subsample of the level, whose points are
+  // in voxel order, so the subsample stays spread over the surface), each with its nearest
+  // vertex.
+  void find_nearest_vertices(const std::vector<Vec3>& x) {
+    constexpr size_t kPointsPerFace = 5;
+    const size_t n = level_.size();
+    const size_t want = std::max<size_t>(1, kPointsPerFace * faces_.size());
+    const double stride = n > want ? static_cast<double>(n) / static_cast<double>(want) : 1.0;
+    points_.clear();
+    for (double a = 0; a < static_cast<double>(n); a += stride)
+      points_.push_back(static_cast<uint32_t>(a));
+    cloud_.xyz.resize(3 * x.size());
+    for (size_t i = 0; i < x.size(); ++i)
+      for (int c = 0; c < 3; ++c)
+        cloud_.xyz[3 * i + static_cast<size_t>(c)] = static_cast<float>(x[i][c]);
+    VertexTree tree(3, cloud_, nanoflann::KDTreeSingleIndexAdaptorParams(16));
+    nearest_.assign(points_.size(), 0);
+    for (size_t s = 0; s < points_.size(); ++s) {
+      float d2 = 0;
+      tree.knnSearch(&level_.xyz[3 * static_cast<size_t>(points_[s])], 1, &nearest_[s], &d2);
+    }
+  }
+
+  const std::vector<Face>& faces_;
+  const ScanLevel& level_;
+  double max_distance2_;
+  bool use_normals_;
+  int threads_;
+  std::vector<uint32_t> ring_start_, ring_;
+  std::vector<uint32_t> points_, nearest_;
+  std::vector<Vec3> face_normals_;
+  VertexCloud cloud_;
+};
+
 // ---- Fold guard ------------------------------------------------------------------------------
 
 // Keeps every explicit step free of new folds and slivers: after a step, a face is bad when it
@@ -470,7 +613,8 @@ class Matcher {
 // then move those vertices again at the next iteration, from a fold-free configuration.
 class FoldGuard {
  public:
-  FoldGuard(const std::vector<Face>& faces, const std::vector<Vec3>& x0, double min_angle_fraction)
+  FoldGuard(const std::vector<Face>& faces, const std::vector<Vec3>& x0, double min_angle_fraction,
+            double reference_min_angle)
       : faces_(faces) {
     const size_t nf = faces.size();
     neighbours_.assign(nf, {-1, -1, -1});
@@ -491,12 +635,17 @@ class FoldGuard {
       }
     double min_angle = std::numbers::pi;
     normals_.resize(nf);
+    angle_floor_.resize(nf);
     for (size_t f = 0; f < nf; ++f) {
       normals_[f] = scaled_normal(x0, f);
-      min_angle = std::min(min_angle, smallest_angle(x0, f));
+      angle_floor_[f] = smallest_angle(x0, f);
+      min_angle = std::min(min_angle, angle_floor_[f]);
     }
-    // Never below MeshQuality's degenerate threshold of 0.1 degree (with a margin).
-    min_angle_ = std::max(min_angle_fraction * min_angle, 0.12 * std::numbers::pi / 180);
+    if (reference_min_angle > 0) min_angle = reference_min_angle;
+    // Never below MeshQuality's degenerate threshold of 0.1 degree (with a margin). A face that
+    // starts below the floor (the registration sheared it) may not get any worse.
+    const double floor = std::max(min_angle_fraction * min_angle, 0.12 * std::numbers::pi / 180);
+    for (size_t f = 0; f < nf; ++f) angle_floor_[f] = std::min(floor, angle_floor_[f]);
     exempt_.resize(nf);
     for (size_t f = 0; f < nf; ++f) exempt_[f] = bad(x0, f);
   }
@@ -570,7 +719,7 @@ class FoldGuard {
     for (int32_t g : neighbours_[f])
       if (g >= 0) around += normals_[static_cast<size_t>(g)];
     if (dot(n, around) < 0) return true;
-    return smallest_angle(x, f) < min_angle_;
+    return smallest_angle(x, f) < angle_floor_[f];
   }
   void close_over(size_t f) {
     for (int32_t v : faces_[f]) touched_.push_back(v);
@@ -591,9 +740,9 @@ class FoldGuard {
   std::vector<std::array<int32_t, 3>> neighbours_;
   std::vector<Vec3> normals_;
   std::vector<bool> exempt_;
+  std::vector<double> angle_floor_;  // per face, rad
   std::vector<uint8_t> held_;
   std::vector<int32_t> touched_;
-  double min_angle_ = 0;
 };
 
 }  // namespace
@@ -657,6 +806,10 @@ Status FitSettings::validate() const {
     return bad("tangential_weight must be in [0, 1]");
   if (!(min_angle_fraction >= 0 && min_angle_fraction < 1))
     return bad("min_angle_fraction must be in [0, 1)");
+  if (!(reference_min_angle_deg >= 0 && reference_min_angle_deg < 60))
+    return bad("reference_min_angle_deg must be in [0, 60) (0 = the input's)");
+  if (surface_refine_iterations < 0 || surface_refine_iterations > 1000)
+    return bad("surface_refine_iterations must be in [0, 1000]");
   if (max_iterations_per_temperature < 1) return bad("max_iterations_per_temperature must be >= 1");
   if (max_iterations < 1) return bad("max_iterations must be >= 1");
   if (!(time_limit_s >= 0)) return bad("time_limit_s must be >= 0 (0 = none)");
@@ -784,7 +937,8 @@ StatusOr<FitResult> fit(const TriangleMesh& model, const PointCloud& scan,
   std::vector<Vec3> vn(x.size()), data_f(x.size()), target(x.size()), x_old;
   std::unique_ptr<FoldGuard> guard;
   if (settings.fold_guard && settings.mode != FitMode::kIcp)
-    guard = std::make_unique<FoldGuard>(model.faces, x, settings.min_angle_fraction);
+    guard = std::make_unique<FoldGuard>(model.faces, x, settings.min_angle_fraction,
+                                        settings.reference_min_angle_deg * std::numbers::pi / 180);
   const double lambda0 = constrained ? settings.lambda : 0.0;
   const double dt = settings.step_size;
   // Steps are clamped to a quarter of the mean edge length: one vertex can then not jump across
@@ -796,6 +950,26 @@ StatusOr<FitResult> fit(const TriangleMesh& model, const PointCloud& scan,
   mean_edge /= 3.0 * static_cast<double>(model.faces.size());
   const double max_step = 0.25 * mean_edge;
   const double log_span = std::log(t_init / t_final);
+
+  // One explicit Euler step (Eq. 18 plus the shape force) of every vertex, clamped, then the
+  // fold guard; returns the largest step taken, m.
+  auto euler_step = [&](const std::vector<Vec3>& data_force, double lambda) {
+    if (lambda > 0) shape.mean_prediction(x, target);
+    x_old = x;
+    for (size_t i = 0; i < x.size(); ++i) {
+      Vec3 f = data_force[i];
+      if (lambda > 0) f += lambda * (target[i] - x[i]);
+      Vec3 step = dt * f;
+      const double len2 = squared_norm(step);
+      if (len2 > max_step * max_step) step *= max_step / std::sqrt(len2);
+      x[i] += step;
+    }
+    if (guard) report.guarded_vertex_steps += guard->repair(x_old, x);
+    double largest = 0;
+    for (size_t i = 0; i < x.size(); ++i)
+      largest = std::max(largest, squared_norm(x[i] - x_old[i]));
+    return std::sqrt(largest);
+  };
 
   report.termination = FitTermination::kConverged;
   bool stop = false;
@@ -854,21 +1028,7 @@ StatusOr<FitResult> fit(const TriangleMesh& model, const PointCloud& scan,
       const double tangential =
           use_normals && region < level->level->spacing_m ? settings.tangential_weight : 1.0;
       tr.data_energy_m2 = matcher.data_force(x, data_f, tangential);
-      if (lambda > 0) shape.mean_prediction(x, target);
-      x_old = x;
-      for (size_t i = 0; i < x.size(); ++i) {
-        Vec3 f = data_f[i];
-        if (lambda > 0) f += lambda * (target[i] - x[i]);
-        Vec3 step = dt * f;
-        const double len2 = squared_norm(step);
-        if (len2 > max_step * max_step) step *= max_step / std::sqrt(len2);
-        x[i] += step;
-      }
-      if (guard) report.guarded_vertex_steps += guard->repair(x_old, x);
-      double largest = 0;
-      for (size_t i = 0; i < x.size(); ++i)
-        largest = std::max(largest, squared_norm(x[i] - x_old[i]));
-      largest = std::sqrt(largest);
+      const double largest = euler_step(data_f, lambda);
       ++report.iterations;
       ++tr.iterations;
       tr.largest_step_m = largest;
@@ -893,6 +1053,62 @@ StatusOr<FitResult> fit(const TriangleMesh& model, const PointCloud& scan,
         msg);
     if (!rpm || t <= t_final * (1 + 1e-12)) break;
     t = std::max(t * settings.annealing_rate, t_final);
+  }
+
+  // Surface refinement (RPM only: the ICP baselines of Fig. 7 stay as the paper has them).
+  if (rpm && !stop && settings.surface_refine_iterations > 0) {
+    // About 7-28 points per face: the finest existing level with spacing <= mean edge / 4, or
+    // a voxel average of the full scan at that spacing.
+    const double want = 0.25 * mean_edge;
+    const ScanLevel* refine_level = nullptr;
+    std::unique_ptr<ScanLevel> own_level;
+    for (const IndexedLevel& l : levels)
+      if (l.level->spacing_m <= want) refine_level = l.level.get();
+    if (refine_level == nullptr || refine_level->spacing_m < 0.5 * want) {
+      if (spacing0 < 0.5 * want) {
+        Vec3 origin = levels[0].level->point(0);
+        for (size_t j = 0; j < levels[0].level->size(); ++j) {
+          const Vec3 p = levels[0].level->point(j);
+          origin = {std::min(origin.x, p.x), std::min(origin.y, p.y), std::min(origin.z, p.z)};
+        }
+        own_level = coarsen(*levels[0].level, want, origin - Vec3{1e-3, 1e-3, 1e-3});
+        refine_level = own_level.get();
+      } else {
+        refine_level = levels[0].level.get();
+      }
+    }
+    const double max_distance =
+        settings.slack_distance_factor * std::max(std::sqrt(t_final), spacing0);
+    const auto refine_t0 = Clock::now();
+    SurfaceRefiner refiner(model.faces, x.size(), *refine_level, max_distance, use_normals,
+                           settings.threads);
+    const double lambda = lambda0 * settings.final_lambda_fraction;
+    std::vector<Vec3> residual_step;
+    for (int it = 0; it < settings.surface_refine_iterations; ++it) {
+      if (control.cancelled()) {
+        report.termination = FitTermination::kCancelled;
+        break;
+      }
+      if (settings.time_limit_s > 0 && seconds_since(t0) > settings.time_limit_s) {
+        report.termination = FitTermination::kTimeLimit;
+        break;
+      }
+      const auto [rms, points] = refiner.residual_steps(x, residual_step);
+      if (it == 0) report.surface_refine_rms_before_m = rms;
+      report.surface_refine_rms_after_m = rms;
+      report.surface_refine_points = points;
+      const double largest = euler_step(residual_step, lambda);
+      ++report.surface_refine_iterations;
+      ++report.iterations;
+      if (largest <= settings.convergence_fraction * std::sqrt(t_final)) break;
+    }
+    report.surface_refine_seconds = seconds_since(refine_t0);
+    spdlog::debug(
+        "surface refinement: {} iterations over {} of {} scan points (level spacing {:.2f} mm), "
+        "residual RMS {:.3f} -> {:.3f} mm, {:.3f} s",
+        report.surface_refine_iterations, report.surface_refine_points, refine_level->size(),
+        1e3 * refine_level->spacing_m, 1e3 * report.surface_refine_rms_before_m,
+        1e3 * report.surface_refine_rms_after_m, report.surface_refine_seconds);
   }
 
   report.matched_fraction =

@@ -67,7 +67,7 @@ struct FitSettings {
   /// T_final, m^2: the tolerance of the final model, (1 mm)^2 in the paper.
   double final_temperature_m2 = 1e-6;
   /// Convergence at a temperature: largest vertex step <= convergence_fraction * sqrt(T).
-  double convergence_fraction = 0.1;
+  double convergence_fraction = 0.15;
   /// A vertex prefers its slack (unmatched) when its nearest candidate is farther than
   /// slack_distance_factor * max(sqrt(T), scan spacing). Smaller rejects outliers and
   /// wrong-surface matches harder but lets more vertices lose their data force.
@@ -102,6 +102,21 @@ struct FitSettings {
   /// (at least half its smallest angle, with a margin); a model that must shear strongly to reach
   /// the scan (a sphere onto a head, Fig. 7) needs 0, else its triangles lock at the floor.
   double min_angle_fraction = 0.55;
+  /// The smallest triangle angle the floor is a fraction of, degrees: the template's, so that
+  /// the fitted mesh keeps at least half the template's quality even where the registration
+  /// sheared triangles below it (run_pipeline passes the template's). 0 = the input's own.
+  /// Triangles that start below the floor may not get worse.
+  double reference_min_angle_deg = 0;
+  /// RPM: after annealing, iterations of surface refinement. The vertex-to-point matching puts
+  /// the vertices on the scan, but a piecewise-flat mesh with its vertices on a curved surface
+  /// lies inside it between them (on a 5 cm limb with 4 cm edges, about 2 mm at face centres).
+  /// Refinement instead matches every scan point (of a level with about 10 points per face) to
+  /// its closest point on the mesh and moves the face's vertices along the face normal by the
+  /// barycentric-weighted mean residual: at convergence sum_j b_ij r_j = 0 per vertex, the
+  /// stationary point of the point-to-surface least squares, and the mesh straddles the scan.
+  /// Points farther than the final slack distance or facing away are ignored (outliers, the
+  /// other side of a thin part). 0 = off (the paper's vertex-only fit).
+  int surface_refine_iterations = 6;
   /// Iteration limits: per temperature, and in total (all modes).
   int max_iterations_per_temperature = 40;
   int max_iterations = 400;
@@ -159,6 +174,13 @@ struct FitReport {
   int faces_without_frame = 0;
   MeshQuality input_quality;   ///< of the input against itself (min angle, UV stretch)
   MeshQuality output_quality;  ///< of the fitted mesh against the input
+  /// Surface refinement (FitSettings::surface_refine_iterations): iterations run, scan points
+  /// per iteration and the RMS point-to-mesh residual of the used points before and after, m.
+  int surface_refine_iterations = 0;
+  int surface_refine_points = 0;
+  double surface_refine_rms_before_m = 0;
+  double surface_refine_rms_after_m = 0;
+  double surface_refine_seconds = 0;
   /// Vertex steps the fold guard shrank or withheld, summed over iterations.
   int64_t guarded_vertex_steps = 0;
   bool poor_fit = false;
