@@ -1,0 +1,269 @@
+// The whole pipeline on a small synthetic subject, and its export stage (issue 6): avatar.glb
+// passes the Khronos glTF-Validator, the preview pictures exist with the expected sizes and
+// show the subject, and every file the run leaves is listed in the outcome's artifacts (the
+// worker uploads the folder, the service lists the artifacts: the two must agree).
+#include "pipeline/run.h"
+
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "animate/animate_result.h"
+#include "animate/export_glb.h"
+#include "animate/gltf_validator.h"
+#include "mesh/measure.h"
+#include "model/kinematics.h"
+#include "model/template.h"
+#include "pipeline/export.h"
+#include "pipeline/pipeline_support.h"
+#include "pipeline/settings.h"
+
+namespace scanrig {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+json read_json_file(const fs::path& path) {
+  std::ifstream in(path);
+  std::stringstream text;
+  text << in.rdbuf();
+  return json::parse(text.str(), nullptr, false);
+}
+
+Image read_picture(const fs::path& path) {
+  StatusOr<Image> image = read_png(path.string());
+  EXPECT_TRUE(image.ok()) << path << ": " << image.status();
+  return image.ok() ? *image : Image();
+}
+
+const Rgba8 kWhite{255, 255, 255, 255};
+
+TEST(RunPipeline, MannequinSubjectGivesAValidAvatarAndPreviewPictures) {
+  const StatusOr<Template> tmpl = load_template("mannequin");
+  ASSERT_TRUE(tmpl.ok()) << tmpl.status();
+  const fs::path dir = fs::path(::testing::TempDir()) / "run_pipeline_mannequin";
+  fs::remove_all(dir);
+  testing::write_small_subject(*tmpl, dir / "subject", 11);
+  if (HasFatalFailure()) return;
+
+  PipelineRequest request;
+  request.scan_path = (dir / "subject" / "scan.drc").string();
+  request.landmarks_path = (dir / "subject" / "landmarks.json").string();
+  request.template_name = "mannequin";
+  request.out_dir = (dir / "out").string();
+  request.settings_json = testing::kFastPipelineSettings;
+  const StatusOr<PipelineOutcome> outcome = run_pipeline(request, {});
+  ASSERT_TRUE(outcome.ok()) << outcome.status();
+  const fs::path out = request.out_dir;
+
+  // Every file in the folder is an artifact and every artifact is a file: no temporaries left.
+  std::vector<std::string> on_disk;
+  for (const auto& e : fs::directory_iterator(out)) on_disk.push_back(e.path().filename());
+  std::vector<std::string> listed = outcome->artifacts;
+  std::sort(on_disk.begin(), on_disk.end());
+  std::sort(listed.begin(), listed.end());
+  EXPECT_EQ(on_disk, listed) << "the output folder and the outcome's artifacts disagree";
+  EXPECT_EQ(outcome->artifacts.front(), "report.json") << "report.json first";
+  const std::vector<std::string> exported = {"preview_fitted.png", "preview_levels.png",
+                                             "preview_heatmap_L3.png", "preview_displacement.png",
+                                             "avatar.glb"};
+  for (const std::string& name : exported) {
+    EXPECT_NE(std::find(listed.begin(), listed.end(), name), listed.end())
+        << name << " is not among the artifacts";
+  }
+
+  // report.json: the export stage with its files and timings.
+  const json report = read_json_file(out / "report.json");
+  ASSERT_TRUE(report.is_object()) << "report.json parses";
+  ASSERT_TRUE(report["stages"].contains("export")) << "report.json has the export stage";
+  const json& stage = report["stages"]["export"];
+  EXPECT_EQ(stage["files"].get<std::vector<std::string>>(), exported) << "export files";
+  EXPECT_GT(stage["seconds_total"].get<double>(), 0) << "export timing";
+  EXPECT_TRUE(stage["glb_has_displacement"].get<bool>()) << "a mesh scan has a displacement map";
+  EXPECT_LT(stage["unpose_residual_m"].get<double>(), 1e-6)
+      << "inverse skinning reproduces the fitted mesh";
+  EXPECT_EQ(stage["level_pictures"].get<int>(), 5) << "levels 0-4";
+
+  // avatar.glb: valid glTF, rigged, with our extension (used, not required) on its material.
+  EXPECT_TRUE(testing::passes_gltf_validator(out / "avatar.glb"));
+  const json g = testing::glb_json_chunk(out / "avatar.glb");
+  ASSERT_FALSE(g.is_discarded()) << "avatar.glb has a JSON chunk";
+  ASSERT_EQ(g["skins"].size(), 1u) << "one skin";
+  EXPECT_EQ(g["skins"][0]["joints"].size(), size_t(kJointCount)) << "the 17 joints";
+  ASSERT_EQ(g["materials"].size(), 1u);
+  EXPECT_TRUE(g["materials"][0]["extensions"].contains(kDisplacementExtension))
+      << "the displacement extension on the material";
+  EXPECT_FALSE(g.contains("extensionsRequired")) << "a loader ignoring it still loads the mesh";
+  EXPECT_EQ(g["images"].size(), 1u) << "the displacement image is embedded";
+
+  // The glb is in the rest pose, unposed as `scanrig animate` unposes: its POSITION bounds are
+  // those of load_animatable_result's rest control mesh (fitted.obj stores floats).
+  const StatusOr<AnimatableResult> rest = load_animatable_result(out.string());
+  ASSERT_TRUE(rest.ok()) << rest.status();
+  const Bounds b = compute_bounds(rest->rest_control);
+  const int position = g["meshes"][0]["primitives"][0]["attributes"]["POSITION"].get<int>();
+  const json& accessor = g["accessors"][position];
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_NEAR(accessor["min"][k].get<double>(), b.min[k], 1e-5) << "rest-pose min, axis " << k;
+    EXPECT_NEAR(accessor["max"][k].get<double>(), b.max[k], 1e-5) << "rest-pose max, axis " << k;
+  }
+
+  // The pictures: sizes, and the subject is in them.
+  const Image fitted = read_picture(out / "preview_fitted.png");
+  EXPECT_EQ(fitted.width, 288) << "a view is 3/4 of picture_height wide";
+  EXPECT_EQ(fitted.height, 384) << "picture_height";
+  const double silhouette = testing::covered_fraction(fitted, kWhite);
+  EXPECT_GT(silhouette, 0.08) << "the fitted subject fills a plausible part of the frame";
+  EXPECT_LT(silhouette, 0.6) << "the fitted subject fills a plausible part of the frame";
+  EXPECT_NEAR(silhouette * fitted.width * fitted.height,
+              stage["pixels_covered_fitted"].get<double>(), 1.0)
+      << "the picture is the render the report counts";
+
+  const Image levels = read_picture(out / "preview_levels.png");
+  EXPECT_EQ(levels.width, 5 * 288) << "five views side by side";
+  EXPECT_EQ(levels.height, 384);
+  for (int l = 0; l < 5 && levels.width == 5 * 288; ++l) {
+    const double c = testing::covered_fraction(levels, kWhite, l * 288, (l + 1) * 288);
+    EXPECT_NEAR(c, silhouette, 0.15 * silhouette)
+        << "level " << l << " covers about what the control mesh covers (same camera)";
+  }
+
+  const Image heat = read_picture(out / "preview_heatmap_L3.png");
+  EXPECT_EQ(heat.width, 288);
+  EXPECT_EQ(heat.height, 384);
+  int64_t blue = 0, warm = 0;
+  for (const Rgba8& p : heat.pixels) {
+    blue += p.b > p.r + 60;
+    warm += p.r > p.b + 60;
+  }
+  EXPECT_GT(blue, 0.02 * heat.pixels.size()) << "most of the surface is close (blue)";
+  EXPECT_GT(warm, 0) << "the largest errors saturate towards red";
+
+  const Image map = read_picture(out / "preview_displacement.png");
+  EXPECT_EQ(map.width, 512) << "a 512^2 map is shown as is";
+  EXPECT_EQ(map.height, 512);
+  int64_t background = 0;
+  double sum = 0, sum2 = 0;
+  for (const Rgba8& p : map.pixels) {
+    if (p.r != p.g || p.g != p.b) {  // the pale background is not grey
+      ++background;
+      continue;
+    }
+    sum += p.r;
+    sum2 += double(p.r) * p.r;
+  }
+  const double n = map.pixels.size() - background;
+  ASSERT_GT(n, 0.2 * map.pixels.size()) << "the chart covers a good part of the map";
+  EXPECT_GT(background, 0) << "texels off the chart are background";
+  const double mean = sum / n, sd = std::sqrt(std::max(0.0, sum2 / n - mean * mean));
+  EXPECT_NEAR(mean, 128, 30) << "d = 0 is mid grey and the detail is about zero-mean";
+  EXPECT_GT(sd, 10) << "the map shows detail, not a flat grey";
+}
+
+// The stage on its own, as for a point-cloud scan (no map): the rest-pose avatar without the
+// extension and the posed picture, and the unposing inverts the template's skinning exactly.
+TEST(ExportStage, WithoutAMapWritesTheRiggedAvatarAndThePosedPicture) {
+  const StatusOr<Template> tmpl = load_template("mannequin");
+  ASSERT_TRUE(tmpl.ok()) << tmpl.status();
+  Pose pose = Pose::rest(tmpl->skeleton);
+  pose.dofs[tmpl->skeleton.dof_offset(kLElbow)] = 0.5;
+  pose.dofs[tmpl->skeleton.dof_offset(kRShoulder)] = 0.3;
+  pose.lengths_m[kThigh] *= 1.05;
+  pose.root_translation = {0.2, 0.0, -0.1};
+  const TriangleMesh posed = pose_mesh(tmpl->skeleton, tmpl->mesh, pose);
+  ExportSettings settings;
+  settings.picture_height = 128;
+  ExportStage stage(settings, *tmpl, pose, posed);
+  const fs::path out = fs::path(::testing::TempDir()) / "export_stage_no_map";
+  fs::remove_all(out);
+  fs::create_directories(out);
+  const StatusOr<ExportReport> report = stage.finish(out.string(), nullptr, nullptr);
+  ASSERT_TRUE(report.ok()) << report.status();
+  EXPECT_EQ(report->files, (std::vector<std::string>{"preview_fitted.png", "avatar.glb"}))
+      << "no levels, heat map or map without a displacement image";
+  EXPECT_FALSE(report->glb_has_displacement);
+  EXPECT_LT(report->unpose_residual_m, 1e-12) << "inverse LBS of an exactly skinned mesh";
+  EXPECT_TRUE(testing::passes_gltf_validator(out / "avatar.glb"));
+  const json g = testing::glb_json_chunk(out / "avatar.glb");
+  ASSERT_FALSE(g.is_discarded());
+  EXPECT_FALSE(g.contains("extensionsUsed")) << "no map, no extension";
+  const Image picture = read_picture(out / "preview_fitted.png");
+  EXPECT_EQ(picture.width, 96);
+  EXPECT_EQ(picture.height, 128);
+  EXPECT_GT(testing::covered_fraction(picture, kWhite), 0.08) << "the subject is pictured";
+
+  const StatusOr<AnimatableResult> rest =
+      make_animatable_result(*tmpl, posed, pose, DisplacementImage{});
+  ASSERT_TRUE(rest.ok()) << rest.status();
+  double worst = 0;
+  for (size_t i = 0; i < posed.positions.size(); ++i) {
+    worst = std::max(worst, distance(rest->rest_control.positions[i], tmpl->mesh.positions[i]));
+  }
+  EXPECT_LT(worst, 1e-12) << "unposing the posed template gives the template (m)";
+  TriangleMesh other = posed;
+  other.faces.pop_back();
+  EXPECT_EQ(make_animatable_result(*tmpl, other, pose, {}).status().code(),
+            absl::StatusCode::kFailedPrecondition)
+      << "a mesh of another topology";
+}
+
+TEST(ExportStage, DisplacementPictureIsBoxFilteredWithZeroMidGrey) {
+  DisplacementImage image;
+  image.width = 1000;
+  image.height = 600;
+  image.d_m.assign(size_t(image.width) * image.height, 0.0f);
+  std::vector<uint8_t> covered(image.d_m.size(), 0);
+  for (int y = 0; y < image.height; ++y) {
+    for (int x = 0; x < image.width / 2; ++x) {  // left half: a ramp over +-4 mm, covered
+      image.at(x, y) = float(0.004 * (2.0 * x / (image.width / 2 - 1) - 1.0));
+      covered[size_t(y) * image.width + x] = 1;
+    }
+  }
+  double range = 0;
+  const Rgba8 bg{1, 2, 3, 255};
+  const StatusOr<Image> picture = displacement_picture(image, &covered, 256, &range, bg);
+  ASSERT_TRUE(picture.ok()) << picture.status();
+  EXPECT_EQ(picture->width, 250) << "1000 / ceil(1000 / 256)";
+  EXPECT_EQ(picture->height, 150);
+  EXPECT_NEAR(range, 0.004, 1e-4) << "the 1st / 99th percentile of a symmetric ramp";
+  EXPECT_EQ(picture->at(200, 70), bg) << "uncovered texels are background";
+  const Rgba8 middle = picture->at(62, 70);  // texels 248..251 of 500: d about 0
+  EXPECT_NEAR(middle.r, 128, 3) << "d = 0 is mid grey";
+  EXPECT_LT(picture->at(0, 10).r, 10) << "-range is black";
+  EXPECT_GT(picture->at(124, 10).r, 245) << "+range is white";
+  EXPECT_FALSE(displacement_picture(DisplacementImage{}, nullptr, 256).ok()) << "an empty map";
+  covered.pop_back();
+  EXPECT_FALSE(displacement_picture(image, &covered, 256).ok()) << "a mask of another size";
+}
+
+TEST(ExportStage, SettingsAreValidatedAndOverridable) {
+  PipelineSettings settings;
+  EXPECT_TRUE(
+      apply_settings_json(R"({"export": {"glb": false, "picture_height": 256}})", &settings).ok());
+  EXPECT_FALSE(settings.export_settings.glb) << "export.glb override";
+  EXPECT_EQ(settings.export_settings.picture_height, 256) << "export.picture_height override";
+  EXPECT_EQ(apply_settings_json(R"({"export": {"picture_height": 8}})", &settings).code(),
+            absl::StatusCode::kInvalidArgument)
+      << "a picture too small to show anything";
+  EXPECT_EQ(apply_settings_json(R"({"export": {"draco": true}})", &settings).code(),
+            absl::StatusCode::kInvalidArgument)
+      << "an unknown export setting";
+  EXPECT_NE(settings_to_json(settings).find("\"picture_height\": 256"), std::string::npos)
+      << "report.json records the export settings";
+  const auto& stages = pipeline_stages();
+  EXPECT_EQ(stages.back(), "export") << "export is the last stage";
+  PipelineRequest request;
+  request.out_dir = (fs::path(::testing::TempDir()) / "bad_stage").string();
+  request.last_stage = "exprot";
+  EXPECT_EQ(run_pipeline(request, {}).status().code(), absl::StatusCode::kInvalidArgument)
+      << "an unknown --until stage";
+}
+
+}  // namespace
+}  // namespace scanrig
