@@ -635,17 +635,18 @@ class FoldGuard {
       }
     double min_angle = std::numbers::pi;
     normals_.resize(nf);
-    angle_floor_.resize(nf);
+    std::vector<double> angle0(nf);
     for (size_t f = 0; f < nf; ++f) {
       normals_[f] = scaled_normal(x0, f);
-      angle_floor_[f] = smallest_angle(x0, f);
-      min_angle = std::min(min_angle, angle_floor_[f]);
+      angle0[f] = smallest_angle(x0, f);
+      min_angle = std::min(min_angle, angle0[f]);
     }
     if (reference_min_angle > 0) min_angle = reference_min_angle;
     // Never below MeshQuality's degenerate threshold of 0.1 degree (with a margin). A face that
     // starts below the floor (the registration sheared it) may not get any worse.
     const double floor = std::max(min_angle_fraction * min_angle, 0.12 * std::numbers::pi / 180);
-    for (size_t f = 0; f < nf; ++f) angle_floor_[f] = std::min(floor, angle_floor_[f]);
+    cos_floor_.resize(nf);
+    for (size_t f = 0; f < nf; ++f) cos_floor_[f] = std::cos(std::min(floor, angle0[f]));
     exempt_.resize(nf);
     for (size_t f = 0; f < nf; ++f) exempt_[f] = bad(x0, f);
   }
@@ -719,7 +720,23 @@ class FoldGuard {
     for (int32_t g : neighbours_[f])
       if (g >= 0) around += normals_[static_cast<size_t>(g)];
     if (dot(n, around) < 0) return true;
-    return smallest_angle(x, f) < angle_floor_[f];
+    return has_angle_below(x, f, cos_floor_[f]);
+  }
+  // Whether a corner angle of face f is below acos(cos_floor) (a floor below 90 degrees):
+  // cos(angle) > cos_floor, compared squared, without the atan2 of smallest_angle() -- this runs
+  // for every face at every iteration.
+  bool has_angle_below(const std::vector<Vec3>& x, size_t f, double cos_floor) const {
+    const Face& t = faces_[f];
+    for (int k = 0; k < 3; ++k) {
+      const Vec3 p = x[static_cast<size_t>(t[static_cast<size_t>(k)])];
+      const Vec3 e1 = x[static_cast<size_t>(t[static_cast<size_t>((k + 1) % 3)])] - p;
+      const Vec3 e2 = x[static_cast<size_t>(t[static_cast<size_t>((k + 2) % 3)])] - p;
+      const double l1 = squared_norm(e1), l2 = squared_norm(e2);
+      if (!(l1 > 0 && l2 > 0)) return true;
+      const double d = dot(e1, e2);
+      if (d > 0 && d * d > cos_floor * cos_floor * l1 * l2) return true;
+    }
+    return false;
   }
   void close_over(size_t f) {
     for (int32_t v : faces_[f]) touched_.push_back(v);
@@ -740,7 +757,7 @@ class FoldGuard {
   std::vector<std::array<int32_t, 3>> neighbours_;
   std::vector<Vec3> normals_;
   std::vector<bool> exempt_;
-  std::vector<double> angle_floor_;  // per face, rad
+  std::vector<double> cos_floor_;  // cos of each face's angle floor
   std::vector<uint8_t> held_;
   std::vector<int32_t> touched_;
 };
