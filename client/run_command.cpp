@@ -91,7 +91,8 @@ void add_run_command(CLI::App& app, CommandResult& result) {
   CLI::App* cmd = app.add_subcommand(
       "run",
       "Run the pipeline locally on one scan: decode, register, fit, map, reconstruct, "
-      "evaluate; writes artifacts and report.json to --out");
+      "evaluate, export; writes report.json, the meshes and maps, the rigged avatar.glb and "
+      "preview PNGs to --out");
   cmd->add_option("scan", options->request.scan_path, "Scan file (.drc, .ply or .obj)")->required();
   cmd->add_option("--landmarks", options->request.landmarks_path, "Landmark JSON file")->required();
   cmd->add_option("--template", options->request.template_name,
@@ -101,8 +102,9 @@ void add_run_command(CLI::App& app, CommandResult& result) {
                   "MakeHuman base_model folder for --template makehuman");
   cmd->add_option("--out", options->request.out_dir, "Output folder")->required();
   cmd->add_option("--settings", options->settings_path, "JSON file of settings overrides");
-  cmd->add_option("--until", options->request.last_stage,
-                  "Stop after this stage (decode, register, fit, map, reconstruct, evaluate)");
+  cmd->add_option(
+      "--until", options->request.last_stage,
+      "Stop after this stage (decode, register, fit, map, reconstruct, evaluate, export)");
   cmd->add_option("--progress-fd", options->progress_fd,
                   "Write progress as JSON lines to this file descriptor");
   cmd->callback([options, &result] { result.exit_code = run(*options); });

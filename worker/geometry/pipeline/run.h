@@ -24,8 +24,8 @@ struct PipelineRequest {
   /// Settings overrides as JSON: {"fit": {"lambda": 0.5}, "map": {"resolution": 1024}, ...}.
   /// Unknown keys are an error, so a typo does not silently run with defaults.
   std::string settings_json;
-  /// Stop after this stage ("decode", "register", "fit", "map", "reconstruct", "evaluate");
-  /// empty runs everything.
+  /// Stop after this stage ("decode", "register", "fit", "map", "reconstruct", "evaluate",
+  /// "export"); empty runs everything.
   std::string last_stage;
 };
 
