@@ -1,12 +1,8 @@
 #include "imageio/image_file.h"
 
-#include <dlfcn.h>
-#include <unistd.h>
-
-#include <cstdlib>
 #include <filesystem>
-#include <mutex>
 
+#include "core/plugin.h"
 #include "imageio/oiio_plugin_api.h"
 
 namespace scanrig {
@@ -18,37 +14,21 @@ struct Plugin {
   Status status = absl::OkStatus();
 };
 
-std::filesystem::path executable_dir() {
-  std::error_code ec;
-  const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", ec);
-  return ec ? std::filesystem::path() : exe.parent_path();
-}
-
 Plugin load_plugin() {
-  std::vector<std::string> candidates;
-  if (const char* env = std::getenv("SCANRIG_OIIO_PLUGIN"); env && *env) {
-    candidates.push_back(env);
-  } else {
-    const std::filesystem::path beside = executable_dir() / "libscanrig_oiio_plugin.so";
-    if (std::filesystem::exists(beside)) candidates.push_back(beside.string());
-    candidates.push_back(SCANRIG_OIIO_PLUGIN_PATH);
-  }
   Plugin plugin;
-  std::string tried;
-  for (const std::string& path : candidates) {
-    void* handle = ::dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
-    if (!handle) {
-      tried += "\n  " + path + ": " + ::dlerror();
-      continue;
-    }
-    plugin.write = reinterpret_cast<ScanrigOiioWriteFn>(::dlsym(handle, kScanrigOiioWriteSymbol));
-    plugin.read = reinterpret_cast<ScanrigOiioReadFn>(::dlsym(handle, kScanrigOiioReadSymbol));
-    if (plugin.write && plugin.read) return plugin;
-    tried += "\n  " + path + ": missing entry points";
+  StatusOr<void*> handle =
+      open_plugin("libscanrig_oiio_plugin.so", "SCANRIG_OIIO_PLUGIN", SCANRIG_OIIO_PLUGIN_PATH);
+  if (!handle.ok()) {
+    plugin.status = handle.status();
+    return plugin;
   }
-  plugin.status = absl::InternalError(
-      "cannot load the OpenImageIO plug-in libscanrig_oiio_plugin.so (set SCANRIG_OIIO_PLUGIN):" +
-      tried);
+  plugin.write =
+      reinterpret_cast<ScanrigOiioWriteFn>(plugin_symbol(*handle, kScanrigOiioWriteSymbol));
+  plugin.read = reinterpret_cast<ScanrigOiioReadFn>(plugin_symbol(*handle, kScanrigOiioReadSymbol));
+  if (!plugin.write || !plugin.read) {
+    plugin.status = absl::InternalError(
+        "the OpenImageIO plug-in libscanrig_oiio_plugin.so lacks its entry points");
+  }
   return plugin;
 }
 
