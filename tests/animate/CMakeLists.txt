@@ -6,5 +6,6 @@ scanrig_test(animate_test SOURCES bvh_test.cpp retarget_test.cpp animate_detail_
 # from npm into this build dir on first use; without node/npm the test fails, it does not skip).
 scanrig_test(animate_export_test SOURCES export_glb_test.cpp animate_result_test.cpp test_pelt.cpp gltf_validator.cpp
              LIBS scanrig_animate_export scanrig_model scanrig_io scanrig_map_image_io
-                  TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json)
+                  scanrig_reconstruct scanrig_mesh TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json
+                  draco::draco)
 target_compile_definitions(animate_export_test PRIVATE SCANRIG_BINARY_DIR="${CMAKE_BINARY_DIR}")

@@ -1,5 +1,6 @@
 #include "animate/export_glb.h"
 
+#include <draco/compression/decode.h>
 #include <gtest/gtest.h>
 #include <cstring>
 #include <nlohmann/json.hpp>
@@ -14,8 +15,11 @@
 #include "animate/retarget.h"
 #include "animate/test_pelt.h"
 #include "map/image_io.h"
+#include "mesh/measure.h"
+#include "mesh/normals.h"
 #include "model/mannequin.h"
 #include "model/template_io.h"
+#include "reconstruct/reconstruct.h"
 #include "support/test_data.h"
 
 namespace scanrig {
@@ -141,6 +145,103 @@ TEST(ExportGlb, EmbedsAnExistingDisplacementPngAndChecksItsSize) {
   EXPECT_EQ(export_rigged_glb(t.mesh, t.skeleton, &map, nullptr, out.string(), settings).code(),
             absl::StatusCode::kInvalidArgument)
       << "a file that is not a PNG";
+}
+
+TEST(ExportGlb, DracoLevelsAreValidAndDecodeToTheSkinnedLevel) {
+  const Template t = mannequin_with_chart();
+  const DisplacementImage map = ripple_map(128);
+  auto rec = reconstruct_level(t.mesh, map, 1);
+  ASSERT_TRUE(rec.ok()) << rec.status();
+  auto skin = level_skin(t.mesh, rec->binding);
+  ASSERT_TRUE(skin.ok()) << skin.status();
+  TriangleMesh level = rec->mesh;
+  level.skin = *skin;
+  compute_vertex_normals(level);
+  // Blended weights sum to 1, and a vertex on a control corner has that corner's skin.
+  int corners = 0;
+  for (size_t i = 0; i < level.skin.size(); ++i) {
+    double sum = 0;
+    for (double w : level.skin[i].weight) sum += w;
+    ASSERT_NEAR(sum, 1.0, 1e-12) << "vertex " << i << "'s weights";
+    const NormalVolumeCoordinates& c = rec->binding[i];
+    if (std::abs(c.a - 1.0) > 1e-12) continue;
+    ++corners;
+    const SkinInfluences& want = t.mesh.skin[t.mesh.faces[c.face][0]];
+    for (int k = 0; k < SkinInfluences::kMaxInfluences; ++k) {
+      if (want.weight[k] == 0) continue;
+      double got = 0;
+      for (int m = 0; m < SkinInfluences::kMaxInfluences; ++m) {
+        if (level.skin[i].bone[m] == want.bone[k]) got += level.skin[i].weight[m];
+      }
+      EXPECT_NEAR(got, want.weight[k], 1e-9) << "corner vertex " << i << ", bone " << want.bone[k];
+    }
+  }
+  EXPECT_GT(corners, 100) << "level 1 keeps the control vertices";
+
+  const fs::path out = fs::path(::testing::TempDir()) / "draco_levels.glb";
+  const Status s = export_draco_levels_glb(t.mesh, t.skeleton, {{"level_1", &level}}, out.string());
+  ASSERT_TRUE(s.ok()) << s;
+  EXPECT_TRUE(passes_gltf_validator(out));
+  const nlohmann::json g = testing::glb_json_chunk(out);
+  ASSERT_FALSE(g.is_discarded());
+  EXPECT_EQ(g["extensionsRequired"], nlohmann::json::array({kDracoExtension}))
+      << "the Draco primitive has no fallback";
+  ASSERT_EQ(g["meshes"].size(), 2u) << "the control mesh and one level";
+  EXPECT_EQ(g["nodes"].back()["skin"].get<int>(), 0) << "the level is skinned to the rig";
+  const nlohmann::json& prim = g["meshes"][1]["primitives"][0];
+  const nlohmann::json& ext = prim["extensions"][kDracoExtension];
+  const nlohmann::json& view = g["bufferViews"][ext["bufferView"].get<int>()];
+  const std::string bin = testing::glb_binary_chunk(out);
+  ASSERT_GE(bin.size(), view["byteOffset"].get<size_t>() + view["byteLength"].get<size_t>());
+  draco::DecoderBuffer buffer;
+  buffer.Init(bin.data() + view["byteOffset"].get<size_t>(), view["byteLength"].get<size_t>());
+  draco::Decoder decoder;
+  auto decoded = decoder.DecodeMeshFromBuffer(&buffer);
+  ASSERT_TRUE(decoded.ok()) << decoded.status().error_msg();
+  const draco::Mesh& dm = *decoded.value();
+  EXPECT_EQ(int64_t(dm.num_points()), level.vertex_count()) << "one Draco point per vertex";
+  EXPECT_EQ(int64_t(dm.num_faces()), level.face_count());
+  EXPECT_EQ(g["accessors"][prim["attributes"]["POSITION"].get<int>()]["count"].get<int64_t>(),
+            int64_t(dm.num_points()))
+      << "the accessor counts the decoded points";
+  const auto* pos = dm.GetAttributeByUniqueId(ext["attributes"]["POSITION"].get<uint32_t>());
+  const auto* joints = dm.GetAttributeByUniqueId(ext["attributes"]["JOINTS_0"].get<uint32_t>());
+  const auto* weights = dm.GetAttributeByUniqueId(ext["attributes"]["WEIGHTS_0"].get<uint32_t>());
+  ASSERT_TRUE(pos && joints && weights) << "the extension names the Draco attributes";
+  // Edgebreaker renumbers points: match each to the nearest level vertex (brute force, 5k).
+  const double step = compute_bounds(level).size().y / (1 << 14);
+  double worst = 0;
+  int weight_mismatches = 0;
+  for (uint32_t p = 0; p < dm.num_points(); ++p) {
+    float x[3];
+    uint8_t j[4], w[4];
+    pos->GetMappedValue(draco::PointIndex(p), x);
+    joints->GetMappedValue(draco::PointIndex(p), j);
+    weights->GetMappedValue(draco::PointIndex(p), w);
+    int best = 0;
+    double best_d = 1e300;
+    for (int v = 0; v < level.vertex_count(); ++v) {
+      const double d = squared_norm(level.positions[v] - Vec3{x[0], x[1], x[2]});
+      if (d < best_d) best_d = d, best = v;
+    }
+    worst = std::max(worst, std::sqrt(best_d));
+    EXPECT_EQ(w[0] + w[1] + w[2] + w[3], 255) << "8-bit weights sum to one";
+    for (int k = 0; k < 4; ++k) {
+      const SkinInfluences& want = level.skin[best];
+      if (want.weight[k] == 0) continue;
+      double got = 0;
+      for (int m = 0; m < 4; ++m) got += j[m] == want.bone[k] ? w[m] / 255.0 : 0.0;
+      weight_mismatches += std::abs(got - want.weight[k]) > 1.5 / 255;
+    }
+  }
+  EXPECT_LT(worst, 2 * step) << "positions within the 14-bit quantisation (m)";
+  EXPECT_EQ(weight_mismatches, 0) << "joints and weights survive compression";
+
+  TriangleMesh no_skin = level;
+  no_skin.skin.clear();
+  EXPECT_EQ(export_draco_levels_glb(t.mesh, t.skeleton, {{"bad", &no_skin}}, out.string()).code(),
+            absl::StatusCode::kInvalidArgument)
+      << "a level without skin";
 }
 
 TEST(ExportGlb, RejectsAMeshWithoutSkinAndBadAnimations) {

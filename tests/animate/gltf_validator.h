@@ -4,6 +4,7 @@
 
 #include <filesystem>
 #include <nlohmann/json_fwd.hpp>
+#include <string>
 
 namespace scanrig::testing {
 
@@ -15,5 +16,8 @@ namespace scanrig::testing {
 /// The JSON chunk of a .glb (12-byte header, then chunk length, type "JSON", text), read
 /// directly; a discarded value if the file is not a glb.
 nlohmann::json glb_json_chunk(const std::filesystem::path& path);
+
+/// The binary chunk of a .glb (the one buffer's bytes); empty if there is none.
+std::string glb_binary_chunk(const std::filesystem::path& path);
 
 }  // namespace scanrig::testing

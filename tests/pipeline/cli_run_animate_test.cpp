@@ -68,8 +68,9 @@ void run_then_animate(const Template& tmpl, const std::string& makehuman_dir, co
   ASSERT_EQ(run_rc, 0) << "scanrig run failed:\n" << text_of(dir / "run.log");
   EXPECT_NE(text_of(dir / "run.log").find("export    "), std::string::npos)
       << "the summary has the export line";
-  for (const char* name : {"report.json", "avatar.glb", "preview_fitted.png", "preview_levels.png",
-                           "preview_heatmap_L2.png", "preview_displacement.png"}) {
+  for (const char* name :
+       {"report.json", "avatar.glb", "avatar_levels.glb", "preview_fitted.png",
+        "preview_levels.png", "preview_heatmap_L2.png", "preview_displacement.png"}) {
     EXPECT_TRUE(fs::exists(result / name)) << tmpl.name << ": scanrig run wrote no " << name;
   }
   EXPECT_TRUE(testing::passes_gltf_validator(result / "avatar.glb")) << tmpl.name;

@@ -70,9 +70,9 @@ TEST(RunPipeline, MannequinSubjectGivesAValidAvatarAndPreviewPictures) {
   std::sort(listed.begin(), listed.end());
   EXPECT_EQ(on_disk, listed) << "the output folder and the outcome's artifacts disagree";
   EXPECT_EQ(outcome->artifacts.front(), "report.json") << "report.json first";
-  const std::vector<std::string> exported = {"preview_fitted.png", "preview_levels.png",
-                                             "preview_heatmap_L3.png", "preview_displacement.png",
-                                             "avatar.glb"};
+  const std::vector<std::string> exported = {
+      "preview_fitted.png",       "preview_levels.png", "preview_heatmap_L3.png",
+      "preview_displacement.png", "avatar.glb",         "avatar_levels.glb"};
   for (const std::string& name : exported) {
     EXPECT_NE(std::find(listed.begin(), listed.end(), name), listed.end())
         << name << " is not among the artifacts";
@@ -101,6 +101,15 @@ TEST(RunPipeline, MannequinSubjectGivesAValidAvatarAndPreviewPictures) {
       << "the displacement extension on the material";
   EXPECT_FALSE(g.contains("extensionsRequired")) << "a loader ignoring it still loads the mesh";
   EXPECT_EQ(g["images"].size(), 1u) << "the displacement image is embedded";
+
+  // avatar_levels.glb: the same rig with levels 1-3 as skinned Draco meshes.
+  EXPECT_TRUE(testing::passes_gltf_validator(out / "avatar_levels.glb"));
+  const json lg = testing::glb_json_chunk(out / "avatar_levels.glb");
+  ASSERT_FALSE(lg.is_discarded()) << "avatar_levels.glb has a JSON chunk";
+  EXPECT_EQ(lg["meshes"].size(), 4u) << "the control mesh and levels 1-3";
+  EXPECT_EQ(lg["extensionsRequired"], json::array({kDracoExtension})) << "Draco, required";
+  EXPECT_EQ(stage["levels_glb_triangles"].get<int64_t>(), tmpl->mesh.face_count() * (4 + 16 + 64))
+      << "levels 1-3 of the mannequin: 4, 16 and 64 triangles per control triangle";
 
   // The glb is in the rest pose, unposed as `scanrig animate` unposes: its POSITION bounds are
   // those of load_animatable_result's rest control mesh (fitted.obj stores floats).

@@ -11,4 +11,4 @@ scanrig_library(scanrig_animate_export
   SOURCES export_glb.cpp animate_result.cpp
   DEPS scanrig_animate scanrig_model scanrig_map
   PRIVATE_DEPS absl::strings Eigen3::Eigen TinyGLTF::TinyGLTF scanrig_map_image_io scanrig_io
-               scanrig_render nlohmann_json::nlohmann_json)
+               scanrig_render nlohmann_json::nlohmann_json draco::draco)

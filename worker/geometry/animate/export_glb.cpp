@@ -3,19 +3,25 @@
 // written again, so there is one rigged-glb writer in the project.
 #include "animate/export_glb.h"
 
+#include <draco/compression/decode.h>
+#include <draco/compression/encode.h>
+#include <draco/mesh/mesh.h>
 #include <tiny_gltf.h>
 
 #include <Eigen/Geometry>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <exception>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <map>
 #include <sstream>
 
 #include "absl/strings/str_cat.h"
 #include "map/image_io.h"
+#include "mesh/measure.h"
 #include "model/template_io.h"
 
 namespace scanrig {
@@ -209,7 +215,268 @@ Status add_animation(tinygltf::Model& model, const Skeleton& skeleton,
   return absl::OkStatus();
 }
 
+// The glb just written, read back from memory: the file-system callbacks of tinygltf's header
+// are not needed (and are not reliably set when several translation units include it).
+StatusOr<tinygltf::Model> read_glb_model(const std::string& path) {
+  tinygltf::Model model;
+  tinygltf::TinyGLTF gltf;
+  std::string err, warn;
+  bool ok = false;
+  std::ifstream in(path, std::ios::binary);
+  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  if (bytes.empty()) return absl::InternalError(absl::StrCat("re-reading '", path, "' failed"));
+  try {
+    ok = gltf.LoadBinaryFromMemory(&model, &err, &warn,
+                                   reinterpret_cast<const unsigned char*>(bytes.data()),
+                                   static_cast<unsigned int>(bytes.size()));
+  } catch (const std::exception& e) {
+    return absl::InternalError(absl::StrCat("re-reading '", path, "': ", e.what()));
+  }
+  if (!ok) return absl::InternalError(absl::StrCat("re-reading '", path, "': ", err));
+  if (model.buffers.size() != 1) {
+    return absl::InternalError("the rigged glb is expected to have exactly one buffer");
+  }
+  return model;
+}
+
+Status write_glb_model(tinygltf::Model& model, const std::string& path) {
+  tinygltf::TinyGLTF gltf;
+  std::ostringstream glb;
+  bool ok = false;
+  try {
+    ok = gltf.WriteGltfSceneToStream(&model, glb, false, true);
+  } catch (const std::exception& e) {
+    return absl::InternalError(absl::StrCat("writing '", path, "': ", e.what()));
+  }
+  if (!ok) return absl::InternalError(absl::StrCat("cannot serialise '", path, "'"));
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  const std::string data = glb.str();
+  out.write(data.data(), static_cast<std::streamsize>(data.size()));
+  if (!out) return absl::PermissionDeniedError(absl::StrCat("cannot write '", path, "'"));
+  return absl::OkStatus();
+}
+
+// One level as a Draco buffer plus the glTF accessors of its decompressed data.
+struct DracoPrimitive {
+  std::string bytes;
+  int64_t points = 0, faces = 0;
+  std::map<std::string, int> unique_ids;  // glTF attribute name -> Draco attribute id
+};
+
+StatusOr<DracoPrimitive> encode_level(const TriangleMesh& mesh, const DracoLevelSettings& s) {
+  const auto n = static_cast<uint32_t>(mesh.vertex_count());
+  draco::Mesh dm;
+  dm.set_num_points(n);
+  auto add = [&](draco::GeometryAttribute::Type type, int components, draco::DataType dt,
+                 int bytes) {
+    draco::GeometryAttribute ga;
+    ga.Init(type, nullptr, static_cast<uint8_t>(components), dt, false, bytes * components, 0);
+    return dm.attribute(dm.AddAttribute(ga, /*identity_mapping=*/true, n));
+  };
+  DracoPrimitive out;
+  draco::PointAttribute* pos = add(draco::GeometryAttribute::POSITION, 3, draco::DT_FLOAT32, 4);
+  out.unique_ids["POSITION"] = static_cast<int>(pos->unique_id());
+  draco::PointAttribute* nrm = nullptr;
+  if (mesh.has_normals()) {
+    nrm = add(draco::GeometryAttribute::NORMAL, 3, draco::DT_FLOAT32, 4);
+    out.unique_ids["NORMAL"] = static_cast<int>(nrm->unique_id());
+  }
+  // Joints and weights as bytes (17 joints; weights as normalised 8-bit, summing to 255
+  // exactly): a quarter of float weights, and the rounding (< 0.2 %) is below what skinning shows.
+  draco::PointAttribute* joints = add(draco::GeometryAttribute::GENERIC, 4, draco::DT_UINT8, 1);
+  out.unique_ids["JOINTS_0"] = static_cast<int>(joints->unique_id());
+  draco::PointAttribute* weights = add(draco::GeometryAttribute::GENERIC, 4, draco::DT_UINT8, 1);
+  out.unique_ids["WEIGHTS_0"] = static_cast<int>(weights->unique_id());
+  for (uint32_t i = 0; i < n; ++i) {
+    const draco::AttributeValueIndex v(i);
+    const Vec3 p = mesh.positions[i];
+    const float pf[3] = {float(p.x), float(p.y), float(p.z)};
+    pos->SetAttributeValue(v, pf);
+    if (nrm) {
+      const Vec3 q = mesh.normals[i];
+      const float nf[3] = {float(q.x), float(q.y), float(q.z)};
+      nrm->SetAttributeValue(v, nf);
+    }
+    const SkinInfluences& sk = mesh.skin[i];
+    uint8_t j[4], w[4];
+    double sum = 0;
+    for (int k = 0; k < 4; ++k) sum += std::max(0.0, sk.weight[k]);
+    int total = 0, largest = 0;
+    for (int k = 0; k < 4; ++k) {
+      const double x = sum > 0 ? std::max(0.0, sk.weight[k]) / sum : (k == 0 ? 1.0 : 0.0);
+      j[k] = static_cast<uint8_t>(x > 0 ? sk.bone[k] : 0);
+      w[k] = static_cast<uint8_t>(std::lround(255.0 * x));
+      total += w[k];
+      if (w[k] > w[largest]) largest = k;
+    }
+    w[largest] = static_cast<uint8_t>(w[largest] + 255 - total);  // rounding onto the largest
+    joints->SetAttributeValue(v, j);
+    weights->SetAttributeValue(v, w);
+  }
+  dm.SetNumFaces(mesh.faces.size());
+  for (size_t f = 0; f < mesh.faces.size(); ++f) {
+    draco::Mesh::Face face;
+    for (int k = 0; k < 3; ++k)
+      face[k] = draco::PointIndex(static_cast<uint32_t>(mesh.faces[f][k]));
+    dm.SetFace(draco::FaceIndex(static_cast<uint32_t>(f)), face);
+  }
+  draco::Encoder enc;
+  enc.SetAttributeQuantization(draco::GeometryAttribute::POSITION, s.position_bits);
+  enc.SetAttributeQuantization(draco::GeometryAttribute::NORMAL, s.normal_bits);
+  enc.SetSpeedOptions(s.speed, s.speed);
+  enc.SetEncodingMethod(draco::MESH_EDGEBREAKER_ENCODING);
+  draco::EncoderBuffer buffer;
+  if (const draco::Status st = enc.EncodeMeshToBuffer(dm, &buffer); !st.ok()) {
+    return absl::InternalError(absl::StrCat("Draco encoding of a level failed: ", st.error_msg()));
+  }
+  out.bytes.assign(buffer.data(), buffer.size());
+  // The accessors must count the decoder's points, which edgebreaker may renumber (and split at
+  // non-manifold vertices): decode once to know them.
+  draco::DecoderBuffer in;
+  in.Init(out.bytes.data(), out.bytes.size());
+  draco::Decoder dec;
+  auto decoded = dec.DecodeMeshFromBuffer(&in);
+  if (!decoded.ok()) {
+    return absl::InternalError(
+        absl::StrCat("a Draco level does not decode: ", decoded.status().error_msg()));
+  }
+  out.points = decoded.value()->num_points();
+  out.faces = decoded.value()->num_faces();
+  return out;
+}
+
+int add_decoded_accessor(tinygltf::Model& model, int component_type, int type, int64_t count) {
+  tinygltf::Accessor a;
+  a.bufferView = -1;  // the data lives in the Draco buffer
+  a.componentType = component_type;
+  a.type = type;
+  a.count = static_cast<size_t>(count);
+  model.accessors.push_back(a);
+  return static_cast<int>(model.accessors.size()) - 1;
+}
+
 }  // namespace
+
+Status DracoLevelSettings::validate() const {
+  if (position_bits < 8 || position_bits > 30) {
+    return absl::InvalidArgumentError("position_bits must be in [8, 30]");
+  }
+  if (normal_bits < 4 || normal_bits > 30) {
+    return absl::InvalidArgumentError("normal_bits must be in [4, 30]");
+  }
+  if (speed < 0 || speed > 10) return absl::InvalidArgumentError("speed must be in [0, 10]");
+  return absl::OkStatus();
+}
+
+StatusOr<std::vector<SkinInfluences>> level_skin(
+    const TriangleMesh& control, const std::vector<NormalVolumeCoordinates>& binding) {
+  if (!control.has_skin()) return absl::FailedPreconditionError("the control mesh has no skin");
+  std::vector<SkinInfluences> out(binding.size());
+  for (size_t i = 0; i < binding.size(); ++i) {
+    const NormalVolumeCoordinates& c = binding[i];
+    if (c.face < 0 || c.face >= control.face_count()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("vertex ", i, " is bound to face ", c.face, ", outside the control mesh"));
+    }
+    std::array<double, kJointCount> acc{};
+    const double bary[3] = {c.a, c.b, 1.0 - c.a - c.b};
+    for (int k = 0; k < 3; ++k) {
+      const SkinInfluences& s = control.skin[control.faces[c.face][k]];
+      for (int m = 0; m < SkinInfluences::kMaxInfluences; ++m) {
+        if (s.weight[m] == 0) continue;
+        if (s.bone[m] < 0 || s.bone[m] >= kJointCount) {
+          return absl::InvalidArgumentError("a control vertex's bone is outside the skeleton");
+        }
+        acc[s.bone[m]] += std::max(0.0, bary[k]) * s.weight[m];
+      }
+    }
+    // The four largest, renormalised.
+    SkinInfluences& o = out[i];
+    double sum = 0;
+    for (int m = 0; m < SkinInfluences::kMaxInfluences; ++m) {
+      const auto best = std::max_element(acc.begin(), acc.end());
+      if (*best <= 0) break;
+      o.bone[m] = static_cast<int32_t>(best - acc.begin());
+      o.weight[m] = *best;
+      sum += *best;
+      *best = 0;
+    }
+    if (sum <= 0) return absl::InvalidArgumentError(absl::StrCat("vertex ", i, " has no weight"));
+    for (double& w : o.weight) w /= sum;
+  }
+  return out;
+}
+
+Status export_draco_levels_glb(const TriangleMesh& control, const Skeleton& skeleton,
+                               const std::vector<GlbLevel>& levels, const std::string& path,
+                               const GlbExportSettings& settings, const DracoLevelSettings& draco) {
+  SCANRIG_RETURN_IF_ERROR(draco.validate());
+  for (const GlbLevel& level : levels) {
+    if (!level.mesh || level.mesh->faces.empty() || !level.mesh->has_skin() ||
+        level.mesh->skin.size() != level.mesh->positions.size()) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("level '", level.name, "' has no faces or no skin"));
+    }
+    for (const SkinInfluences& s : level.mesh->skin) {
+      for (int k = 0; k < SkinInfluences::kMaxInfluences; ++k) {
+        if (s.weight[k] > 0 && (s.bone[k] < 0 || s.bone[k] >= kJointCount)) {
+          return absl::InvalidArgumentError(
+              absl::StrCat("level '", level.name, "' has a bone outside the skeleton"));
+        }
+      }
+    }
+  }
+  SCANRIG_RETURN_IF_ERROR(export_rigged_glb(control, skeleton, nullptr, nullptr, path, settings));
+  SCANRIG_ASSIGN_OR_RETURN(tinygltf::Model model, read_glb_model(path));
+  if (model.skins.size() != 1 || model.scenes.empty()) {
+    return absl::InternalError("the rigged glb is expected to have one skin and a scene");
+  }
+  for (const GlbLevel& level : levels) {
+    SCANRIG_ASSIGN_OR_RETURN(const DracoPrimitive encoded, encode_level(*level.mesh, draco));
+    tinygltf::Primitive prim;
+    prim.mode = TINYGLTF_MODE_TRIANGLES;
+    const int pos = add_decoded_accessor(model, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3,
+                                         encoded.points);
+    const Bounds b = compute_bounds(*level.mesh);  // POSITION needs min and max
+    model.accessors[pos].minValues = {b.min.x, b.min.y, b.min.z};
+    model.accessors[pos].maxValues = {b.max.x, b.max.y, b.max.z};
+    prim.attributes["POSITION"] = pos;
+    if (encoded.unique_ids.count("NORMAL")) {
+      prim.attributes["NORMAL"] = add_decoded_accessor(model, TINYGLTF_COMPONENT_TYPE_FLOAT,
+                                                       TINYGLTF_TYPE_VEC3, encoded.points);
+    }
+    prim.attributes["JOINTS_0"] = add_decoded_accessor(model, TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE,
+                                                       TINYGLTF_TYPE_VEC4, encoded.points);
+    const int weights = add_decoded_accessor(model, TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE,
+                                             TINYGLTF_TYPE_VEC4, encoded.points);
+    model.accessors[weights].normalized = true;
+    prim.attributes["WEIGHTS_0"] = weights;
+    prim.indices = add_decoded_accessor(model, TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT,
+                                        TINYGLTF_TYPE_SCALAR, 3 * encoded.faces);
+    tinygltf::Value::Object attributes;
+    for (const auto& [name, id] : encoded.unique_ids) attributes[name] = tinygltf::Value(id);
+    tinygltf::Value::Object ext;
+    ext["bufferView"] =
+        tinygltf::Value(append_view(model, encoded.bytes.data(), encoded.bytes.size()));
+    ext["attributes"] = tinygltf::Value(attributes);
+    prim.extensions[kDracoExtension] = tinygltf::Value(ext);
+    tinygltf::Mesh mesh;
+    mesh.name = level.name;
+    mesh.primitives.push_back(prim);
+    model.meshes.push_back(mesh);
+    tinygltf::Node node;
+    node.name = level.name;
+    node.mesh = static_cast<int>(model.meshes.size()) - 1;
+    node.skin = 0;
+    model.nodes.push_back(node);
+    model.scenes[0].nodes.push_back(static_cast<int>(model.nodes.size()) - 1);
+  }
+  if (!levels.empty()) {
+    model.extensionsUsed.push_back(kDracoExtension);
+    model.extensionsRequired.push_back(kDracoExtension);
+  }
+  return write_glb_model(model, path);
+}
 
 Status export_rigged_glb(const TriangleMesh& control, const Skeleton& skeleton,
                          const DisplacementImage* displacement, const GlbAnimation* animation,
@@ -226,43 +493,13 @@ Status export_rigged_glb(const TriangleMesh& control, const Skeleton& skeleton,
   (void)map;
   if (!displacement && !animation) return absl::OkStatus();
 
-  tinygltf::Model model;
-  tinygltf::TinyGLTF gltf;
-  std::string err, warn;
-  bool ok = false;
-  // From memory and to a stream: the file-system callbacks of tinygltf's header are not
-  // needed (and are not reliably set when several translation units include it).
-  std::ifstream in(path, std::ios::binary);
-  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  if (bytes.empty()) return absl::InternalError(absl::StrCat("re-reading '", path, "' failed"));
-  try {
-    ok = gltf.LoadBinaryFromMemory(&model, &err, &warn,
-                                   reinterpret_cast<const unsigned char*>(bytes.data()),
-                                   static_cast<unsigned int>(bytes.size()));
-  } catch (const std::exception& e) {
-    return absl::InternalError(absl::StrCat("re-reading '", path, "': ", e.what()));
-  }
-  if (!ok) return absl::InternalError(absl::StrCat("re-reading '", path, "': ", err));
-  if (model.buffers.size() != 1) {
-    return absl::InternalError("the rigged glb is expected to have exactly one buffer");
-  }
+  SCANRIG_ASSIGN_OR_RETURN(tinygltf::Model model, read_glb_model(path));
   if (displacement) {
     SCANRIG_RETURN_IF_ERROR(
         add_displacement(model, *displacement, path, settings.displacement_png_path));
   }
   if (animation) SCANRIG_RETURN_IF_ERROR(add_animation(model, skeleton, *animation));
-  std::ostringstream glb;
-  try {
-    ok = gltf.WriteGltfSceneToStream(&model, glb, false, true);
-  } catch (const std::exception& e) {
-    return absl::InternalError(absl::StrCat("writing '", path, "': ", e.what()));
-  }
-  if (!ok) return absl::InternalError(absl::StrCat("cannot serialise '", path, "'"));
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  const std::string data = glb.str();
-  out.write(data.data(), static_cast<std::streamsize>(data.size()));
-  if (!out) return absl::PermissionDeniedError(absl::StrCat("cannot write '", path, "'"));
-  return absl::OkStatus();
+  return write_glb_model(model, path);
 }
 
 }  // namespace scanrig

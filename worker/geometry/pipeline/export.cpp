@@ -10,8 +10,10 @@
 #include "absl/strings/str_cat.h"
 #include "animate/animate_result.h"
 #include "animate/export_glb.h"
+#include "mesh/normals.h"
 #include "model/kinematics.h"
 #include "model/template.h"
+#include "reconstruct/reconstruct.h"
 
 namespace scanrig {
 namespace {
@@ -69,6 +71,10 @@ Status ExportSettings::validate() const {
   if (picture_height < 32 || picture_height > 4096) {
     return absl::InvalidArgumentError(
         absl::StrCat("export picture_height must be in [32, 4096], got ", picture_height));
+  }
+  if (draco_max_level < 0 || draco_max_level > 5) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("export draco_max_level must be in [0, 5], got ", draco_max_level));
   }
   if (displacement_picture_size < 32 || displacement_picture_size > 8192) {
     return absl::InvalidArgumentError(absl::StrCat(
@@ -208,6 +214,7 @@ StatusOr<ExportReport> ExportStage::finish(const std::string& out_dir,
     report_.unpose_residual_m = rest.unpose_residual_m;
     report_.seconds_unpose = seconds_since(t);
     t = std::chrono::steady_clock::now();
+    std::error_code ec;
     const fs::path path = dir / "avatar.glb";
     GlbExportSettings gs;
     gs.mesh_name = "avatar";
@@ -215,17 +222,39 @@ StatusOr<ExportReport> ExportStage::finish(const std::string& out_dir,
     SCANRIG_RETURN_IF_ERROR(export_rigged_glb(rest.rest_control, rest.skeleton,
                                               displacement ? &rest.displacement : nullptr, nullptr,
                                               path.string(), gs));
-    std::error_code ec;
     report_.glb_bytes = static_cast<int64_t>(fs::file_size(path, ec));
     report_.glb_has_displacement = displacement != nullptr;
     report_.files.push_back("avatar.glb");
     report_.seconds_glb = seconds_since(t);
+    if (displacement && settings_.draco_max_level > 0) {
+      t = std::chrono::steady_clock::now();
+      std::vector<TriangleMesh> meshes;
+      for (int level = 1; level <= settings_.draco_max_level; ++level) {
+        SCANRIG_ASSIGN_OR_RETURN(ReconstructedMesh rec,
+                                 reconstruct_level(rest.rest_control, rest.displacement, level));
+        SCANRIG_ASSIGN_OR_RETURN(rec.mesh.skin, level_skin(rest.rest_control, rec.binding));
+        compute_vertex_normals(rec.mesh);
+        report_.levels_glb_triangles += rec.mesh.face_count();
+        meshes.push_back(std::move(rec.mesh));
+      }
+      std::vector<GlbLevel> levels;
+      for (size_t k = 0; k < meshes.size(); ++k) {
+        levels.push_back({absl::StrCat("level_", k + 1), &meshes[k]});
+      }
+      const fs::path levels_path = dir / "avatar_levels.glb";
+      SCANRIG_RETURN_IF_ERROR(export_draco_levels_glb(rest.rest_control, rest.skeleton, levels,
+                                                      levels_path.string(), gs));
+      report_.levels_glb_bytes = static_cast<int64_t>(fs::file_size(levels_path, ec));
+      report_.files.push_back("avatar_levels.glb");
+      report_.seconds_levels_glb = seconds_since(t);
+    }
   }
   // Rendering during reconstruct counts too: it is what the stage adds to a run.
   report_.seconds_total = seconds_since(start) + render_before;
-  spdlog::info("export: {} files in {:.3f} s (render {:.3f}, png {:.3f}, glb {:.3f})",
-               report_.files.size(), report_.seconds_total, report_.seconds_render,
-               report_.seconds_png, report_.seconds_glb);
+  spdlog::info(
+      "export: {} files in {:.3f} s (render {:.3f}, png {:.3f}, glb {:.3f}, Draco levels {:.3f})",
+      report_.files.size(), report_.seconds_total, report_.seconds_render, report_.seconds_png,
+      report_.seconds_glb, report_.seconds_levels_glb);
   return report_;
 }
 

@@ -4,6 +4,9 @@
 //   avatar.glb                the fitted control mesh in the skeleton's rest pose, skinned, with
 //                             the pelt UVs and the displacement image (animate/export_glb.h,
 //                             extension SCANRIG_displacement)
+//   avatar_levels.glb         the same rig with levels 1..3 as skinned Draco-compressed meshes
+//                             (KHR_draco_mesh_compression, required: a file of its own so that
+//                             avatar.glb loads without a Draco decoder)
 //   preview_fitted.png        the fitted control mesh in the scan's pose (flat shaded)
 //   preview_levels.png        levels 0..max_level side by side, same camera (Tables 1-2)
 //   preview_heatmap_L3.png    the reconstruction error of the evaluated level as colours (Fig. 11)
@@ -41,6 +44,11 @@ struct ExportSettings {
   /// Height of each rendered view in pixels; a view is 3/4 as wide (a standing subject). Larger
   /// pictures cost render and PNG time in proportion to the pixels.
   int picture_height = 384;
+  /// avatar_levels.glb: the control mesh and levels 1..this reconstructed in the rest pose,
+  /// skinned (weights blended from the control triangle) and Draco-compressed
+  /// (KHR_draco_mesh_compression, required by that file); 0 writes no such file. Level 3 is
+  /// ~170k triangles and ~1 MB; level 4 would quadruple time and size.
+  int draco_max_level = 3;
   /// The displacement picture's larger side in pixels: the map is box-filtered down to at most
   /// this (a 2048^2 map as a 512^2 picture), never up.
   int displacement_picture_size = 512;
@@ -63,10 +71,13 @@ struct ExportReport {
   int64_t triangles_rendered = 0;
   int64_t pixels_covered_fitted = 0;  ///< silhouette of preview_fitted.png, pixels
   double seconds_unpose = 0;
+  int64_t levels_glb_bytes = 0;      ///< avatar_levels.glb; 0 if not written
+  int64_t levels_glb_triangles = 0;  ///< of the Draco-compressed levels together
   double seconds_glb = 0;
-  double seconds_render = 0;  ///< every view, including those rendered during reconstruct
-  double seconds_png = 0;     ///< PNG encoding and writing
-  double seconds_total = 0;   ///< the stage's cost to a run: render + finish()
+  double seconds_levels_glb = 0;  ///< reconstructing, skinning and Draco-encoding the levels
+  double seconds_render = 0;      ///< every view, including those rendered during reconstruct
+  double seconds_png = 0;         ///< PNG encoding and writing
+  double seconds_total = 0;       ///< the stage's cost to a run: render + finish()
 };
 
 class ExportStage {

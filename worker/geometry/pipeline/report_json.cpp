@@ -203,7 +203,10 @@ json to_json(const ExportReport& r) {
           {"triangles_rendered", r.triangles_rendered},
           {"pixels_covered_fitted", r.pixels_covered_fitted},
           {"seconds_unpose", r.seconds_unpose},
+          {"levels_glb_bytes", r.levels_glb_bytes},
+          {"levels_glb_triangles", r.levels_glb_triangles},
           {"seconds_glb", r.seconds_glb},
+          {"seconds_levels_glb", r.seconds_levels_glb},
           {"seconds_render", r.seconds_render},
           {"seconds_png", r.seconds_png},
           {"seconds_total", r.seconds_total}};

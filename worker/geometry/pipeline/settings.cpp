@@ -150,6 +150,7 @@ FieldTable export_fields(ExportSettings& s) {
   t.number("glb", &s.glb)
       .number("pictures", &s.pictures)
       .number("picture_height", &s.picture_height)
+      .number("draco_max_level", &s.draco_max_level)
       .number("displacement_picture_size", &s.displacement_picture_size);
   return t;
 }
