@@ -21,8 +21,9 @@ using namespace fit_testing;
 
 void fit_subjects(const Template& tmpl, std::initializer_list<uint64_t> seeds) {
   const double template_min_angle = measure_mesh_quality(tmpl.mesh, tmpl.mesh).min_angle_deg;
-  std::printf("%-10s %5s %8s %11s %11s %10s %6s %6s %8s %6s\n", "template", "seed", "points",
-              "reg_mean_mm", "fit_mean_mm", "fit_rms_mm", "flips", "degen", "min_deg", "iters");
+  std::printf("%-10s %5s %8s %11s %11s %10s %6s %6s %8s %6s %9s %11s\n", "template", "seed",
+              "points", "reg_mean_mm", "fit_mean_mm", "fit_rms_mm", "flips", "degen", "min_deg",
+              "iters", "reg_flips", "reg_min_deg");
   for (const uint64_t seed : seeds) {
     SynthSettings ss;
     ss.seed = seed;
@@ -44,10 +45,12 @@ void fit_subjects(const Template& tmpl, std::initializer_list<uint64_t> seeds) {
     const DirectionalDistance before = surface_to_surface(reg->mesh, subject->clean);
     const DirectionalDistance after = surface_to_surface(r->mesh, subject->clean);
     const MeshQuality& q = r->report.output_quality;
-    std::printf("%-10s %5llu %8d %11.3f %11.3f %10.3f %6d %6d %8.2f %6d\n", tmpl.name.c_str(),
-                static_cast<unsigned long long>(seed), r->report.scan_points, 1e3 * before.mean_m,
-                1e3 * after.mean_m, 1e3 * after.rms_m, q.flipped_triangles, q.degenerate_triangles,
-                q.min_angle_deg, r->report.iterations);
+    const MeshQuality& q0 = r->report.input_quality;
+    std::printf("%-10s %5llu %8d %11.3f %11.3f %10.3f %6d %6d %8.2f %6d %9d %11.2f\n",
+                tmpl.name.c_str(), static_cast<unsigned long long>(seed), r->report.scan_points,
+                1e3 * before.mean_m, 1e3 * after.mean_m, 1e3 * after.rms_m, q.flipped_triangles,
+                q.degenerate_triangles, q.min_angle_deg, r->report.iterations, q0.flipped_triangles,
+                q0.min_angle_deg);
     EXPECT_LE(after.mean_m, 0.002)
         << tmpl.name << " seed " << seed
         << ": the fitted control mesh must lie within 2 mm mean of the clean ground truth";

@@ -42,9 +42,11 @@ TEST(MakeHumanTest, ImportsAValidClosedTemplate) {
   EXPECT_TRUE(topo.closed_manifold()) << "not a closed manifold";
   EXPECT_EQ(topo.genus, 0) << "genus";
   // 741 proxy vertices + one fan centre per hole (2 eyes, mouth); 730 quads -> 1460 triangles
-  // plus the fans (6 + 6 + 12 edges).
-  EXPECT_EQ(t.mesh.vertex_count(), 744) << "vertex count";
-  EXPECT_EQ(t.mesh.face_count(), 1460 + 24) << "face count";
+  // plus the fans (6 + 6 + 12 edges): 744 / 1484; then edge splits (1 vertex, 2 faces each) up
+  // to MakeHumanImportSettings::control_vertices.
+  const int want = MakeHumanImportSettings{}.control_vertices;
+  EXPECT_EQ(t.mesh.vertex_count(), want) << "vertex count";
+  EXPECT_EQ(t.mesh.face_count(), 1484 + 2 * (want - 744)) << "face count";
   const UvChartStats uv = uv_chart_stats(t.mesh);
   EXPECT_EQ(uv.chart_count, 1) << "one chart";
   EXPECT_EQ(uv.flipped_triangles, 0) << "no flips";
@@ -56,6 +58,17 @@ TEST(MakeHumanTest, ImportsAValidClosedTemplate) {
   std::printf("makehuman: %d vertices, %d faces, %zu UVs, stretch mean %.3f max %.3f\n",
               t.mesh.vertex_count(), t.mesh.face_count(), t.mesh.uvs.size(), uv.mean_stretch,
               uv.max_stretch);
+}
+
+TEST(MakeHumanTest, TheProxyAsItIsWithoutEdgeSplits) {
+  SCANRIG_SHARED_DATA_OR_SKIP(data);
+  MakeHumanImportSettings settings;
+  settings.control_vertices = 0;
+  const StatusOr<Template> t = import_makehuman((data / "base_model").string(), settings);
+  ASSERT_TRUE(t.ok()) << t.status();
+  EXPECT_EQ(t->mesh.vertex_count(), 744) << "741 proxy vertices + 3 hole centres";
+  EXPECT_EQ(t->mesh.face_count(), 1484) << "730 quads split + the hole fans";
+  EXPECT_TRUE(validate_template(*t).ok()) << validate_template(*t);
 }
 
 TEST(MakeHumanTest, BodyIsInMetresFeetOnTheFloorAndSymmetric) {

@@ -17,6 +17,7 @@
 //   * UVs 0..U-1 are the parent's; UV U + j is the midpoint of the j-th UV edge (UV edges
 //     sorted like vertex edges, in UV index space).
 // Counts: V' = V + E, F' = 4F, exactly.
+#include <functional>
 #include <vector>
 
 #include "mesh/topology.h"
@@ -39,5 +40,22 @@ TriangleMesh subdivide_once(const TriangleMesh& mesh, SubdivisionStep* step = nu
 /// `levels` levels (0 returns a copy). If `steps` is given it receives one entry per level.
 TriangleMesh subdivide(const TriangleMesh& mesh, int levels,
                        std::vector<SubdivisionStep>* steps = nullptr);
+
+/// A point on a mesh by face and barycentric weights of the face's corners (0, 1, 2).
+struct SurfacePoint {
+  int face = 0;
+  Vec3 bary;
+};
+
+/// Splits edges at their midpoints, longest first and at most one per face per pass, until the
+/// mesh has `target_faces` faces (a closed mesh gains 2 faces and 1 vertex per split; stops
+/// early when no interior edge is left). Used to bring a control mesh to a wanted density
+/// (model/makehuman_import.cpp) and to densify synthetic subjects (synth/). Skin weights and
+/// normals are averaged; UVs, colours and scalars are dropped (recompute the chart after).
+/// `marks`, if given, are carried exactly: each stays the same 3D point. `splittable`, if given,
+/// picks the edges (by their two vertices) that may be split. Returns the splits.
+int split_longest_edges(TriangleMesh* mesh, int64_t target_faces,
+                        std::vector<SurfacePoint>* marks = nullptr,
+                        const std::function<bool(int32_t, int32_t)>& splittable = {});
 
 }  // namespace scanrig

@@ -18,6 +18,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "mesh/normals.h"
+#include "mesh/subdivide.h"
 #include "mesh/topology.h"
 #include "mesh/triangle_geometry.h"
 #include "model/landmarks.h"
@@ -402,6 +403,9 @@ Status MakeHumanImportSettings::validate() const {
   if (proxy.empty() || proxy.find('/') != std::string::npos ||
       proxy.find("..") != std::string::npos)
     return absl::InvalidArgumentError("MakeHumanImportSettings.proxy must be a plain file stem");
+  if (control_vertices < 0 || control_vertices > 20000)
+    return absl::InvalidArgumentError(
+        "MakeHumanImportSettings.control_vertices must be in [0, 20000]");
   if (max_file_bytes <= 0)
     return absl::InvalidArgumentError("MakeHumanImportSettings.max_file_bytes must be positive");
   return pelt.validate();
@@ -757,6 +761,33 @@ StatusOr<Template> import_makehuman(const std::string& directory,
   landmarks.push_back(surface_landmark(mesh, "fdp_11.1", hairline));
   landmarks.push_back(surface_landmark(mesh, "fdp_9.1", l_nostril));
   landmarks.push_back(surface_landmark(mesh, "fdp_9.2", r_nostril));
+
+  // ---- density: the proxy's 744 vertices are coarser than the paper's ~1000-vertex model ----
+  // Longest edges are split at their midpoints (the proxy's shape is kept; the fit moves the
+  // new vertices onto the subject) so that each level of detail samples the body about as
+  // densely as the mannequin's: level 3 of 744 vertices has a 7 mm vertex spacing, under the
+  // wavelength of fine skin and cloth detail. Surface landmarks are carried exactly.
+  if (settings.control_vertices > mesh.vertex_count()) {
+    std::vector<SurfacePoint> marks;
+    std::vector<size_t> on_surface;
+    for (size_t i = 0; i < landmarks.size(); ++i) {
+      if (landmarks[i].kind != LandmarkDefinition::Kind::kSurface) continue;
+      marks.push_back({landmarks[i].face, landmarks[i].barycentric});
+      on_surface.push_back(i);
+    }
+    const int64_t target_faces =
+        mesh.face_count() + 2 * int64_t{settings.control_vertices - mesh.vertex_count()};
+    // Only edges within one body segment: a midpoint of an edge across a joint gets blended
+    // weights and is crushed by linear blend skinning when the joint bends (0.5 degree
+    // triangles at the wrists after registration).
+    split_longest_edges(&mesh, target_faces, &marks, [&](int32_t a, int32_t b) {
+      return dominant_bone(mesh.skin[a]) == dominant_bone(mesh.skin[b]);
+    });
+    for (size_t k = 0; k < on_surface.size(); ++k) {
+      landmarks[on_surface[k]].face = marks[k].face;
+      landmarks[on_surface[k]].barycentric = marks[k].bary;
+    }
+  }
 
   // ---- to metres ----
   for (Vec3& p : mesh.positions) p = to_m(p);

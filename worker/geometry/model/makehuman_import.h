@@ -26,6 +26,10 @@ struct MakeHumanImportSettings {
   /// Proxy mesh to use as the control mesh ("proxy741": 741 vertices; "male1591" has two
   /// components and is refused by the genus-0 check).
   std::string proxy = "proxy741";
+  /// Control-mesh density: longest edges of the proxy are split until it has this many
+  /// vertices (the paper's generic model has about 1000; the mannequin 1350). 0 or fewer than
+  /// the proxy's own (744 for proxy741) keeps the proxy as it is.
+  int control_vertices = 1200;
   /// Caps on the input files (bytes) so a wrong path cannot exhaust memory.
   int64_t max_file_bytes = 64 << 20;
   PeltSettings pelt;

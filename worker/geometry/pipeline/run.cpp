@@ -232,8 +232,15 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
   // ---- fit (section 4) ---------------------------------------------------------------------
   control.report("fit", 0);
   const PointCloud scan_points = scan.is_mesh() ? scan_from_mesh(scan.mesh) : scan.cloud;
+  // The fold guard keeps at least a fraction of the template's smallest angle (the registered
+  // mesh's can be lower where a bent joint squeezed triangles), unless the request says
+  // otherwise.
+  FitSettings fit_settings = settings.fit;
+  if (fit_settings.reference_min_angle_deg == 0) {
+    fit_settings.reference_min_angle_deg = measure_mesh_quality(tmpl.mesh, tmpl.mesh).min_angle_deg;
+  }
   SCANRIG_ASSIGN_OR_RETURN(FitResult fitted,
-                           fit(registered.mesh, scan_points, settings.fit, control));
+                           fit(registered.mesh, scan_points, fit_settings, control));
   report["stages"]["fit"] = to_json(fitted.report);
   SCANRIG_RETURN_IF_ERROR(out.write_mesh_artifact("fitted.obj", fitted.mesh));
   summary += absl::StrCat(

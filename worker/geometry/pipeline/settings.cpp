@@ -109,7 +109,9 @@ FieldTable fit_fields(FitSettings& s) {
       .number("final_lambda_fraction", &s.final_lambda_fraction)
       .number("tangential_weight", &s.tangential_weight)
       .number("fold_guard", &s.fold_guard)
-      .number("min_angle_fraction", &s.min_angle_fraction);
+      .number("min_angle_fraction", &s.min_angle_fraction)
+      .number("reference_min_angle_deg", &s.reference_min_angle_deg)
+      .number("surface_refine_iterations", &s.surface_refine_iterations);
   return t;
 }
 

@@ -174,96 +174,6 @@ void apply_body_shape(TriangleMesh* m, const SynthSettings& st) {
 }
 
 // ---- Densification with exact landmark tracking ----------------------------------------------
-struct SurfacePoint {
-  int face = 0;
-  Vec3 bary;
-};
-
-SkinInfluences average_skin(const SkinInfluences& a, const SkinInfluences& b) {
-  std::array<double, kJointCount> w{};
-  for (int k = 0; k < SkinInfluences::kMaxInfluences; ++k) {
-    w[a.bone[k]] += 0.5 * a.weight[k];
-    w[b.bone[k]] += 0.5 * b.weight[k];
-  }
-  std::array<int, kJointCount> order;
-  std::iota(order.begin(), order.end(), 0);
-  std::stable_sort(order.begin(), order.end(), [&](int x, int y) { return w[x] > w[y]; });
-  SkinInfluences s;
-  double sum = 0;
-  for (int k = 0; k < SkinInfluences::kMaxInfluences; ++k) sum += w[order[k]];
-  for (int k = 0; k < SkinInfluences::kMaxInfluences; ++k) {
-    s.bone[k] = w[order[k]] > 0 ? order[k] : 0;
-    s.weight[k] = w[order[k]] > 0 ? w[order[k]] / sum : 0.0;
-  }
-  return s;
-}
-
-// Splits face-disjoint edges (longest first) at their midpoints until the mesh has
-// `target_faces` faces (even, >= the current count). Each split turns two faces into four.
-int split_edges_to(TriangleMesh* m, int64_t target_faces, std::vector<SurfacePoint>* marks) {
-  int splits = 0;
-  m->uvs.clear();  // the scan densification does not carry the chart
-  m->uv_faces.clear();
-  m->scalars.clear();
-  m->colors.clear();
-  while (m->face_count() < target_faces) {
-    const int64_t need = (target_faces - m->face_count()) / 2;
-    const EdgeTopology topo = build_edge_topology(*m);
-    std::vector<int32_t> order(topo.edge_count());
-    std::iota(order.begin(), order.end(), 0);
-    std::vector<double> len(topo.edge_count());
-    for (int32_t e = 0; e < topo.edge_count(); ++e) {
-      len[e] = distance(m->positions[topo.edges[e][0]], m->positions[topo.edges[e][1]]);
-    }
-    std::stable_sort(order.begin(), order.end(),
-                     [&](int32_t a, int32_t b) { return len[a] > len[b]; });
-    std::vector<char> used(m->faces.size(), 0);
-    std::vector<int32_t> chosen;
-    for (const int32_t e : order) {
-      if (static_cast<int64_t>(chosen.size()) >= need) break;
-      if (topo.incident_face_count(e) != 2) continue;
-      const int32_t f1 = topo.edge_halfedges[topo.edge_offsets[e]] / 3;
-      const int32_t f2 = topo.edge_halfedges[topo.edge_offsets[e] + 1] / 3;
-      if (used[f1] || used[f2]) continue;
-      used[f1] = used[f2] = 1;
-      chosen.push_back(e);
-    }
-    if (chosen.empty()) break;
-    // Landmarks by face, so each split updates only its own.
-    std::vector<std::vector<int>> marks_on(m->faces.size());
-    for (size_t i = 0; i < marks->size(); ++i) marks_on[(*marks)[i].face].push_back(int(i));
-    for (const int32_t e : chosen) {
-      const int32_t a = topo.edges[e][0], b = topo.edges[e][1];
-      const int32_t m_id = m->vertex_count();
-      m->positions.push_back(0.5 * (m->positions[a] + m->positions[b]));
-      if (m->has_normals()) m->normals.push_back(normalized(m->normals[a] + m->normals[b]));
-      if (m->has_skin()) m->skin.push_back(average_skin(m->skin[a], m->skin[b]));
-      for (int s = 0; s < 2; ++s) {
-        const int32_t h = topo.edge_halfedges[topo.edge_offsets[e] + s];
-        const int32_t f = h / 3, k = h % 3;
-        // Rotate the face so it reads (p, q, r) with p -> q the split edge.
-        const Face old = m->faces[f];
-        const int32_t p = old[k], q = old[(k + 1) % 3], r = old[(k + 2) % 3];
-        const int32_t g = m->face_count();
-        m->faces[f] = {p, m_id, r};
-        m->faces.push_back({m_id, q, r});
-        for (const int li : marks_on[f]) {
-          SurfacePoint& sp = (*marks)[li];
-          const double bp = sp.bary[k], bq = sp.bary[(k + 1) % 3], br = sp.bary[(k + 2) % 3];
-          if (bp >= bq) {
-            sp = {f, Vec3{bp - bq, 2 * bq, br}};
-          } else {
-            sp = {g, Vec3{2 * bp, bq - bp, br}};
-          }
-        }
-        marks_on[f].clear();
-      }
-      ++splits;
-    }
-  }
-  return splits;
-}
-
 // One level of Loop subdivision: subdivide_once for topology and attributes, then Loop's
 // stencils for the positions (Warren's weights for the even vertices).
 TriangleMesh loop_subdivide(const TriangleMesh& parent, std::vector<SurfacePoint>* marks) {
@@ -568,7 +478,7 @@ StatusOr<Subject> make_subject(const Template& tmpl, const SynthSettings& settin
   int64_t control_faces = settings.target_triangles >> (2 * levels);
   control_faces += control_faces % 2;  // a closed triangle mesh has an even face count
   control_faces = std::max<int64_t>(control_faces, rest.face_count());
-  subject.report.control_edge_splits = split_edges_to(&rest, control_faces, &marks);
+  subject.report.control_edge_splits = split_longest_edges(&rest, control_faces, &marks);
   for (int l = 0; l < levels; ++l) rest = loop_subdivide(rest, &marks);
   subject.report.subdivision_levels = levels;
 
