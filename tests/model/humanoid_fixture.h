@@ -8,16 +8,12 @@
 #include <vector>
 
 #include "mesh/triangle_mesh.h"
+#include "model/anatomical_dofs.h"
 #include "model/skeleton.h"
 
 namespace scanrig::testing {
 
 inline Vec3 unit(Vec3 v) { return normalized(v); }
-
-inline DofSpec dof(std::string name, Vec3 axis, double lo_deg, double hi_deg) {
-  constexpr double kDeg = M_PI / 180.0;
-  return DofSpec{std::move(name), unit(axis), lo_deg * kDeg, hi_deg * kDeg};
-}
 
 /// Rest positions of the extremities, for sites and mesh.
 struct HumanoidPoints {
@@ -74,39 +70,7 @@ inline Skeleton make_test_skeleton(HumanoidPoints* points_out = nullptr) {
                                     kRKnee};
   for (int i = 0; i < kJointCount; ++i) j[i].parent = parents[i];
 
-  const Vec3 x{1, 0, 0}, y{0, 1, 0}, z{0, 0, 1};
-  j[kRoot].dofs = {dof("humanoid_root.x", x, -180, 180), dof("humanoid_root.y", y, -180, 180),
-                   dof("humanoid_root.z", z, -180, 180)};
-  j[kVl1].dofs = {dof("vl1.flexion", x, -30, 60), dof("vl1.torsion", y, -40, 40),
-                  dof("vl1.lateral", z, -35, 35)};
-  j[kSkullbase].dofs = {dof("skullbase.flexion", x, -50, 60), dof("skullbase.torsion", y, -70, 70),
-                        dof("skullbase.lateral", z, -40, 40)};
-  j[kLSternoclavicular].dofs = {dof("l_sternoclavicular.elevation", z, -15, 35),
-                                dof("l_sternoclavicular.protraction", y, -25, 25)};
-  j[kRSternoclavicular].dofs = {dof("r_sternoclavicular.elevation", -1.0 * z, -15, 35),
-                                dof("r_sternoclavicular.protraction", -1.0 * y, -25, 25)};
-  // The shoulder's exp map: about x swings the arm forward/back, about z raises it sideways.
-  j[kLShoulder].dofs = {dof("l_shoulder.flexion", -1.0 * x, -60, 170),
-                        dof("l_shoulder.twist", y, -90, 90),
-                        dof("l_shoulder.abduction", z, -40, 150)};
-  j[kRShoulder].dofs = {dof("r_shoulder.flexion", -1.0 * x, -60, 170),
-                        dof("r_shoulder.twist", -1.0 * y, -90, 90),
-                        dof("r_shoulder.abduction", -1.0 * z, -40, 150)};
-  // Elbow flexion brings the forearm forward (+z): axis = arm direction x z.
-  j[kLElbow].dofs = {dof("l_elbow.flexion", cross(l_arm_dir, z), -5, 150)};
-  j[kRElbow].dofs = {dof("r_elbow.flexion", cross(r_arm_dir, z), -5, 150)};
-  j[kLWrist].dofs = {dof("l_wrist.flexion", cross(l_arm_dir, z), -70, 70),
-                     dof("l_wrist.deviation", z, -20, 35)};
-  j[kRWrist].dofs = {dof("r_wrist.flexion", cross(r_arm_dir, z), -70, 70),
-                     dof("r_wrist.deviation", -1.0 * z, -20, 35)};
-  j[kLHip].dofs = {dof("l_hip.flexion", -1.0 * x, -20, 120), dof("l_hip.twist", y, -40, 40),
-                   dof("l_hip.abduction", z, -25, 45)};
-  j[kRHip].dofs = {dof("r_hip.flexion", -1.0 * x, -20, 120), dof("r_hip.twist", -1.0 * y, -40, 40),
-                   dof("r_hip.abduction", -1.0 * z, -25, 45)};
-  j[kLKnee].dofs = {dof("l_knee.flexion", x, -5, 140)};
-  j[kRKnee].dofs = {dof("r_knee.flexion", x, -5, 140)};
-  j[kLAnkle].dofs = {dof("l_ankle.flexion", x, -45, 30)};
-  j[kRAnkle].dofs = {dof("r_ankle.flexion", x, -45, 30)};
+  set_anatomical_dofs(&s);  // the makehuman template's DOFs (the same kind of rest pose)
 
   const int groups[kJointCount] = {kSpine, kSpine,    kHead,     kClavicle, kUpperArm, kForearm,
                                    kHand,  kClavicle, kUpperArm, kForearm,  kHand,     kThigh,

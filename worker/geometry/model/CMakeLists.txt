@@ -1,6 +1,6 @@
 # Module model: see DESIGN.md section 2.
 scanrig_library(scanrig_model
-  SOURCES skeleton.cpp kinematics.cpp landmarks.cpp
+  SOURCES skeleton.cpp kinematics.cpp landmarks.cpp anatomical_dofs.cpp
           mannequin.cpp
           template.cpp template_io.cpp makehuman_import.cpp
   DEPS scanrig_mesh scanrig_core absl::strings

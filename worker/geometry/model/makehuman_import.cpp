@@ -21,6 +21,7 @@
 #include "mesh/subdivide.h"
 #include "mesh/topology.h"
 #include "mesh/triangle_geometry.h"
+#include "model/anatomical_dofs.h"
 #include "model/landmarks.h"
 
 namespace scanrig {
@@ -29,7 +30,6 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-constexpr double kDeg = 3.14159265358979323846 / 180.0;
 constexpr double kDmToM = 0.1;
 /// The MakeHuman default body is 16.66 dm tall; face search windows below are for that height
 /// and scale with the imported body's height.
@@ -335,47 +335,6 @@ int dominant_bone(const SkinInfluences& s) {
   return s.bone[best];
 }
 
-DofSpec dof(const std::string& name, Vec3 axis, double lo_deg, double hi_deg) {
-  return DofSpec{name, normalized(axis), lo_deg * kDeg, hi_deg * kDeg};
-}
-
-// Anatomical DOF axes (rest-pose world frame, derived from the limb directions) and ranges.
-void set_dofs(Skeleton* sk) {
-  auto& j = sk->joints;
-  const Vec3 x{1, 0, 0}, y{0, 1, 0}, z{0, 0, 1};
-  auto dir = [&](int a, int b) { return normalized(j[b].rest_position - j[a].rest_position); };
-  j[kRoot].dofs = {dof("humanoid_root.x", x, -180, 180), dof("humanoid_root.y", y, -180, 180),
-                   dof("humanoid_root.z", z, -180, 180)};
-  j[kVl1].dofs = {dof("vl1.flexion", x, -30, 60), dof("vl1.torsion", y, -40, 40),
-                  dof("vl1.lateral", z, -35, 35)};
-  j[kSkullbase].dofs = {dof("skullbase.flexion", x, -50, 60), dof("skullbase.torsion", y, -70, 70),
-                        dof("skullbase.lateral", z, -40, 40)};
-  for (int side = 0; side < 2; ++side) {
-    const double s = side == 0 ? 1.0 : -1.0;
-    const std::string p = side == 0 ? "l_" : "r_";
-    const int sc = side ? kRSternoclavicular : kLSternoclavicular;
-    const int sh = side ? kRShoulder : kLShoulder;
-    const int el = side ? kRElbow : kLElbow;
-    const int wr = side ? kRWrist : kLWrist;
-    const int hp = side ? kRHip : kLHip;
-    const int kn = side ? kRKnee : kLKnee;
-    const int an = side ? kRAnkle : kLAnkle;
-    j[sc].dofs = {dof(p + "sternoclavicular.elevation", s * z, -15, 35),
-                  dof(p + "sternoclavicular.protraction", s * y, -25, 25)};
-    j[sh].dofs = {dof(p + "shoulder.flexion", -1.0 * x, -60, 170),
-                  dof(p + "shoulder.twist", s * y, -90, 90),
-                  dof(p + "shoulder.abduction", s * z, -40, 150)};
-    // Elbow flexion brings the forearm forward: axis = upper-arm direction x forward.
-    j[el].dofs = {dof(p + "elbow.flexion", cross(dir(sh, el), z), -5, 150)};
-    j[wr].dofs = {dof(p + "wrist.flexion", cross(dir(el, wr), z), -70, 70),
-                  dof(p + "wrist.deviation", s * z, -20, 35)};
-    j[hp].dofs = {dof(p + "hip.flexion", -1.0 * x, -20, 120), dof(p + "hip.twist", s * y, -40, 40),
-                  dof(p + "hip.abduction", s * z, -25, 45)};
-    j[kn].dofs = {dof(p + "knee.flexion", x, -5, 140)};
-    j[an].dofs = {dof(p + "ankle.flexion", x, -45, 30)};
-  }
-}
-
 // Closest point on the mesh as a surface landmark.
 LandmarkDefinition surface_landmark(const TriangleMesh& mesh, const std::string& name, Vec3 p) {
   LandmarkDefinition d;
@@ -676,7 +635,7 @@ StatusOr<Template> import_makehuman(const std::string& directory,
   set_group(kThigh, pair_len(kLHip, J[kLKnee].rest_position, kRHip, J[kRKnee].rest_position));
   set_group(kShank, pair_len(kLKnee, J[kLAnkle].rest_position, kRKnee, J[kRAnkle].rest_position));
   set_group(kFoot, pair_len(kLAnkle, site_pos("l_toe_tip"), kRAnkle, site_pos("r_toe_tip")));
-  set_dofs(&sk);
+  set_anatomical_dofs(&sk);
   sk.max_root_translation_m = 100.0;
 
   // ---- facial landmarks (in decimetres on the MakeHuman meshes; see TEMPLATE_FORMAT.md) ----
