@@ -28,6 +28,9 @@ endif()
 if(SCANRIG_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
   add_link_options(-fsanitize=address,undefined)
+  # The instrumentation makes GCC 12's flow analysis report OpenMesh's own property vectors as
+  # "maybe uninitialized" (inside <vector>); the sanitizers check that for real at run time.
+  add_compile_options(-Wno-maybe-uninitialized)
 endif()
 
 # ---- Dependencies (all Debian 12 packages; see deploy/install-deps.sh) ------------------------
