@@ -16,6 +16,7 @@
 #include "animate/animate_result.h"
 #include "animate/export_glb.h"
 #include "animate/gltf_validator.h"
+#include "fit/mesh_quality.h"
 #include "mesh/measure.h"
 #include "model/kinematics.h"
 #include "model/template.h"
@@ -89,6 +90,15 @@ TEST(RunPipeline, MannequinSubjectGivesAValidAvatarAndPreviewPictures) {
   EXPECT_LT(stage["unpose_residual_m"].get<double>(), 1e-6)
       << "inverse skinning reproduces the fitted mesh";
   EXPECT_EQ(stage["level_pictures"].get<int>(), 5) << "levels 0-4";
+  // The fit stage: the surface refinement ran, and the fitted mesh against the template.
+  const json& fit_stage = report["stages"]["fit"];
+  EXPECT_GT(fit_stage["surface_refine_iterations"].get<int>(), 0) << "surface refinement ran";
+  const json& vs_template = fit_stage["quality_against_template"];
+  EXPECT_EQ(vs_template["flipped_triangles"].get<int>(), 0) << "flips against the template";
+  EXPECT_TRUE(vs_template["has_uvs"].get<bool>()) << "the fitted mesh keeps the pelt chart";
+  EXPECT_GE(vs_template["min_angle_deg"].get<double>(),
+            0.5 * measure_mesh_quality(tmpl->mesh, tmpl->mesh).min_angle_deg)
+      << "the fold guard keeps half the template's smallest angle";
 
   // avatar.glb: valid glTF, rigged, with our extension (used, not required) on its material.
   EXPECT_TRUE(testing::passes_gltf_validator(out / "avatar.glb"));

@@ -242,6 +242,10 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
   SCANRIG_ASSIGN_OR_RETURN(FitResult fitted,
                            fit(registered.mesh, scan_points, fit_settings, control));
   report["stages"]["fit"] = to_json(fitted.report);
+  // The fit's own report measures against its input (the registered mesh); against the template
+  // it says what registration and fit together did to the mesh and its UV chart.
+  report["stages"]["fit"]["quality_against_template"] =
+      to_json(measure_mesh_quality(fitted.mesh, tmpl.mesh));
   SCANRIG_RETURN_IF_ERROR(out.write_mesh_artifact("fitted.obj", fitted.mesh));
   summary += absl::StrCat(
       "fit       ", fit_mode_name(fitted.report.mode), ": vertex-to-scan mean ",
