@@ -31,6 +31,10 @@ if(SCANRIG_SANITIZE)
   # The instrumentation makes GCC 12's flow analysis report OpenMesh's own property vectors as
   # "maybe uninitialized" (inside <vector>); the sanitizers check that for real at run time.
   add_compile_options(-Wno-maybe-uninitialized)
+  # Eigen switches to its own aligned allocator under __SANITIZE_ADDRESS__, while the prebuilt
+  # libceres.a uses glibc's (16-byte aligned on x86-64): the two instantiations of the same inline
+  # functions then pair one's malloc with the other's free. Keep ours on glibc's too.
+  add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
 endif()
 
 # ---- Dependencies (all Debian 12 packages; see deploy/install-deps.sh) ------------------------
