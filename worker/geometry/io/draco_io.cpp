@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "io/draco_preamble.h"
 
 namespace scanrig {
 namespace {
@@ -172,32 +173,14 @@ StatusOr<DracoHeaderInfo> inspect_draco(std::string_view bytes) {
   ByteReader r(bytes);
   DracoHeaderInfo info;
   const Status truncated = absl::InvalidArgumentError("Draco header is truncated");
-  if (bytes.size() < 5 || bytes.substr(0, 5) != "DRACO") {
-    return absl::InvalidArgumentError("not a Draco file: it does not start with 'DRACO'");
-  }
-  r.skip(5);
-  uint8_t major = 0, minor = 0, type = 0, method = 0;
-  uint16_t flags = 0;
-  if (!r.u8(&major) || !r.u8(&minor) || !r.u8(&type) || !r.u8(&method) || !r.u16(&flags)) {
-    return truncated;
-  }
+  SCANRIG_ASSIGN_OR_RETURN(const DracoPreamble preamble, parse_draco_preamble(bytes));
+  r.skip(kDracoPreambleBytes);
+  const int major = preamble.version_major, minor = preamble.version_minor;
+  const uint16_t flags = preamble.flags;
   info.version_major = major;
   info.version_minor = minor;
-  if (type > 1) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("Draco encoder type ", int{type}, " is neither a point cloud nor a mesh"));
-  }
-  info.is_mesh = type == 1;
-  const int max_major = 2, max_minor = info.is_mesh ? 2 : 3;
-  if (major < 1 || major > max_major || (major == max_major && minor > max_minor)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("Draco bitstream version ", int{major}, ".", int{minor}, " is not supported"));
-  }
-  if (method > 1) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("Draco encoder method ", int{method}, " is unknown"));
-  }
-  info.encoder_method = method;
+  info.is_mesh = preamble.is_mesh;
+  info.encoder_method = preamble.encoder_method;
   const int version = major * 256 + minor;
   auto at_least = [&](int ma, int mi) { return version >= ma * 256 + mi; };
   info.has_metadata = (flags & 0x8000) != 0;
@@ -220,7 +203,7 @@ StatusOr<DracoHeaderInfo> inspect_draco(std::string_view bytes) {
     return info;
   }
   auto count = [&](uint32_t* v) { return at_least(2, 2) ? r.varint(v) : r.u32(v); };
-  if (method == 0) {
+  if (info.encoder_method == 0) {
     uint32_t faces = 0, points = 0;
     if (!count(&faces) || !count(&points)) return truncated;
     info.face_count = faces;
