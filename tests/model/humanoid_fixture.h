@@ -51,31 +51,12 @@ inline Skeleton make_test_skeleton(HumanoidPoints* points_out = nullptr) {
   pts.l_toe_tip = {0.11, 0.02, 0.17};
   pts.r_toe_tip = {-0.11, 0.02, 0.17};
 
-  const int parents[kJointCount] = {-1,
-                                    kRoot,
-                                    kVl1,
-                                    kVl1,
-                                    kLSternoclavicular,
-                                    kLShoulder,
-                                    kLElbow,
-                                    kVl1,
-                                    kRSternoclavicular,
-                                    kRShoulder,
-                                    kRElbow,
-                                    kRoot,
-                                    kLHip,
-                                    kLKnee,
-                                    kRoot,
-                                    kRHip,
-                                    kRKnee};
-  for (int i = 0; i < kJointCount; ++i) j[i].parent = parents[i];
+  for (int i = 0; i < kJointCount; ++i) {
+    j[i].parent = humanoid_parent(i);
+    j[i].length_group = humanoid_length_group(i);
+  }
 
   set_anatomical_dofs(&s);  // the makehuman template's DOFs (the same kind of rest pose)
-
-  const int groups[kJointCount] = {kSpine, kSpine,    kHead,     kClavicle, kUpperArm, kForearm,
-                                   kHand,  kClavicle, kUpperArm, kForearm,  kHand,     kThigh,
-                                   kShank, kFoot,     kThigh,    kShank,    kFoot};
-  for (int i = 0; i < kJointCount; ++i) j[i].length_group = groups[i];
 
   auto axis = [&](int from, Vec3 to) { return unit(to - j[from].rest_position); };
   j[kRoot].segment_axis = axis(kRoot, j[kVl1].rest_position);

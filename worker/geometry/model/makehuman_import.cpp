@@ -537,31 +537,11 @@ StatusOr<Template> import_makehuman(const std::string& directory,
   Template tmpl;
   tmpl.name = "makehuman";
   Skeleton& sk = tmpl.skeleton;
-  const int parents[kJointCount] = {-1,
-                                    kRoot,
-                                    kVl1,
-                                    kVl1,
-                                    kLSternoclavicular,
-                                    kLShoulder,
-                                    kLElbow,
-                                    kVl1,
-                                    kRSternoclavicular,
-                                    kRShoulder,
-                                    kRElbow,
-                                    kRoot,
-                                    kLHip,
-                                    kLKnee,
-                                    kRoot,
-                                    kRHip,
-                                    kRKnee};
-  const int groups[kJointCount] = {kSpine, kSpine,    kHead,     kClavicle, kUpperArm, kForearm,
-                                   kHand,  kClavicle, kUpperArm, kForearm,  kHand,     kThigh,
-                                   kShank, kFoot,     kThigh,    kShank,    kFoot};
   std::array<Vec3, kJointCount> joints_dm;
   for (int j = 0; j < kJointCount; ++j) {
     SCANRIG_ASSIGN_OR_RETURN(joints_dm[j], bone_head(joint_bone(j)));
-    sk.joints[j].parent = parents[j];
-    sk.joints[j].length_group = groups[j];
+    sk.joints[j].parent = humanoid_parent(j);
+    sk.joints[j].length_group = humanoid_length_group(j);
     sk.joints[j].rest_position = to_m(joints_dm[j]);
   }
 

@@ -52,6 +52,16 @@ std::string_view joint_name(int joint) {
   return kJoints[joint].joint;
 }
 
+int humanoid_parent(int joint) {
+  if (joint < 0 || joint >= kJointCount) return -1;
+  return kJoints[joint].parent;
+}
+
+int humanoid_length_group(int joint) {
+  if (joint < 0 || joint >= kJointCount) return -1;
+  return kJoints[joint].length_group;
+}
+
 std::string_view segment_name(int joint) {
   if (joint < 0 || joint >= kJointCount) return "invalid_segment";
   return kJoints[joint].segment;

@@ -65,6 +65,10 @@ std::string_view segment_name(int joint);
 std::string_view length_group_name(int group);
 /// The joint with this H-Anim name, or -1.
 int joint_by_name(std::string_view name);
+/// The paper's tree (section 3.1): the parent of a joint (-1 for the root and for an invalid
+/// joint) and the length group of the segment it drives. Every template uses this tree.
+int humanoid_parent(int joint);
+int humanoid_length_group(int joint);
 
 /// One rotational degree of freedom: the joint rotation is exp([sum_k theta_k axis_k]x).
 struct DofSpec {
