@@ -16,6 +16,7 @@
 #include <unordered_map>
 #include <utility>
 
+#include "core/parallel.h"
 #include "fit/shape_model.h"
 #include "mesh/triangle_geometry.h"
 
@@ -78,7 +79,8 @@ using VertexTree =
     nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<float, VertexCloud>,
                                         VertexCloud, 3, uint32_t>;
 
-// Runs fn(begin, end) over [0, n) on up to `threads` threads (the caller's thread included).
+// Runs fn(begin, end) over two halves of [0, n) on up to `threads` threads (the caller's
+// included); small ranges run inline. Callers accumulate per half (begin == 0 or not).
 template <typename Fn>
 void parallel_for(size_t n, int threads, Fn&& fn) {
   if (threads <= 1 || n < 256) {
@@ -86,9 +88,7 @@ void parallel_for(size_t n, int threads, Fn&& fn) {
     return;
   }
   const size_t half = n / 2;
-  std::thread worker([&] { fn(half, n); });
-  fn(size_t{0}, half);
-  worker.join();
+  parallel_chunks(2, 2, [&](int64_t c) { c == 0 ? fn(size_t{0}, half) : fn(half, n); });
 }
 
 // Median distance from a sample of points to their nearest other point.

@@ -9,6 +9,7 @@
 #include <cstdio>
 #include <thread>
 
+#include "core/parallel.h"
 #include "map/normal_volume.h"
 #include "mesh/validate.h"
 
@@ -18,18 +19,6 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double seconds_since(Clock::time_point t0) {
   return std::chrono::duration<double>(Clock::now() - t0).count();
-}
-
-template <class Fn>
-void parallel_chunks(int64_t chunks, int threads, Fn&& body) {
-  std::atomic<int64_t> next{0};
-  auto worker = [&] {
-    for (int64_t c = next++; c < chunks; c = next++) body(c);
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
-  worker();
-  for (auto& th : pool) th.join();
 }
 
 // Accumulates d per texel (sum and weight) so that texels two triangles both claim (shared

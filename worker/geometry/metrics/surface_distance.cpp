@@ -12,6 +12,7 @@
 #include <optional>
 #include <thread>
 
+#include "core/parallel.h"
 #include "mesh/validate.h"
 #include "metrics/closest_point_index.h"
 
@@ -102,19 +103,6 @@ void for_samples_of_face(const TriangleMesh& mesh, const SampleAllocation& alloc
 int resolve_threads(int requested) {
   if (requested > 0) return requested;
   return std::max(1u, std::thread::hardware_concurrency());
-}
-
-// Runs body(chunk) for chunk in [0, chunks) on `threads` threads (work stealing).
-template <class Fn>
-void parallel_chunks(int64_t chunks, int threads, Fn&& body) {
-  std::atomic<int64_t> next{0};
-  auto worker = [&] {
-    for (int64_t c = next++; c < chunks; c = next++) body(c);
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
-  worker();
-  for (auto& th : pool) th.join();
 }
 
 struct Accumulator {
