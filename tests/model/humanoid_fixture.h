@@ -13,8 +13,6 @@
 
 namespace scanrig::testing {
 
-inline Vec3 unit(Vec3 v) { return normalized(v); }
-
 /// Rest positions of the extremities, for sites and mesh.
 struct HumanoidPoints {
   Vec3 head_top{0, 1.75, 0.0};
@@ -58,26 +56,8 @@ inline Skeleton make_test_skeleton(HumanoidPoints* points_out = nullptr) {
 
   set_anatomical_dofs(&s);  // the makehuman template's DOFs (the same kind of rest pose)
 
-  auto axis = [&](int from, Vec3 to) { return unit(to - j[from].rest_position); };
-  j[kRoot].segment_axis = axis(kRoot, j[kVl1].rest_position);
-  j[kVl1].segment_axis = axis(kVl1, j[kSkullbase].rest_position);
-  j[kSkullbase].segment_axis = axis(kSkullbase, pts.head_top);
-  for (int side = 0; side < 2; ++side) {
-    const int sc = side ? kRSternoclavicular : kLSternoclavicular;
-    const int sh = side ? kRShoulder : kLShoulder;
-    const int el = side ? kRElbow : kLElbow;
-    const int wr = side ? kRWrist : kLWrist;
-    const int hp = side ? kRHip : kLHip;
-    const int kn = side ? kRKnee : kLKnee;
-    const int an = side ? kRAnkle : kLAnkle;
-    j[sc].segment_axis = axis(sc, j[sh].rest_position);
-    j[sh].segment_axis = axis(sh, j[el].rest_position);
-    j[el].segment_axis = axis(el, j[wr].rest_position);
-    j[wr].segment_axis = axis(wr, side ? pts.r_hand_tip : pts.l_hand_tip);
-    j[hp].segment_axis = axis(hp, j[kn].rest_position);
-    j[kn].segment_axis = axis(kn, j[an].rest_position);
-    j[an].segment_axis = axis(an, side ? pts.r_toe_tip : pts.l_toe_tip);
-  }
+  set_segment_axes(&s,
+                   {pts.head_top, pts.l_hand_tip, pts.r_hand_tip, pts.l_toe_tip, pts.r_toe_tip});
 
   auto len = [&](int a, Vec3 b) { return distance(j[a].rest_position, b); };
   auto set_group = [&](int g, double rest) {

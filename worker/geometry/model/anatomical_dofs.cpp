@@ -1,5 +1,6 @@
 #include "model/anatomical_dofs.h"
 
+#include <array>
 #include <numbers>
 #include <string>
 
@@ -9,6 +10,13 @@ namespace {
 DofSpec dof(const std::string& name, Vec3 axis, double lo_deg, double hi_deg) {
   return DofSpec{name, normalized(axis), lo_deg * std::numbers::pi / 180,
                  hi_deg * std::numbers::pi / 180};
+}
+
+// The limb joints of one side (0 left, 1 right): sternoclavicular, shoulder, elbow, wrist, hip,
+// knee, ankle.
+std::array<int, 7> side_joints(int side) {
+  if (side == 0) return {kLSternoclavicular, kLShoulder, kLElbow, kLWrist, kLHip, kLKnee, kLAnkle};
+  return {kRSternoclavicular, kRShoulder, kRElbow, kRWrist, kRHip, kRKnee, kRAnkle};
 }
 
 }  // namespace
@@ -27,13 +35,7 @@ void set_anatomical_dofs(Skeleton* sk) {
   for (int side = 0; side < 2; ++side) {
     const double s = side == 0 ? 1.0 : -1.0;
     const std::string p = side == 0 ? "l_" : "r_";
-    const int sc = side ? kRSternoclavicular : kLSternoclavicular;
-    const int sh = side ? kRShoulder : kLShoulder;
-    const int el = side ? kRElbow : kLElbow;
-    const int wr = side ? kRWrist : kLWrist;
-    const int hp = side ? kRHip : kLHip;
-    const int kn = side ? kRKnee : kLKnee;
-    const int an = side ? kRAnkle : kLAnkle;
+    const auto [sc, sh, el, wr, hp, kn, an] = side_joints(side);
     j[sc].dofs = {dof(p + "sternoclavicular.elevation", s * z, -15, 35),
                   dof(p + "sternoclavicular.protraction", s * y, -25, 25)};
     j[sh].dofs = {dof(p + "shoulder.flexion", -1.0 * x, -60, 170),
@@ -47,6 +49,24 @@ void set_anatomical_dofs(Skeleton* sk) {
                   dof(p + "hip.abduction", s * z, -25, 45)};
     j[kn].dofs = {dof(p + "knee.flexion", x, -5, 140)};
     j[an].dofs = {dof(p + "ankle.flexion", x, -45, 30)};
+  }
+}
+
+void set_segment_axes(Skeleton* sk, const SegmentEnds& ends) {
+  auto& j = sk->joints;
+  auto axis = [&](int from, Vec3 to) { return normalized(to - j[from].rest_position); };
+  j[kRoot].segment_axis = axis(kRoot, j[kVl1].rest_position);
+  j[kVl1].segment_axis = axis(kVl1, j[kSkullbase].rest_position);
+  j[kSkullbase].segment_axis = axis(kSkullbase, ends.head_top);
+  for (int side = 0; side < 2; ++side) {
+    const auto [sc, sh, el, wr, hp, kn, an] = side_joints(side);
+    j[sc].segment_axis = axis(sc, j[sh].rest_position);
+    j[sh].segment_axis = axis(sh, j[el].rest_position);
+    j[el].segment_axis = axis(el, j[wr].rest_position);
+    j[wr].segment_axis = axis(wr, side ? ends.r_hand_tip : ends.l_hand_tip);
+    j[hp].segment_axis = axis(hp, j[kn].rest_position);
+    j[kn].segment_axis = axis(kn, j[an].rest_position);
+    j[an].segment_axis = axis(an, side ? ends.r_toe_tip : ends.l_toe_tip);
   }
 }
 

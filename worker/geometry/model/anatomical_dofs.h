@@ -11,4 +11,14 @@ namespace scanrig {
 /// Sets `dofs` of every joint from the joints' rest positions (which must be set).
 void set_anatomical_dofs(Skeleton* skeleton);
 
+/// The far ends of the segments that end in no joint, rest pose, m.
+struct SegmentEnds {
+  Vec3 head_top, l_hand_tip, r_hand_tip, l_toe_tip, r_toe_tip;
+};
+
+/// Sets every joint's `segment_axis` (the unit direction its length scales along,
+/// model/skeleton.h): towards its child joint along the limb or spine, and for the head, hands
+/// and feet towards `ends`. Rest positions must be set.
+void set_segment_axes(Skeleton* skeleton, const SegmentEnds& ends);
+
 }  // namespace scanrig

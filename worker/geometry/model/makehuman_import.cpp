@@ -578,26 +578,8 @@ StatusOr<Template> import_makehuman(const std::string& directory,
 
   // ---- segment axes, lengths, DOFs ----
   auto& J = sk.joints;
-  auto axis = [&](int from, Vec3 to) { return normalized(to - J[from].rest_position); };
-  J[kRoot].segment_axis = axis(kRoot, J[kVl1].rest_position);
-  J[kVl1].segment_axis = axis(kVl1, J[kSkullbase].rest_position);
-  J[kSkullbase].segment_axis = axis(kSkullbase, site_pos("head_top"));
-  for (int side = 0; side < 2; ++side) {
-    const int sc = side ? kRSternoclavicular : kLSternoclavicular;
-    const int sh = side ? kRShoulder : kLShoulder;
-    const int el = side ? kRElbow : kLElbow;
-    const int wr = side ? kRWrist : kLWrist;
-    const int hp = side ? kRHip : kLHip;
-    const int kn = side ? kRKnee : kLKnee;
-    const int an = side ? kRAnkle : kLAnkle;
-    J[sc].segment_axis = axis(sc, J[sh].rest_position);
-    J[sh].segment_axis = axis(sh, J[el].rest_position);
-    J[el].segment_axis = axis(el, J[wr].rest_position);
-    J[wr].segment_axis = axis(wr, site_pos(side ? "r_hand_tip" : "l_hand_tip"));
-    J[hp].segment_axis = axis(hp, J[kn].rest_position);
-    J[kn].segment_axis = axis(kn, J[an].rest_position);
-    J[an].segment_axis = axis(an, site_pos(side ? "r_toe_tip" : "l_toe_tip"));
-  }
+  set_segment_axes(&sk, {site_pos("head_top"), site_pos("l_hand_tip"), site_pos("r_hand_tip"),
+                         site_pos("l_toe_tip"), site_pos("r_toe_tip")});
   auto len = [&](int a, Vec3 b) { return distance(J[a].rest_position, b); };
   auto pair_len = [&](int l, Vec3 lb, int r, Vec3 rb) { return 0.5 * (len(l, lb) + len(r, rb)); };
   auto set_group = [&](int g, double rest) {
