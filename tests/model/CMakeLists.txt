@@ -8,4 +8,5 @@ scanrig_test(model_mannequin_picture_test SOURCES mannequin_picture_test.cpp
 scanrig_test(model_pelt_uv_test SOURCES pelt_uv_test.cpp LIBS scanrig_mesh)
 scanrig_test(model_template_test SOURCES template_test.cpp
   LIBS scanrig_model scanrig_mesh TinyGLTF::TinyGLTF)
+scanrig_test(model_template_cache_test SOURCES template_cache_test.cpp LIBS scanrig_model)
 scanrig_test(model_makehuman_test SOURCES makehuman_test.cpp LIBS scanrig_model scanrig_mesh)

@@ -2,7 +2,7 @@
 scanrig_library(scanrig_model
   SOURCES skeleton.cpp kinematics.cpp landmarks.cpp anatomical_dofs.cpp
           mannequin.cpp
-          template.cpp template_io.cpp makehuman_import.cpp
+          template.cpp template_io.cpp template_cache.cpp makehuman_import.cpp
   DEPS scanrig_mesh scanrig_core absl::strings
   PRIVATE_DEPS nlohmann_json::nlohmann_json OpenMeshCore spdlog::spdlog
                TinyGLTF::TinyGLTF)

@@ -16,6 +16,8 @@
 
 namespace scanrig {
 
+struct TemplateCacheReport;  // model/template_cache.h
+
 /// Where a landmark lives on the template.
 struct LandmarkDefinition {
   enum class Kind { kJoint, kSite, kSurface };
@@ -64,8 +66,10 @@ StatusOr<Template> read_template(const std::string& directory, const std::string
 
 /// A template by name: "mannequin" (generated), "makehuman" (imported from the MakeHuman files
 /// in `makehuman_dir`, default $SCANRIG_MAKEHUMAN_DIR), or a path to a NAME.glb written by
-/// write_template().
+/// write_template(). The generated ones come through the template cache
+/// (model/template_cache.h); `cache` (optional) says whether it hit.
 StatusOr<Template> load_template(const std::string& name_or_path,
-                                 const std::string& makehuman_dir = "");
+                                 const std::string& makehuman_dir = "",
+                                 TemplateCacheReport* cache = nullptr);
 
 }  // namespace scanrig

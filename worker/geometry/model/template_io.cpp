@@ -21,6 +21,7 @@
 #include "model/makehuman_import.h"
 #include "model/mannequin.h"
 #include "model/template.h"
+#include "model/template_cache.h"
 
 namespace scanrig {
 namespace {
@@ -457,8 +458,13 @@ StatusOr<RiggedGlb> read_rigged_glb(const std::string& path, const GlbLimits& li
   tinygltf::TinyGLTF gltf;
   std::string err, warn;
   bool loaded = false;
+  // From memory: a process that also links Draco gets Draco's copy of tinygltf, built without
+  // file-system callbacks, so LoadBinaryFromFile would fail there.
+  SCANRIG_ASSIGN_OR_RETURN(const std::string bytes, read_text_file(path, limits.max_bytes));
   try {
-    loaded = gltf.LoadBinaryFromFile(&m, &err, &warn, path);
+    loaded = gltf.LoadBinaryFromMemory(&m, &err, &warn,
+                                       reinterpret_cast<const unsigned char*>(bytes.data()),
+                                       static_cast<unsigned int>(bytes.size()));
   } catch (const std::exception& e) {
     return bad(absl::StrCat("not a valid glTF binary (", e.what(), ")"));
   }
@@ -872,17 +878,56 @@ StatusOr<Template> read_template(const std::string& directory, const std::string
   return tmpl;
 }
 
-StatusOr<Template> load_template(const std::string& name_or_path,
-                                 const std::string& makehuman_dir) {
+namespace {
+
+// Bump when the mannequin generator, the humanoid pelt or the makehuman importer would produce
+// a different template from the same parameters: the cache keys include it.
+constexpr int kGeneratedTemplateVersion = 1;
+
+std::string pelt_key(const PeltSettings& p) {
+  return absl::StrCat("pelt ", p.arap_iterations, " ", p.arap_relative_tolerance, " ", p.min_step,
+                      " ", p.refine_iterations, " ", p.refine_relative_tolerance, " ",
+                      p.boundary_barrier_fraction, " ", p.margin);
+}
+
+StatusOr<Template> build_mannequin() {
+  Template tmpl = make_mannequin();
+  if (!tmpl.mesh.has_uvs()) {
+    // The generator makes geometry, skeleton and weights; the pelt UV is cut here.
+    SCANRIG_RETURN_IF_ERROR(apply_humanoid_pelt_uv(&tmpl).status());
+  }
+  if (const Status s = validate_template(tmpl); !s.ok())
+    return annotate(s, "the generated mannequin is invalid");
+  return tmpl;
+}
+
+// The importer's parameters are its settings and its input files' bytes.
+StatusOr<std::string> makehuman_key(const std::string& dir, const MakeHumanImportSettings& s) {
+  std::string key = absl::StrCat("makehuman v", kGeneratedTemplateVersion, " proxy ", s.proxy,
+                                 " vertices ", s.control_vertices, " ", pelt_key(s.pelt));
+  for (const std::string& file :
+       {std::string("base.obj"), s.proxy + ".obj", s.proxy + ".proxy",
+        std::string("default.mhskel"), std::string("default_weights.mhw")}) {
+    const fs::path path = fs::path(dir) / file;
+    std::error_code ec;
+    const auto size = fs::file_size(path, ec);
+    if (ec || static_cast<int64_t>(size) > s.max_file_bytes) return std::string();  // no key
+    SCANRIG_ASSIGN_OR_RETURN(const std::string bytes,
+                             read_text_file(path.string(), s.max_file_bytes));
+    key += absl::StrCat(" ", file, ":", fnv1a64(bytes));
+  }
+  return key;
+}
+
+}  // namespace
+
+StatusOr<Template> load_template(const std::string& name_or_path, const std::string& makehuman_dir,
+                                 TemplateCacheReport* cache) {
   if (name_or_path == "mannequin") {
-    Template tmpl = make_mannequin();
-    if (!tmpl.mesh.has_uvs()) {
-      // The generator makes geometry, skeleton and weights; the pelt UV is cut here.
-      SCANRIG_RETURN_IF_ERROR(apply_humanoid_pelt_uv(&tmpl).status());
-    }
-    if (const Status s = validate_template(tmpl); !s.ok())
-      return annotate(s, "the generated mannequin is invalid");
-    return tmpl;
+    return cached_template(
+        "mannequin",
+        absl::StrCat("mannequin v", kGeneratedTemplateVersion, " ", pelt_key(PeltSettings{})),
+        build_mannequin, template_cache_dir(), cache);
   }
   if (name_or_path == "makehuman") {
     std::string dir = makehuman_dir;
@@ -895,7 +940,13 @@ StatusOr<Template> load_template(const std::string& name_or_path,
           "template 'makehuman': no MakeHuman folder given; set SCANRIG_MAKEHUMAN_DIR to the "
           "folder with base.obj, proxy741.obj, proxy741.proxy, default.mhskel and "
           "default_weights.mhw (e.g. ../shared/data/base_model)");
-    return import_makehuman(dir);
+    const MakeHumanImportSettings settings;
+    const StatusOr<std::string> key = makehuman_key(dir, settings);
+    // A missing or unreadable file: the importer's own message says which.
+    if (!key.ok() || key->empty()) return import_makehuman(dir, settings);
+    return cached_template(
+        "makehuman", *key, [&] { return import_makehuman(dir, settings); }, template_cache_dir(),
+        cache);
   }
   const fs::path path(name_or_path);
   if (path.extension() != ".glb")

@@ -6,6 +6,7 @@
 #include "map/map_scan.h"
 #include "metrics/surface_distance.h"
 #include "model/skeleton.h"
+#include "model/template_cache.h"
 #include "pipeline/export.h"
 #include "reconstruct/reconstruct.h"
 #include "register/register.h"
@@ -216,6 +217,14 @@ json to_json(const ExportReport& r) {
           {"seconds_render", r.seconds_render},
           {"seconds_png", r.seconds_png},
           {"seconds_total", r.seconds_total}};
+}
+
+json to_json(const TemplateCacheReport& r) {
+  return {{"outcome", r.outcome},
+          {"key", r.key},
+          {"path", r.path},
+          {"note", r.note},
+          {"seconds", r.seconds}};
 }
 
 }  // namespace scanrig

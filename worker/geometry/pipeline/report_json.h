@@ -14,6 +14,7 @@ struct AdaptiveReport;
 struct MetricReport;
 struct MeshQuality;
 struct ExportReport;
+struct TemplateCacheReport;
 
 nlohmann::json to_json(const RegisterReport& report);
 /// Joint angles by DOF name, lengths by group name, the root translation.
@@ -24,5 +25,6 @@ nlohmann::json to_json(const MapReport& report);
 nlohmann::json to_json(const AdaptiveReport& report);
 nlohmann::json to_json(const MetricReport& report);
 nlohmann::json to_json(const ExportReport& report);
+nlohmann::json to_json(const TemplateCacheReport& report);
 
 }  // namespace scanrig

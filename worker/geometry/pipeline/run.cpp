@@ -18,6 +18,7 @@
 #include "metrics/surface_distance.h"
 #include "model/landmarks.h"
 #include "model/template.h"
+#include "model/template_cache.h"
 #include "pipeline/export.h"
 #include "pipeline/report_json.h"
 #include "pipeline/settings.h"
@@ -186,8 +187,10 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
   SCANRIG_ASSIGN_OR_RETURN(Scan scan, read_scan(request.scan_path));
   SCANRIG_ASSIGN_OR_RETURN(const LandmarkSet landmarks,
                            read_landmarks_file(request.landmarks_path));
-  SCANRIG_ASSIGN_OR_RETURN(const Template tmpl,
-                           load_template(request.template_name, request.makehuman_dir));
+  TemplateCacheReport template_cache;
+  SCANRIG_ASSIGN_OR_RETURN(
+      const Template tmpl,
+      load_template(request.template_name, request.makehuman_dir, &template_cache));
   report["stages"]["decode"] = {
       {"kind", scan.is_mesh() ? "mesh" : "point_cloud"},
       {"vertices", scan.vertex_count()},
@@ -198,11 +201,13 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
       {"template", tmpl.name},
       {"template_vertices", tmpl.mesh.vertex_count()},
       {"template_triangles", tmpl.mesh.face_count()},
+      {"template_cache", to_json(template_cache)},
       {"seconds", decode_time.seconds()}};
   summary += absl::StrCat(
       "decode    ", scan.is_mesh() ? "mesh" : "point cloud", ", ", scan.vertex_count(), " vertices",
       scan.is_mesh() ? absl::StrCat(", ", scan.mesh.face_count(), " triangles") : "", "; template ",
-      tmpl.name, " (", tmpl.mesh.vertex_count(), " vertices)\n");
+      tmpl.name, " (", tmpl.mesh.vertex_count(), " vertices",
+      template_cache.outcome.empty() ? "" : ", cache: " + template_cache.outcome, ")\n");
   control.report("decode", 1);
   if (stops_after(request, "decode")) return finish();
   if (control.cancelled()) return cancelled();

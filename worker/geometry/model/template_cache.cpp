@@ -1,0 +1,218 @@
+#include "model/template_cache.h"
+
+#include <spdlog/spdlog.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <random>
+#include <sstream>
+
+#include "absl/strings/str_cat.h"
+
+namespace scanrig {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+constexpr int kManifestVersion = 1;
+
+std::string hex16(uint64_t v) {
+  char buf[17];
+  std::snprintf(buf, sizeof buf, "%016llx", static_cast<unsigned long long>(v));
+  return buf;
+}
+
+StatusOr<std::string> read_bytes(const fs::path& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) return absl::NotFoundError(absl::StrCat("cannot read '", path.string(), "'"));
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+StatusOr<uint64_t> file_hash(const fs::path& path) {
+  SCANRIG_ASSIGN_OR_RETURN(const std::string bytes, read_bytes(path));
+  return fnv1a64(bytes);
+}
+
+// The in-process cache: one entry per (name, key); jobs of one worker process share it.
+struct MemoryCache {
+  std::mutex mutex;
+  std::map<std::string, std::shared_ptr<const Template>> entries;
+};
+MemoryCache& memory_cache() {
+  static MemoryCache cache;
+  return cache;
+}
+
+// Reads an entry and checks it against its manifest; any mismatch is an error (rebuild).
+StatusOr<Template> read_entry(const fs::path& dir, const std::string& name,
+                              const std::string& key) {
+  SCANRIG_ASSIGN_OR_RETURN(const std::string text, read_bytes(dir / "manifest.json"));
+  const json m = json::parse(text, nullptr, false);
+  if (m.is_discarded() || !m.is_object() || m.value("version", 0) != kManifestVersion ||
+      m.value("key", "") != key || m.value("name", "") != name || !m.contains("files") ||
+      !m["files"].is_object()) {
+    return absl::DataLossError("manifest.json is not this entry's");
+  }
+  for (const std::string& file : {name + ".glb", name + ".template.json"}) {
+    const json& f = m["files"];
+    if (!f.contains(file) || !f[file].is_string()) {
+      return absl::DataLossError(absl::StrCat("manifest.json does not list ", file));
+    }
+    SCANRIG_ASSIGN_OR_RETURN(const uint64_t h, file_hash(dir / file));
+    if (hex16(h) != f[file].get<std::string>()) {
+      return absl::DataLossError(absl::StrCat(file, " does not match its hash"));
+    }
+  }
+  return read_template(dir.string(), name);  // validates the template too
+}
+
+// Writes an entry into a private folder, then renames it into place (replacing a corrupt one).
+Status write_entry(const Template& tmpl, const fs::path& dir, const std::string& key) {
+  std::error_code ec;
+  fs::create_directories(dir.parent_path(), ec);
+  if (ec) {
+    return absl::PermissionDeniedError(
+        absl::StrCat("cannot create '", dir.parent_path().string(), "': ", ec.message()));
+  }
+  std::random_device rd;
+  const fs::path tmp = dir.parent_path() / absl::StrCat(".tmp-", dir.filename().string(), "-",
+                                                        ::getpid(), "-", hex16(rd()));
+  SCANRIG_RETURN_IF_ERROR(write_template(tmpl, tmp.string()));
+  json files = json::object();
+  for (const std::string& file : {tmpl.name + ".glb", tmpl.name + ".template.json"}) {
+    SCANRIG_ASSIGN_OR_RETURN(const uint64_t h, file_hash(tmp / file));
+    files[file] = hex16(h);
+  }
+  const json manifest = {
+      {"version", kManifestVersion}, {"name", tmpl.name}, {"key", key}, {"files", files}};
+  {
+    std::ofstream out(tmp / "manifest.json", std::ios::binary);
+    out << manifest.dump(1) << "\n";
+    if (!out.flush()) {
+      fs::remove_all(tmp, ec);
+      return absl::PermissionDeniedError(absl::StrCat("cannot write in '", tmp.string(), "'"));
+    }
+  }
+  if (fs::exists(dir, ec)) {
+    // A corrupt entry (a valid one would have been used): move it aside, then drop it.
+    const fs::path stale = fs::path(tmp.string() + ".stale");
+    fs::rename(dir, stale, ec);
+    fs::remove_all(stale, ec);
+  }
+  fs::rename(tmp, dir, ec);
+  if (ec) {
+    // Another process may have put its (equal) entry in place first: that one is as good.
+    fs::remove_all(tmp, ec);
+    if (!fs::exists(dir / "manifest.json")) {
+      return absl::PermissionDeniedError(absl::StrCat("cannot rename into '", dir.string(), "'"));
+    }
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace
+
+uint64_t fnv1a64(std::string_view bytes, uint64_t hash) {
+  for (const char c : bytes) {
+    hash ^= static_cast<uint8_t>(c);
+    hash *= 0x100000001b3ULL;
+  }
+  return hash;
+}
+
+std::string template_cache_dir() {
+  auto env = [](const char* name) -> std::string {
+    const char* v = std::getenv(name);
+    return v && *v ? v : "";
+  };
+  if (const std::string d = env("SCANRIG_CACHE_DIR"); !d.empty()) return d == "off" ? "" : d;
+  if (const std::string d = env("XDG_CACHE_HOME"); !d.empty()) {
+    return (fs::path(d) / "scanrig").string();
+  }
+  if (const std::string d = env("HOME"); !d.empty()) {
+    return (fs::path(d) / ".cache" / "scanrig").string();
+  }
+  return "";
+}
+
+StatusOr<Template> cached_template(const std::string& name, const std::string& key,
+                                   const std::function<StatusOr<Template>()>& build,
+                                   const std::string& cache_dir, TemplateCacheReport* report) {
+  const auto start = std::chrono::steady_clock::now();
+  TemplateCacheReport local;
+  TemplateCacheReport& r = report ? *report : local;
+  r = TemplateCacheReport{};
+  r.key = hex16(fnv1a64(key));
+  auto done = [&](std::string outcome) {
+    r.outcome = std::move(outcome);
+    r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    spdlog::info("template {}: {} (key {}{}{}) in {:.3f} s", name, r.outcome, r.key,
+                 r.path.empty() ? "" : ", " + r.path, r.note.empty() ? "" : "; " + r.note,
+                 r.seconds);
+  };
+  const std::string memory_key = name + "/" + r.key + "/" + cache_dir;
+  MemoryCache& memory = memory_cache();
+  {
+    const std::lock_guard<std::mutex> lock(memory.mutex);
+    if (auto it = memory.entries.find(memory_key); it != memory.entries.end()) {
+      Template out = *it->second;
+      done("memory");
+      return out;
+    }
+  }
+  auto remember = [&](const Template& t) {
+    const std::lock_guard<std::mutex> lock(memory.mutex);
+    memory.entries[memory_key] = std::make_shared<const Template>(t);
+  };
+
+  const fs::path dir =
+      cache_dir.empty() ? fs::path() : fs::path(cache_dir) / "templates" / (name + "-" + r.key);
+  if (!dir.empty()) {
+    r.path = dir.string();
+    std::error_code ec;
+    if (fs::exists(dir / "manifest.json", ec)) {
+      StatusOr<Template> cached = read_entry(dir, name, r.key);
+      if (cached.ok()) {
+        remember(*cached);
+        done("disk");
+        return cached;
+      }
+      r.note = absl::StrCat("cache entry rebuilt: ", cached.status().message());
+      spdlog::warn("template {}: ignoring the cache entry {}: {}", name, dir.string(),
+                   std::string(cached.status().message()));
+    }
+  }
+  SCANRIG_ASSIGN_OR_RETURN(Template built, build());
+  if (!dir.empty()) {
+    if (const Status s = write_entry(built, dir, r.key); !s.ok()) {
+      r.note = absl::StrCat(r.note.empty() ? "" : r.note + "; ", "not cached: ", s.message());
+      r.path.clear();
+    } else if (StatusOr<Template> back = read_entry(dir, name, r.key); back.ok()) {
+      built = *std::move(back);  // the same bits a later hit will see
+    } else {
+      r.note = absl::StrCat("the entry just written does not read back: ", back.status().message());
+    }
+  }
+  remember(built);
+  done(dir.empty() ? "uncached" : "built");
+  return built;
+}
+
+void clear_template_memory_cache() {
+  MemoryCache& memory = memory_cache();
+  const std::lock_guard<std::mutex> lock(memory.mutex);
+  memory.entries.clear();
+}
+
+}  // namespace scanrig
