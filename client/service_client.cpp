@@ -99,8 +99,8 @@ void print_job(const v1::Job& j) {
                 static_cast<long long>(a.size()), a.sha256().substr(0, 16).c_str());
   }
   if (j.levels_size() > 0) {
-    std::printf("  %-9s %10s %10s %14s %14s %14s\n", "level", "vertices", "triangles",
-                "fwd rms (mm)", "bwd rms (mm)", "hausdorff (mm)");
+    std::printf("  %-9s %10s %10s %14s %14s %14s %12s %12s\n", "level", "vertices", "triangles",
+                "fwd rms (mm)", "bwd rms (mm)", "hausdorff (mm)", "cover 1mm", "cover 5mm");
   }
   for (const auto& l : j.levels()) {
     auto get = [&](const char* key) {
@@ -109,9 +109,18 @@ void print_job(const v1::Job& j) {
     };
     std::string name = l.name();
     if (name.empty()) name.append("L").append(std::to_string(l.level()));
-    std::printf("  %-9s %10.0f %10.0f %14.3f %14.3f %14.3f\n", name.c_str(), get("vertices"),
-                get("triangles"), 1e3 * get("forward.rms_m"), 1e3 * get("backward.rms_m"),
-                1e3 * get("hausdorff_m"));
+    // Coverage: share of the scan's area within 1 / 5 mm of the level (absent: an older worker).
+    auto percent = [&](const char* key) {
+      const double f = get(key);
+      if (f < 0) return std::string("-");
+      char buf[32];
+      std::snprintf(buf, sizeof buf, "%.2f %%", 100 * f);
+      return std::string(buf);
+    };
+    std::printf("  %-9s %10.0f %10.0f %14.3f %14.3f %14.3f %12s %12s\n", name.c_str(),
+                get("vertices"), get("triangles"), 1e3 * get("forward.rms_m"),
+                1e3 * get("backward.rms_m"), 1e3 * get("hausdorff_m"),
+                percent("coverage_1mm").c_str(), percent("coverage_5mm").c_str());
   }
 }
 

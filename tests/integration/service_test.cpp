@@ -93,6 +93,12 @@ TEST(ServiceIntegration, ThreeJobsFromTheCliWithTwoWorkers) {
     }
     EXPECT_TRUE(has_report) << "every job delivers report.json";
     EXPECT_GT(job.levels_size(), 0) << "the job carries its per-level report";
+    for (const auto& level : job.levels()) {
+      EXPECT_TRUE(level.metrics().contains("coverage_5mm"))
+          << level.name() << ": the API carries the coverage of every level";
+      EXPECT_TRUE(level.metrics().contains("backward.mean_m"))
+          << level.name() << ": the API carries scan -> reconstruction";
+    }
   }
   EXPECT_EQ(c.stop_server(SIGTERM), 0) << "SIGTERM drains and exits 0";
   auto store = c.open_store();

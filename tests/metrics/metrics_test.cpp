@@ -8,6 +8,7 @@
 #include <random>
 
 #include "map/procedural.h"
+#include "mesh/regions.h"
 #include "metrics/closest_point_index.h"
 #include "metrics/surface_distance.h"
 
@@ -191,6 +192,61 @@ TEST(Evaluate, ConcentricSpheresGiveTheRadiusGap) {
   EXPECT_LE(r->forward.max_m, 0.1 + 1e-9) << "no point is farther than the radius gap";
   EXPECT_EQ(r->vertex_error_m.size(), outer.positions.size()) << "one error per vertex";
   for (double e : r->vertex_error_m) ASSERT_NEAR(e, 0.1, 0.002) << "vertex error off";
+}
+
+TEST(Evaluate, CoverageIsTheShareOfAreaWithinOneAndFiveMillimetres) {
+  // The same sphere at a 3 mm larger radius: every point of it is 3 mm x cos(angle) from the
+  // smaller one, i.e. between 1 and 5 mm, so none within 1 mm and all within 5 mm.
+  const TriangleMesh a = make_uv_sphere(0.4, 48, 24);
+  const TriangleMesh b = make_uv_sphere(0.403, 48, 24);
+  MetricSettings settings;
+  settings.samples = 200'000;
+  auto same = evaluate(a, a, settings);
+  ASSERT_TRUE(same.ok()) << same.status();
+  EXPECT_DOUBLE_EQ(same->backward.within_1mm_fraction, 1.0) << "a mesh covers itself";
+  EXPECT_DOUBLE_EQ(same->forward.within_5mm_fraction, 1.0) << "a mesh covers itself";
+  auto apart = evaluate(a, b, settings);
+  ASSERT_TRUE(apart.ok()) << apart.status();
+  EXPECT_LT(apart->backward.within_1mm_fraction, 0.001) << "3 mm apart: nothing within 1 mm";
+  EXPECT_DOUBLE_EQ(apart->backward.within_5mm_fraction, 1.0) << "3 mm apart: all within 5 mm";
+  EXPECT_TRUE(apart->backward_by_region.empty()) << "an unlabelled scan has no region split";
+}
+
+TEST(Evaluate, SplitsTheScanErrorByRegionLabel) {
+  // The "scan" is the sphere with its z > 0 half labelled garment and pushed out by 3 mm: the
+  // body half is explained exactly, the garment half 3 mm off.
+  const TriangleMesh reconstruction = make_uv_sphere(0.4, 48, 24);
+  TriangleMesh scan = reconstruction;
+  std::vector<double>& label = scan.scalars[std::string(kRegionScalar)];
+  label.assign(scan.positions.size(), 0.0);
+  for (size_t v = 0; v < scan.positions.size(); ++v) {
+    if (scan.positions[v].z > 1e-9) {
+      label[v] = static_cast<double>(SurfaceRegion::kGarment);
+      scan.positions[v] *= 0.403 / 0.4;
+    }
+  }
+  MetricSettings settings;
+  settings.samples = 400'000;
+  auto r = evaluate(reconstruction, scan, settings);
+  ASSERT_TRUE(r.ok()) << r.status();
+  ASSERT_EQ(r->backward_by_region.size(), 2u) << "body and garment present, no prop";
+  const RegionDistance& body = r->backward_by_region[0];
+  const RegionDistance& garment = r->backward_by_region[1];
+  EXPECT_EQ(body.region, static_cast<int32_t>(SurfaceRegion::kBody));
+  EXPECT_EQ(garment.region, static_cast<int32_t>(SurfaceRegion::kGarment));
+  EXPECT_NEAR(body.area_fraction + garment.area_fraction, 1.0, 1e-9) << "the regions tile the scan";
+  EXPECT_NEAR(garment.area_fraction, 0.5, 0.05) << "half the sphere is garment";
+  EXPECT_LT(body.backward.mean_m, 1e-6) << "the body half is explained exactly";
+  EXPECT_NEAR(garment.backward.mean_m, 3e-3, 0.4e-3) << "the garment half is 3 mm off";
+  EXPECT_NEAR(
+      r->backward.mean_m,
+      body.area_fraction * body.backward.mean_m + garment.area_fraction * garment.backward.mean_m,
+      0.05e-3)
+      << "the regions' means average to the whole";
+  label[0] = 7;
+  EXPECT_EQ(evaluate(reconstruction, scan, settings).status().code(),
+            absl::StatusCode::kInvalidArgument)
+      << "a label outside body / garment / prop is rejected";
 }
 
 TEST(Evaluate, IsDeterministicAndThreadCountIndependent) {

@@ -133,6 +133,28 @@ TEST(RunPipeline, MannequinSubjectGivesAValidAvatarAndPreviewPictures) {
     EXPECT_NEAR(accessor["max"][k].get<double>(), b.max[k], 1e-5) << "rest-pose max, axis " << k;
   }
 
+  // Both directions, coverage and the verdict, per level and for the job.
+  ASSERT_TRUE(report.contains("levels")) << "report.json has the per-level table";
+  for (const json& row : report["levels"]) {
+    const std::string level = row["level"];
+    EXPECT_GT(row["metrics"]["backward"]["samples"].get<int64_t>(), 0)
+        << level << ": scan -> reconstruction measured";
+    ASSERT_TRUE(row.contains("coverage_5mm")) << level << ": coverage in the row";
+    EXPECT_GE(row["coverage_5mm"].get<double>(), row["coverage_1mm"].get<double>())
+        << level << ": within 5 mm includes within 1 mm";
+    EXPECT_EQ(row["coverage_1mm"], row["metrics"]["backward"]["within_1mm_fraction"])
+        << level << ": coverage is the scan's share within 1 mm";
+    EXPECT_GE(row["unmapped_area_fraction"].get<double>(), 0) << level;
+  }
+  const json& l3 = report["levels"][3];
+  EXPECT_GT(l3["coverage_5mm"].get<double>(), 0.99) << "L3 explains a plain subject";
+  EXPECT_LT(report["stages"]["map"]["unmapped_area_fraction"].get<double>(), 0.01)
+      << "a plain subject lies within the normal volumes";
+  ASSERT_TRUE(report.contains("poor_fit")) << "report.json has the verdict";
+  EXPECT_FALSE(report["poor_fit"].get<bool>())
+      << "a plain synthetic subject is a good fit: " << report["poor_fit_reason"];
+  EXPECT_EQ(report["verdict"]["level"], 3) << "the verdict judges level 3";
+
   // The pictures: sizes, and the subject is in them.
   const Image fitted = read_picture(out / "preview_fitted.png");
   EXPECT_EQ(fitted.width, 288) << "a view is 3/4 of picture_height wide";
@@ -275,6 +297,14 @@ TEST(ExportStage, SettingsAreValidatedAndOverridable) {
       << "an unknown export setting";
   EXPECT_NE(settings_to_json(settings).find("\"picture_height\": 256"), std::string::npos)
       << "report.json records the export settings";
+  EXPECT_TRUE(VerdictSettings{}.validate().ok()) << "the verdict's defaults are valid";
+  EXPECT_TRUE(apply_settings_json(R"({"verdict": {"min_coverage_5mm": 0.9}})", &settings).ok());
+  EXPECT_EQ(settings.verdict.min_coverage_5mm, 0.9) << "verdict.min_coverage_5mm override";
+  const Status bad_verdict =
+      apply_settings_json(R"({"verdict": {"min_coverage_1mm": 1.5}})", &settings);
+  EXPECT_EQ(bad_verdict.code(), absl::StatusCode::kInvalidArgument) << "a share above 1";
+  EXPECT_NE(std::string(bad_verdict.message()).find("min_coverage_1mm"), std::string::npos)
+      << "the error names the setting: " << bad_verdict;
   const auto& stages = pipeline_stages();
   EXPECT_EQ(stages.back(), "export") << "export is the last stage";
   PipelineRequest request;

@@ -216,6 +216,21 @@ StatusOr<MapResult> map_scan(const TriangleMesh& control, const TriangleMesh& sc
     dmax = std::max(dmax, d);
     sum_abs += std::abs(d);
   }
+  double scan_area = 0, unmapped_area = 0, folded_area = 0;
+  for (const Face& f : scan.faces) {
+    const double third_area = norm(cross(scan.positions[f[1]] - scan.positions[f[0]],
+                                         scan.positions[f[2]] - scan.positions[f[0]])) /
+                              6.0;
+    scan_area += 3 * third_area;
+    for (const int32_t v : f) {
+      if (solutions[v] == 0) unmapped_area += third_area;
+      if (solutions[v] > 1) folded_area += third_area;
+    }
+  }
+  if (scan_area > 0) {
+    report.unmapped_area_fraction = unmapped_area / scan_area;
+    report.folded_area_fraction = folded_area / scan_area;
+  }
   if (report.mapped_vertices == 0) {
     return absl::FailedPreconditionError(
         "map: no scan vertex lies within max_distance_m = " +
@@ -349,11 +364,12 @@ StatusOr<MapResult> map_scan(const TriangleMesh& control, const TriangleMesh& sc
 std::string format_map_report(const MapReport& r) {
   char buf[512];
   std::snprintf(buf, sizeof buf,
-                "%lld/%lld vertices mapped, %lld unmapped, %lld folded; %lld triangles "
+                "%lld/%lld vertices mapped, %lld unmapped (%.2f %% of the area), %lld folded; "
+                "%lld triangles "
                 "rasterised, %lld split at seams, %lld skipped; chart coverage %.2f %%; d in "
                 "[%.3f, %.3f] mm; e = %.4f mm; %.3f s",
                 static_cast<long long>(r.mapped_vertices), static_cast<long long>(r.scan_vertices),
-                static_cast<long long>(r.unmapped_vertices),
+                static_cast<long long>(r.unmapped_vertices), 100 * r.unmapped_area_fraction,
                 static_cast<long long>(r.folded_vertices),
                 static_cast<long long>(r.rasterised_triangles),
                 static_cast<long long>(r.seam_split_triangles),

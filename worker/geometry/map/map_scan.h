@@ -42,6 +42,10 @@ struct MapReport {
   int64_t mapped_vertices = 0;
   int64_t unmapped_vertices = 0;  ///< in no normal volume within max_distance_m
   int64_t folded_vertices = 0;    ///< in several (distinct d): non-injective regions
+  /// Share of the scan's area outside every normal volume: what the displacement map cannot
+  /// hold (each triangle counts with the share of its corners that are unmapped).
+  double unmapped_area_fraction = 0;
+  double folded_area_fraction = 0;  ///< likewise for folded corners
   int64_t scan_triangles = 0;
   int64_t rasterised_triangles = 0;
   int64_t seam_split_triangles = 0;  ///< straddling a UV seam: rasterised once per side

@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "core/parallel.h"
+#include "mesh/regions.h"
 #include "mesh/validate.h"
 #include "metrics/closest_point_index.h"
 
@@ -107,13 +108,51 @@ int resolve_threads(int requested) {
 
 struct Accumulator {
   double sum = 0, sum_sq = 0, max = 0;
-  int64_t n = 0;
+  int64_t n = 0, within_1mm = 0, within_5mm = 0;
   double cpu_seconds = 0;
+  void add(double d) {
+    sum += d;
+    sum_sq += d * d;
+    max = std::max(max, d);
+    ++n;
+    within_1mm += d <= 1e-3;
+    within_5mm += d <= 5e-3;
+  }
+  void merge(const Accumulator& a) {
+    sum += a.sum;
+    sum_sq += a.sum_sq;
+    max = std::max(max, a.max);
+    n += a.n;
+    within_1mm += a.within_1mm;
+    within_5mm += a.within_5mm;
+  }
+  DirectionalDistance distance(double area_m2) const {
+    DirectionalDistance out;
+    out.samples = n;
+    out.area_m2 = area_m2;
+    if (n > 0) {
+      const double count = static_cast<double>(n);
+      out.mean_m = sum / count;
+      out.rms_m = std::sqrt(sum_sq / count);
+      out.max_m = max;
+      out.within_1mm_fraction = static_cast<double>(within_1mm) / count;
+      out.within_5mm_fraction = static_cast<double>(within_5mm) / count;
+    }
+    return out;
+  }
+};
+
+// Per-face labels of S_from and the distances accumulated per label.
+struct RegionSplit {
+  const std::vector<int32_t>* face_region = nullptr;
+  std::vector<DirectionalDistance> distances;  // by label
+  std::vector<double> area_m2;                 // by label
 };
 
 StatusOr<DirectionalDistance> one_direction(const TriangleMesh& from, const ClosestPointIndex& to,
                                             int64_t count, uint64_t seed, int threads,
-                                            const StageControl& control, double* cpu_seconds) {
+                                            const StageControl& control, double* cpu_seconds,
+                                            RegionSplit* regions = nullptr) {
   const SampleAllocation alloc = allocate(from, count, seed);
   if (!(alloc.total > 0)) {
     return absl::InvalidArgumentError("evaluate: a mesh has zero surface area");
@@ -122,6 +161,8 @@ StatusOr<DirectionalDistance> one_direction(const TriangleMesh& from, const Clos
   constexpr size_t kMaxCandidates = 64;
   const int64_t chunks = (from.face_count() + kChunk - 1) / kChunk;
   std::vector<Accumulator> partial(chunks);
+  const size_t region_count = regions ? kSurfaceRegionCount : 0;
+  std::vector<Accumulator> partial_regions(chunks * region_count);
   std::atomic<bool> stopped{false};
   parallel_chunks(chunks, threads, [&](int64_t c) {
     if (stopped || control.cancelled()) {
@@ -132,16 +173,16 @@ StatusOr<DirectionalDistance> one_direction(const TriangleMesh& from, const Clos
     const double cpu0 = thread_cpu_seconds();
     int32_t hint = -1;
     std::vector<std::pair<double, int32_t>> candidates;
+    Accumulator* region_acc = nullptr;
     auto add = [&](double d) {
-      acc.sum += d;
-      acc.sum_sq += d * d;
-      acc.max = std::max(acc.max, d);
-      ++acc.n;
+      acc.add(d);
+      if (region_acc) region_acc->add(d);
     };
     const int32_t end =
         static_cast<int32_t>(std::min<int64_t>(from.face_count(), (c + 1) * kChunk));
     for (int32_t f = static_cast<int32_t>(c * kChunk); f < end; ++f) {
       if (alloc.samples_of(f) <= 0) continue;
+      if (regions) region_acc = &partial_regions[c * region_count + (*regions->face_region)[f]];
       // All samples of one triangle share a candidate list: with centroid c and circumradius
       // r (about c), a sample s has |s - c| <= r, so its closest face lies within
       // D(c) + 2r of c, and dist(s, t) >= dist(c, t) - |s - c| prunes the sorted list.
@@ -171,21 +212,26 @@ StatusOr<DirectionalDistance> one_direction(const TriangleMesh& from, const Clos
   if (stopped) return absl::CancelledError("evaluate: cancelled");
   Accumulator total;
   for (const Accumulator& a : partial) {  // in chunk order: deterministic
-    total.sum += a.sum;
-    total.sum_sq += a.sum_sq;
-    total.max = std::max(total.max, a.max);
-    total.n += a.n;
+    total.merge(a);
     *cpu_seconds += a.cpu_seconds;
   }
-  DirectionalDistance out;
-  out.samples = total.n;
-  out.area_m2 = alloc.total;
-  if (total.n > 0) {
-    out.mean_m = total.sum / static_cast<double>(total.n);
-    out.rms_m = std::sqrt(total.sum_sq / static_cast<double>(total.n));
-    out.max_m = total.max;
+  if (regions) {
+    std::vector<Accumulator> by_region(region_count);
+    for (int64_t c = 0; c < chunks; ++c) {
+      for (size_t r = 0; r < region_count; ++r) {
+        by_region[r].merge(partial_regions[c * region_count + r]);
+      }
+    }
+    regions->area_m2.assign(region_count, 0.0);
+    for (int32_t f = 0; f < from.face_count(); ++f) {
+      regions->area_m2[(*regions->face_region)[f]] += face_area(from, f);
+    }
+    regions->distances.clear();
+    for (size_t r = 0; r < region_count; ++r) {
+      regions->distances.push_back(by_region[r].distance(regions->area_m2[r]));
+    }
   }
-  return out;
+  return total.distance(alloc.total);
 }
 
 }  // namespace
@@ -249,10 +295,17 @@ StatusOr<MetricReport> evaluate(const TriangleMesh& s1, const TriangleMesh& s2,
   control.report("evaluate", 0.4, "S1 -> S2 done");
   int64_t queries = report.forward.samples;
   if (settings.both_directions) {
+    SCANRIG_ASSIGN_OR_RETURN(const std::optional<std::vector<int32_t>> labels, face_regions(s2));
+    RegionSplit split{labels ? &*labels : nullptr, {}, {}};
     SCANRIG_ASSIGN_OR_RETURN(
         report.backward, one_direction(s2, *index1, n, settings.seed + 1, report.threads, control,
-                                       &report.query_cpu_seconds));
+                                       &report.query_cpu_seconds, labels ? &split : nullptr));
     queries += report.backward.samples;
+    for (int32_t r = 0; labels && r < kSurfaceRegionCount; ++r) {
+      if (!(split.area_m2[r] > 0)) continue;
+      report.backward_by_region.push_back(
+          {r, split.area_m2[r] / report.backward.area_m2, split.distances[r]});
+    }
   }
   report.hausdorff_m = std::max(report.forward.max_m, report.backward.max_m);
   report.query_seconds = seconds_since(t_query);

@@ -47,12 +47,26 @@ struct DirectionalDistance {
   double mean_m = 0;   ///< Eq. 22
   double rms_m = 0;    ///< Eq. 23
   double max_m = 0;    ///< the largest sampled distance (one-sided Hausdorff)
+  /// Share of S_from's area within 1 mm / 5 mm of S_to. Scan -> reconstruction, this is the
+  /// coverage: how much of the scan the reconstruction explains to that tolerance.
+  double within_1mm_fraction = 0;
+  double within_5mm_fraction = 0;
+};
+
+/// One labelled region of S2 (mesh/regions.h), S2 -> S1.
+struct RegionDistance {
+  int32_t region = 0;        ///< SurfaceRegion
+  double area_fraction = 0;  ///< of S2's area
+  DirectionalDistance backward;
 };
 
 struct MetricReport {
   DirectionalDistance forward;   ///< S1 -> S2 (the paper's tables: reconstruction -> scan)
   DirectionalDistance backward;  ///< S2 -> S1 (empty unless both_directions)
-  double hausdorff_m = 0;        ///< max(forward.max_m, backward.max_m)
+  /// S2 -> S1 split by S2's region labels (a "region" vertex scalar on S2, mesh/regions.h):
+  /// one entry per label present; empty when S2 is unlabelled or !both_directions.
+  std::vector<RegionDistance> backward_by_region;
+  double hausdorff_m = 0;  ///< max(forward.max_m, backward.max_m)
   /// Distance of each vertex of S1 to S2 (heat map); empty unless per_vertex_error.
   std::vector<double> vertex_error_m;
   int64_t samples_per_direction = 0;  ///< the count actually used
@@ -65,8 +79,8 @@ struct MetricReport {
   double query_cpu_seconds = 0;
 };
 
-/// Distances between S1 and S2. Fails (InvalidArgument) on an empty or invalid mesh or bad
-/// settings; Cancelled if `control.stop` fires.
+/// Distances between S1 and S2. Fails (InvalidArgument) on an empty or invalid mesh, bad
+/// settings or bad region labels on S2; Cancelled if `control.stop` fires.
 StatusOr<MetricReport> evaluate(const TriangleMesh& s1, const TriangleMesh& s2,
                                 const MetricSettings& settings = {},
                                 const StageControl& control = {});

@@ -4,10 +4,12 @@
 
 #include "fit/fit.h"
 #include "map/map_scan.h"
+#include "mesh/regions.h"
 #include "metrics/surface_distance.h"
 #include "model/skeleton.h"
 #include "model/template_cache.h"
 #include "pipeline/export.h"
+#include "pipeline/verdict.h"
 #include "reconstruct/reconstruct.h"
 #include "register/register.h"
 
@@ -51,7 +53,9 @@ json to_json(const DirectionalDistance& d) {
           {"area_m2", d.area_m2},
           {"mean_m", d.mean_m},
           {"rms_m", d.rms_m},
-          {"max_m", d.max_m}};
+          {"max_m", d.max_m},
+          {"within_1mm_fraction", d.within_1mm_fraction},
+          {"within_5mm_fraction", d.within_5mm_fraction}};
 }
 
 }  // namespace
@@ -159,6 +163,8 @@ json to_json(const MapReport& r) {
           {"mapped_vertices", r.mapped_vertices},
           {"unmapped_vertices", r.unmapped_vertices},
           {"folded_vertices", r.folded_vertices},
+          {"unmapped_area_fraction", r.unmapped_area_fraction},
+          {"folded_area_fraction", r.folded_area_fraction},
           {"scan_triangles", r.scan_triangles},
           {"rasterised_triangles", r.rasterised_triangles},
           {"seam_split_triangles", r.seam_split_triangles},
@@ -185,8 +191,15 @@ json to_json(const AdaptiveReport& r) {
 }
 
 json to_json(const MetricReport& r) {
+  json regions = json::object();
+  for (const RegionDistance& d : r.backward_by_region) {
+    json row = to_json(d.backward);
+    row["area_fraction"] = d.area_fraction;
+    regions[std::string(region_name(d.region))] = row;
+  }
   return {{"forward", to_json(r.forward)},
           {"backward", to_json(r.backward)},
+          {"backward_by_region", regions},
           {"hausdorff_m", r.hausdorff_m},
           {"samples_per_direction", r.samples_per_direction},
           {"threads", r.threads},
@@ -194,6 +207,10 @@ json to_json(const MetricReport& r) {
           {"query_seconds", r.query_seconds},
           {"query_cpu_seconds", r.query_cpu_seconds},
           {"samples_per_second", r.samples_per_second}};
+}
+
+json to_json(const FitVerdict& v) {
+  return {{"poor_fit", v.poor_fit}, {"poor_fit_reason", v.reason}, {"level", v.level}};
 }
 
 json to_json(const ExportReport& r) {

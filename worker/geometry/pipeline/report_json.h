@@ -15,6 +15,7 @@ struct MetricReport;
 struct MeshQuality;
 struct ExportReport;
 struct TemplateCacheReport;
+struct FitVerdict;
 
 nlohmann::json to_json(const RegisterReport& report);
 /// Joint angles by DOF name, lengths by group name, the root translation.
@@ -26,5 +27,6 @@ nlohmann::json to_json(const AdaptiveReport& report);
 nlohmann::json to_json(const MetricReport& report);
 nlohmann::json to_json(const ExportReport& report);
 nlohmann::json to_json(const TemplateCacheReport& report);
+nlohmann::json to_json(const FitVerdict& verdict);
 
 }  // namespace scanrig

@@ -15,6 +15,7 @@
 #include "io/mesh_file.h"
 #include "map/image_io.h"
 #include "map/map_scan.h"
+#include "mesh/regions.h"
 #include "metrics/surface_distance.h"
 #include "model/landmarks.h"
 #include "model/template.h"
@@ -22,6 +23,7 @@
 #include "pipeline/export.h"
 #include "pipeline/report_json.h"
 #include "pipeline/settings.h"
+#include "pipeline/verdict.h"
 #include "reconstruct/reconstruct.h"
 #include "register/register.h"
 
@@ -110,27 +112,49 @@ struct LevelRow {
 std::string format_table(const std::vector<LevelRow>& rows, double quantisation_error_m) {
   std::string out;
   out += absl::StrCat("  level      vertices  triangles   mean mm    RMS mm    max mm",
-                      "   back mean  back RMS\n");
+                      "   back mean  back RMS  back max   cover 1mm  cover 5mm\n");
   for (const LevelRow& r : rows) {
-    char line[256];
-    std::snprintf(line, sizeof(line), "  %-9s %9lld  %9lld  %8.3f  %8.3f  %8.3f    %8.3f  %8.3f\n",
+    const DirectionalDistance& f = r.metrics.forward;
+    const DirectionalDistance& b = r.metrics.backward;
+    char line[320];
+    std::snprintf(line, sizeof(line),
+                  "  %-9s %9lld  %9lld  %8.3f  %8.3f  %8.3f    %8.3f  %8.3f  %8.3f    %7.2f %%  "
+                  "%7.2f %%\n",
                   r.level.c_str(), static_cast<long long>(r.vertices),
-                  static_cast<long long>(r.triangles), 1e3 * r.metrics.forward.mean_m,
-                  1e3 * r.metrics.forward.rms_m, 1e3 * r.metrics.forward.max_m,
-                  1e3 * r.metrics.backward.mean_m, 1e3 * r.metrics.backward.rms_m);
+                  static_cast<long long>(r.triangles), 1e3 * f.mean_m, 1e3 * f.rms_m, 1e3 * f.max_m,
+                  1e3 * b.mean_m, 1e3 * b.rms_m, 1e3 * b.max_m, 100 * b.within_1mm_fraction,
+                  100 * b.within_5mm_fraction);
     out += line;
   }
   char e[128];
   std::snprintf(e, sizeof(e), "  quantisation error e = %.4f mm (16-bit map)\n",
                 1e3 * quantisation_error_m);
   out += e;
+  // The scan's error by region, where the scan says which part is which.
+  for (const LevelRow& r : rows) {
+    if (r.metrics.backward_by_region.empty()) continue;
+    std::string line = absl::StrCat("  ", r.level, " scan -> reconstruction by region:");
+    for (const RegionDistance& d : r.metrics.backward_by_region) {
+      char part[160];
+      std::snprintf(part, sizeof(part),
+                    "  %s (%.1f %% of the area) mean %.3f RMS %.3f mm, %.2f %% within 1 mm",
+                    std::string(region_name(d.region)).c_str(), 100 * d.area_fraction,
+                    1e3 * d.backward.mean_m, 1e3 * d.backward.rms_m,
+                    100 * d.backward.within_1mm_fraction);
+      line += part;
+    }
+    out += line + "\n";
+  }
   return out;
 }
 
-json level_json(const LevelRow& r) {
+json level_json(const LevelRow& r, double unmapped_area_fraction) {
   return {{"level", r.level},
           {"vertices", r.vertices},
           {"triangles", r.triangles},
+          {"coverage_1mm", r.metrics.backward.within_1mm_fraction},
+          {"coverage_5mm", r.metrics.backward.within_5mm_fraction},
+          {"unmapped_area_fraction", unmapped_area_fraction},
           {"metrics", to_json(r.metrics)}};
 }
 
@@ -175,7 +199,26 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
     return out.write_text("report.json", report.dump(2) + "\n");
   };
   std::string summary;
+  // What the verdict judges, as far as the run got.
+  const FitReport* judged_fit = nullptr;
+  const MapReport* judged_map = nullptr;
+  const MetricReport* judged_level = nullptr;
+  int judged_level_index = -1;
   auto finish = [&]() -> StatusOr<PipelineOutcome> {
+    if (judged_fit) {
+      const FitVerdict verdict =
+          judge_fit(settings.verdict, *judged_fit, judged_map, judged_level, judged_level_index);
+      report["poor_fit"] = verdict.poor_fit;
+      report["poor_fit_reason"] = verdict.reason;
+      report["verdict"] = to_json(verdict);
+      summary +=
+          verdict.poor_fit
+              ? "verdict   POOR FIT: " + verdict.reason + "\n"
+              : absl::StrCat("verdict   good fit",
+                             verdict.level >= 0 ? absl::StrCat(" (judged at L", verdict.level, ")")
+                                                : std::string(),
+                             "\n");
+    }
     SCANRIG_RETURN_IF_ERROR(save_report());
     return PipelineOutcome{out.artifacts(), summary};
   };
@@ -252,6 +295,7 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
   report["stages"]["fit"]["quality_against_template"] =
       to_json(measure_mesh_quality(fitted.mesh, tmpl.mesh));
   SCANRIG_RETURN_IF_ERROR(out.write_mesh_artifact("fitted.obj", fitted.mesh));
+  judged_fit = &fitted.report;
   summary += absl::StrCat(
       "fit       ", fit_mode_name(fitted.report.mode), ": vertex-to-scan mean ",
       1e3 * fitted.report.initial_distances.mean_m, " -> ",
@@ -298,6 +342,7 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
   SCANRIG_ASSIGN_OR_RETURN(MapResult mapped,
                            map_scan(fitted.mesh, scan.mesh, settings.map, control));
   report["stages"]["map"] = to_json(mapped.report);
+  judged_map = &mapped.report;
   SCANRIG_RETURN_IF_ERROR(
       write_displacement_image(out.path("displacement.png").string(), mapped.image));
   out.record("displacement.png");
@@ -332,7 +377,7 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
         }
       }
     }
-    levels.push_back(level_json(row));
+    levels.push_back(level_json(row, mapped.report.unmapped_area_fraction));
     rows.push_back(std::move(row));
     return absl::OkStatus();
   };
@@ -359,6 +404,11 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
     SCANRIG_RETURN_IF_ERROR(evaluate_level("adaptive", rec.mesh, false));
   }
   report["levels"] = levels;
+  if (evaluate_levels) {
+    // The judged level: the verdict's, or the finest uniform level evaluated.
+    judged_level_index = std::min(settings.verdict.level, settings.max_level);
+    judged_level = &rows[judged_level_index].metrics;
+  }
   report["quantisation_error_m"] = mapped.report.quantisation_error_m;
   if (evaluate_levels) {
     summary += "evaluate  reconstruction -> scan (mean, RMS, max) and scan -> reconstruction:\n";

@@ -157,6 +157,17 @@ FieldTable export_fields(ExportSettings& s) {
   return t;
 }
 
+FieldTable verdict_fields(VerdictSettings& s) {
+  FieldTable t;
+  t.number("level", &s.level)
+      .number("min_coverage_5mm", &s.min_coverage_5mm)
+      .number("min_coverage_1mm", &s.min_coverage_1mm)
+      .number("max_mean_error_m", &s.max_mean_error_m)
+      .number("max_rms_error_m", &s.max_rms_error_m)
+      .number("max_unmapped_area_fraction", &s.max_unmapped_area_fraction);
+  return t;
+}
+
 FieldTable register_fields(RegisterSettings& s) {
   FieldTable t;
   t.number("max_iterations", &s.max_iterations)
@@ -185,6 +196,7 @@ std::map<std::string, FieldTable> sections(PipelineSettings& p) {
   out.emplace("adaptive", adaptive_fields(p));
   out.emplace("metrics", metric_fields(p.metrics));
   out.emplace("export", export_fields(p.export_settings));
+  out.emplace("verdict", verdict_fields(p.verdict));
   return out;
 }
 
@@ -196,6 +208,7 @@ Status PipelineSettings::validate() const {
   SCANRIG_RETURN_IF_ERROR(annotate(map.validate(), "map settings"));
   SCANRIG_RETURN_IF_ERROR(annotate(adaptive.validate(), "adaptive settings"));
   SCANRIG_RETURN_IF_ERROR(export_settings.validate());
+  SCANRIG_RETURN_IF_ERROR(verdict.validate());
   if (max_level < 0 || max_level > kMaxUniformLevel) {
     return absl::InvalidArgumentError(
         absl::StrCat("max_level must be in [0, ", kMaxUniformLevel, "], got ", max_level));
@@ -222,7 +235,8 @@ Status apply_settings_json(std::string_view text, PipelineSettings* settings) {
     if (it == tables.end()) {
       return absl::InvalidArgumentError(
           absl::StrCat("unknown settings section '", key,
-                       "' (known: register, fit, map, adaptive, metrics, export, max_level)"));
+                       "' (known: register, fit, map, adaptive, metrics, export, verdict, "
+                       "max_level)"));
     }
     SCANRIG_RETURN_IF_ERROR(it->second.apply(key, value));
   }

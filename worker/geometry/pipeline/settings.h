@@ -10,6 +10,7 @@
 #include "map/map_scan.h"
 #include "metrics/surface_distance.h"
 #include "pipeline/export.h"
+#include "pipeline/verdict.h"
 #include "reconstruct/reconstruct.h"
 #include "register/register.h"
 
@@ -25,6 +26,7 @@ struct PipelineSettings {
   bool adaptive_enabled = true;
   MetricSettings metrics;
   ExportSettings export_settings;  ///< JSON section "export"
+  VerdictSettings verdict;         ///< when the job is a poor fit (report.json "poor_fit")
 
   Status validate() const;
 };
