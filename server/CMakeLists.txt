@@ -10,6 +10,7 @@ add_library(scanrig_service_core STATIC
   blob_store.cpp
   job_queue.cpp
   limits.cpp
+  idle_cutter.cpp
   config.cpp)
 target_include_directories(scanrig_service_core PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(scanrig_service_core
@@ -18,7 +19,7 @@ target_link_libraries(scanrig_service_core
 scanrig_warnings(scanrig_service_core)
 
 # The gRPC front end as a library (tests and the benchmark start it in-process) ...
-add_library(scanrig_front_end STATIC services.cpp front_end.cpp)
+add_library(scanrig_front_end STATIC services.cpp job_streams.cpp front_end.cpp)
 target_link_libraries(scanrig_front_end
   PUBLIC scanrig_service_core
   PRIVATE scanrig_proto gRPC::grpc++ spdlog::spdlog)

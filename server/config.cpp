@@ -2,6 +2,7 @@
 
 #include <sys/stat.h>
 
+#include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -64,6 +65,11 @@ std::string_view role_name(Role role) {
 
 Status ServerConfig::validate() const {
   if (listen.empty()) return absl::InvalidArgumentError("listen is empty");
+  if (worker_listen.empty()) return absl::InvalidArgumentError("worker_listen is empty");
+  if (worker_listen == listen && listen.substr(listen.rfind(':') + 1) != "0") {
+    return absl::InvalidArgumentError(
+        "worker_listen must differ from listen (the worker service has its own server)");
+  }
   if (data_dir.empty()) return absl::InvalidArgumentError("data_dir is empty");
   if (tls_cert_file.empty() != tls_key_file.empty()) {
     return absl::InvalidArgumentError("tls: set both cert_file and key_file, or neither");
@@ -101,6 +107,7 @@ StatusOr<ServerConfig> load_config(const std::string& path) {
   const std::string base = fs::path(path).parent_path().string();
   ServerConfig c;
   SCANRIG_RETURN_IF_ERROR(read_field(j, "listen", c.listen, "config"));
+  SCANRIG_RETURN_IF_ERROR(read_field(j, "worker_listen", c.worker_listen, "config"));
   SCANRIG_RETURN_IF_ERROR(read_field(j, "data_dir", c.data_dir, "config"));
   SCANRIG_RETURN_IF_ERROR(read_field(j, "drain_grace_ms", c.drain_grace_ms, "config"));
   c.data_dir = resolve(base, c.data_dir);
@@ -143,6 +150,10 @@ StatusOr<ServerConfig> load_config(const std::string& path) {
     SCANRIG_RETURN_IF_ERROR(read_field(l, "max_settings_bytes", m.max_settings_bytes, "limits"));
     SCANRIG_RETURN_IF_ERROR(read_field(l, "max_concurrent_uploads_per_tenant",
                                        m.max_concurrent_uploads_per_tenant, "limits"));
+    SCANRIG_RETURN_IF_ERROR(
+        read_field(l, "max_watch_streams_per_tenant", m.max_watch_streams_per_tenant, "limits"));
+    SCANRIG_RETURN_IF_ERROR(read_field(l, "max_download_streams_per_tenant",
+                                       m.max_download_streams_per_tenant, "limits"));
     SCANRIG_RETURN_IF_ERROR(read_field(l, "max_watch_ms", m.max_watch_ms, "limits"));
     SCANRIG_RETURN_IF_ERROR(
         read_field(l, "upload_idle_timeout_ms", m.upload_idle_timeout_ms, "limits"));
@@ -173,7 +184,16 @@ Status write_local_config(const std::string& path, const std::string& data_dir,
             {"tokens",
              {{{"token", client}, {"tenant", "local"}, {"role", "client"}},
               {{"token", op}, {"tenant", "ops"}, {"role", "operator"}},
-              {{"token", worker}, {"tenant", "workers"}, {"role", "worker"}}}}};
+              {{"token", worker}, {"tenant", "workers"}, {"role", "worker"}}}},
+            {"worker_listen", "127.0.0.1:0"}};
+  // Offer only the templates the embedded workers can build: makehuman needs its files.
+  j["templates"] = json::array(
+      {{{"name", "mannequin"}, {"description", ServerConfig{}.templates[0].description}}});
+  const char* makehuman_dir = std::getenv("SCANRIG_MAKEHUMAN_DIR");
+  if (makehuman_dir != nullptr && fs::is_directory(makehuman_dir)) {
+    j["templates"].push_back(
+        {{"name", "makehuman"}, {"description", ServerConfig{}.templates[1].description}});
+  }
   const std::string dir = fs::path(path).parent_path().string();
   SCANRIG_RETURN_IF_ERROR(write_private(path, j.dump(2) + "\n"));
   SCANRIG_RETURN_IF_ERROR(write_private((fs::path(dir) / "client.token").string(), client + "\n"));

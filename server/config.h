@@ -1,7 +1,8 @@
 #pragma once
 // The front end's configuration file (JSON) and bearer-token authentication.
 //
-//   {"listen": "127.0.0.1:7443",
+//   {"listen": "127.0.0.1:7443",                          // clients (JobService)
+//    "worker_listen": "127.0.0.1:0",                       // workers (WorkerService), own server
 //    "data_dir": "/var/lib/scanrig",                       // jobs.db + blobs/
 //    "tls": {"cert_file": "server.crt", "key_file": "server.key",   // optional; both or none
 //            "client_ca_file": ""},                        // optional: require client certs
@@ -39,6 +40,10 @@ struct TemplateEntry {
 
 struct ServerConfig {
   std::string listen = "127.0.0.1:7443";
+  /// The WorkerService's own gRPC server, with its own threads, so that no number of client
+  /// calls can starve leases and heartbeats. Port 0 picks a free one (written to
+  /// data_dir/worker.addr); the default keeps it on this machine.
+  std::string worker_listen = "127.0.0.1:0";
   std::string data_dir;
   std::string tls_cert_file;  ///< PEM; TLS is on when this and tls_key_file are set
   std::string tls_key_file;

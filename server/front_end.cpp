@@ -12,6 +12,7 @@
 #include <thread>
 
 #include "server/blob_store.h"
+#include "server/job_streams.h"
 #include "server/services.h"
 #include "server/sqlite_job_store.h"
 
@@ -41,6 +42,41 @@ StatusOr<std::shared_ptr<grpc::ServerCredentials>> credentials(const ServerConfi
   return grpc::SslServerCredentials(options);
 }
 
+// One gRPC server for `service` on `listen`, with the front end's message and stream limits
+// and a thread quota of its own.
+StatusOr<std::unique_ptr<grpc::Server>> build_server(
+    const std::string& listen, const std::shared_ptr<grpc::ServerCredentials>& creds,
+    grpc::Service* service, const char* quota_name, std::string* bound) {
+  grpc::ServerBuilder builder;
+  int port = 0;
+  builder.AddListeningPort(listen, creds, &port);
+  builder.RegisterService(service);
+  // 1 MiB chunks + framing fit in 4 MiB messages.
+  builder.SetMaxReceiveMessageSize(4 << 20);
+  builder.SetMaxSendMessageSize(4 << 20);
+  builder.AddChannelArgument(GRPC_ARG_MAX_CONCURRENT_STREAMS, 64);
+  builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_IDLE_MS, 10 * 60 * 1000);
+  builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 10'000);
+  // Unary calls and the worker's sync streams take a thread each while they run; the
+  // long-lived client streams are callbacks and take none (server/job_streams.h).
+  grpc::ResourceQuota quota(quota_name);
+  quota.SetMaxThreads(256);
+  builder.SetResourceQuota(quota);
+  std::unique_ptr<grpc::Server> server = builder.BuildAndStart();
+  if (!server || port == 0) {
+    return absl::UnavailableError("cannot listen on " + listen + " (address in use or invalid)");
+  }
+  *bound = listen.substr(0, listen.rfind(':')) + ":" + std::to_string(port);
+  return server;
+}
+
+void write_address(const fs::path& file, const std::string& address) {
+  const fs::path tmp = file.string() + ".tmp";
+  std::ofstream(tmp) << address << "\n";
+  std::error_code ec;
+  fs::rename(tmp, file, ec);
+}
+
 }  // namespace
 
 struct FrontEnd::Impl {
@@ -50,12 +86,16 @@ struct FrontEnd::Impl {
   std::unique_ptr<BlobStore> blobs;
   std::unique_ptr<JobQueue> queue;
   std::unique_ptr<Authenticator> auth;
-  std::unique_ptr<UploadSlots> uploads;
+  std::unique_ptr<StreamSlots> uploads, watches, downloads;
   std::atomic<bool> draining{false};
+  // Declared before the servers: they outlive every call the servers run.
+  std::unique_ptr<IdleCutter> cutter;
+  std::unique_ptr<WatchHub> watch_hub;
   std::unique_ptr<scanrig::v1::JobService::Service> job_service;
   std::unique_ptr<scanrig::v1::WorkerService::Service> worker_service;
-  std::unique_ptr<grpc::Server> server;
-  std::string address;
+  std::unique_ptr<grpc::Server> server;         ///< clients: JobService
+  std::unique_ptr<grpc::Server> worker_server;  ///< workers: WorkerService, its own threads
+  std::string address, worker_address;
   std::thread sweeper;
 
   std::mutex mutex;
@@ -100,48 +140,39 @@ StatusOr<std::unique_ptr<FrontEnd>> FrontEnd::start(const ServerConfig& config) 
   SCANRIG_RETURN_IF_ERROR(m.blobs->init());
   m.queue = std::make_unique<JobQueue>(m.store, m.clock, config.queue);
   m.auth = std::make_unique<Authenticator>(config.tokens);
-  m.uploads = std::make_unique<UploadSlots>(config.limits.max_concurrent_uploads_per_tenant);
-  ServiceDeps deps{*m.queue, *m.blobs, *m.auth, m.config, *m.uploads, m.draining};
+  const ServiceLimits& limits = config.limits;
+  m.uploads = std::make_unique<StreamSlots>("uploads", limits.max_concurrent_uploads_per_tenant);
+  m.watches = std::make_unique<StreamSlots>("watch streams", limits.max_watch_streams_per_tenant);
+  m.downloads = std::make_unique<StreamSlots>("downloads", limits.max_download_streams_per_tenant);
+  m.cutter = std::make_unique<IdleCutter>();
+  m.watch_hub = std::make_unique<WatchHub>(*m.queue);
+  ServiceDeps deps{*m.queue,   *m.blobs,     *m.auth,   m.config,     *m.uploads,
+                   *m.watches, *m.downloads, *m.cutter, *m.watch_hub, m.draining};
   m.job_service = make_job_service(deps);
   m.worker_service = make_worker_service(deps);
 
   SCANRIG_ASSIGN_OR_RETURN(auto creds, credentials(config));
   grpc::EnableDefaultHealthCheckService(true);
-  grpc::ServerBuilder builder;
-  int port = 0;
-  builder.AddListeningPort(config.listen, creds, &port);
-  builder.RegisterService(m.job_service.get());
-  builder.RegisterService(m.worker_service.get());
-  // Explicit limits (reliability 2.9): 1 MiB chunks + framing fit in 4 MiB messages.
-  builder.SetMaxReceiveMessageSize(4 << 20);
-  builder.SetMaxSendMessageSize(4 << 20);
-  builder.AddChannelArgument(GRPC_ARG_MAX_CONCURRENT_STREAMS, 64);
-  builder.AddChannelArgument(GRPC_ARG_MAX_CONNECTION_IDLE_MS, 10 * 60 * 1000);
-  builder.AddChannelArgument(GRPC_ARG_HTTP2_MIN_RECV_PING_INTERVAL_WITHOUT_DATA_MS, 10'000);
-  grpc::ResourceQuota quota("scanrig-front-end");
-  quota.SetMaxThreads(256);
-  builder.SetResourceQuota(quota);
-  m.server = builder.BuildAndStart();
-  if (!m.server || port == 0) {
-    return absl::UnavailableError("cannot listen on " + config.listen +
-                                  " (address in use or invalid)");
-  }
-  const std::string host = config.listen.substr(0, config.listen.rfind(':'));
-  m.address = host + ":" + std::to_string(port);
+  SCANRIG_ASSIGN_OR_RETURN(m.server, build_server(config.listen, creds, m.job_service.get(),
+                                                  "scanrig-clients", &m.address));
+  SCANRIG_ASSIGN_OR_RETURN(m.worker_server,
+                           build_server(config.worker_listen, creds, m.worker_service.get(),
+                                        "scanrig-workers", &m.worker_address));
   m.server->GetHealthCheckService()->SetServingStatus(true);
+  m.worker_server->GetHealthCheckService()->SetServingStatus(true);
   m.sweeper = std::thread([&m] { m.sweep_loop(); });
-  {
-    const std::string addr_file = (fs::path(config.data_dir) / "server.addr").string();
-    const std::string tmp = addr_file + ".tmp";
-    std::ofstream(tmp) << m.address << "\n";
-    fs::rename(tmp, addr_file, ec);
-  }
-  spdlog::info("front end listening on {} ({}), data in {}", m.address,
-               config.tls_cert_file.empty() ? "plaintext" : "TLS", config.data_dir);
+  // worker.addr first: whoever waits for server.addr finds both.
+  write_address(fs::path(config.data_dir) / "worker.addr", m.worker_address);
+  write_address(fs::path(config.data_dir) / "server.addr", m.address);
+  spdlog::info("front end listening on {} for clients and {} for workers ({}), data in {}",
+               m.address, m.worker_address, config.tls_cert_file.empty() ? "plaintext" : "TLS",
+               config.data_dir);
   return std::unique_ptr<FrontEnd>(new FrontEnd(std::move(impl)));
 }
 
 const std::string& FrontEnd::address() const { return impl_->address; }
+
+const std::string& FrontEnd::worker_address() const { return impl_->worker_address; }
 
 void FrontEnd::drain() {
   Impl& m = *impl_;
@@ -152,9 +183,12 @@ void FrontEnd::drain() {
   spdlog::info("draining: NOT_SERVING, finishing in-flight calls (grace {} ms)",
                m.config.drain_grace_ms);
   m.server->GetHealthCheckService()->SetServingStatus(false);
+  m.worker_server->GetHealthCheckService()->SetServingStatus(false);
   m.queue->shutdown();  // ends lease long-polls and watches at once
-  m.server->Shutdown(std::chrono::system_clock::now() +
-                     std::chrono::milliseconds(m.config.drain_grace_ms));
+  const auto deadline =
+      std::chrono::system_clock::now() + std::chrono::milliseconds(m.config.drain_grace_ms);
+  m.server->Shutdown(deadline);
+  m.worker_server->Shutdown(deadline);
   {
     std::lock_guard lock(m.mutex);
     m.stop_sweeper = true;

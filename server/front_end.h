@@ -19,15 +19,18 @@ namespace scanrig::service {
 
 class FrontEnd {
  public:
-  /// Opens the store under config.data_dir (jobs.db, blobs/), binds config.listen (port 0
-  /// picks a free one) and starts serving. Writes the bound address to data_dir/server.addr.
+  /// Opens the store under config.data_dir (jobs.db, blobs/), binds config.listen and
+  /// config.worker_listen (port 0 picks a free one) and starts serving. Writes the bound
+  /// addresses to data_dir/worker.addr, then data_dir/server.addr.
   static StatusOr<std::unique_ptr<FrontEnd>> start(const ServerConfig& config);
   ~FrontEnd();
   FrontEnd(const FrontEnd&) = delete;
   FrontEnd& operator=(const FrontEnd&) = delete;
 
-  /// "127.0.0.1:<port>" actually bound.
+  /// "127.0.0.1:<port>" actually bound for clients (the JobService).
   const std::string& address() const;
+  /// The WorkerService's own address (config.worker_listen as bound).
+  const std::string& worker_address() const;
   /// Stops accepting work and shuts down gracefully (idempotent). Returns when stopped.
   void drain();
   /// Blocks until drain() has finished (from another thread).

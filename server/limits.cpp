@@ -12,6 +12,16 @@ Status ServiceLimits::validate() const {
     return absl::InvalidArgumentError("max_concurrent_uploads_per_tenant must be positive");
   }
   if (max_chunk_bytes <= 0) return absl::InvalidArgumentError("max_chunk_bytes must be positive");
+  if (max_watch_streams_per_tenant <= 0) {
+    return absl::InvalidArgumentError("max_watch_streams_per_tenant must be positive");
+  }
+  if (max_download_streams_per_tenant <= 0) {
+    return absl::InvalidArgumentError("max_download_streams_per_tenant must be positive");
+  }
+  if (upload_idle_timeout_ms <= 0) {
+    return absl::InvalidArgumentError("upload_idle_timeout_ms must be positive");
+  }
+  if (max_watch_ms <= 0) return absl::InvalidArgumentError("max_watch_ms must be positive");
   return absl::OkStatus();
 }
 
@@ -73,25 +83,25 @@ Status check_submit(const SubmitSpec& spec, const ServiceLimits& limits,
   return absl::OkStatus();
 }
 
-StatusOr<UploadSlots::Slot> UploadSlots::acquire(const TenantId& tenant) {
+StatusOr<StreamSlots::Slot> StreamSlots::acquire(const TenantId& tenant) {
   std::lock_guard lock(mutex_);
   int& n = open_[tenant];
   if (n >= per_tenant_) {
     return absl::ResourceExhaustedError("tenant " + tenant.value() + " already has " +
-                                        std::to_string(n) +
-                                        " uploads in progress (the limit); retry later");
+                                        std::to_string(n) + " " + kind_ +
+                                        " open (the limit); retry later");
   }
   ++n;
   return Slot(this, tenant);
 }
 
-int UploadSlots::in_use(const TenantId& tenant) const {
+int StreamSlots::in_use(const TenantId& tenant) const {
   std::lock_guard lock(mutex_);
   auto it = open_.find(tenant);
   return it == open_.end() ? 0 : it->second;
 }
 
-void UploadSlots::release(const TenantId& tenant) {
+void StreamSlots::release(const TenantId& tenant) {
   std::lock_guard lock(mutex_);
   if (--open_[tenant] <= 0) open_.erase(tenant);
 }

@@ -1,9 +1,9 @@
 #pragma once
-// Caps on untrusted input at the front end, and the per-tenant upload slots.
+// Caps on untrusted input at the front end, and the per-tenant stream slots.
 //
-//   UploadSlots slots(4);
-//   StatusOr<UploadSlots::Slot> slot = slots.acquire(tenant);  // RESOURCE_EXHAUSTED at the cap
-//   ... upload ...                                              // the slot is freed on scope exit
+//   StreamSlots uploads("uploads", 4);
+//   StatusOr<StreamSlots::Slot> slot = uploads.acquire(tenant);  // RESOURCE_EXHAUSTED at the cap
+//   ... upload ...                                               // freed when the slot is dropped
 #include <cstdint>
 #include <map>
 #include <memory>
@@ -29,9 +29,15 @@ struct ServiceLimits {
   int max_concurrent_uploads_per_tenant = 4;
   /// A chunk of an upload, bytes (the protocol's 1 MiB).
   int64_t max_chunk_bytes = 1 << 20;
+  /// WatchJob streams one tenant may have open at once. A watch holds no thread (it is a
+  /// callback stream), so the cap bounds memory and store reads, not threads.
+  int max_watch_streams_per_tenant = 32;
+  /// GetArtifact downloads one tenant may have open at once.
+  int max_download_streams_per_tenant = 8;
   /// Longest a WatchJob stream is kept open, ms (the client reconnects after it).
   int64_t max_watch_ms = 10 * 60 * 1000;
-  /// An upload that sends nothing for this long is aborted, ms.
+  /// An upload (SubmitJob or a worker's UploadArtifact) that sends nothing for this long is
+  /// cut with DEADLINE_EXCEEDED and nothing of it is stored, ms.
   int64_t upload_idle_timeout_ms = 30'000;
 
   Status validate() const;
@@ -43,26 +49,37 @@ struct ServiceLimits {
 Status check_submit(const SubmitSpec& spec, const ServiceLimits& limits,
                     const std::vector<std::string>& templates);
 
-class UploadSlots {
+/// Counts one kind of open stream per tenant; thread-safe.
+class StreamSlots {
  public:
-  explicit UploadSlots(int per_tenant) : per_tenant_(per_tenant) {}
+  /// `kind` names the streams in the refusal ("uploads", "watch streams").
+  StreamSlots(std::string kind, int per_tenant) : kind_(std::move(kind)), per_tenant_(per_tenant) {}
 
   /// Holds one slot of a tenant while alive.
   class Slot {
    public:
-    Slot(UploadSlots* owner, TenantId tenant) : owner_(owner), tenant_(std::move(tenant)) {}
+    Slot() = default;
+    Slot(StreamSlots* owner, TenantId tenant) : owner_(owner), tenant_(std::move(tenant)) {}
     Slot(Slot&& other) noexcept : owner_(other.owner_), tenant_(std::move(other.tenant_)) {
       other.owner_ = nullptr;
     }
     Slot(const Slot&) = delete;
     Slot& operator=(const Slot&) = delete;
-    Slot& operator=(Slot&&) = delete;
+    Slot& operator=(Slot&& other) noexcept {
+      if (this != &other) {
+        if (owner_) owner_->release(tenant_);
+        owner_ = other.owner_;
+        tenant_ = std::move(other.tenant_);
+        other.owner_ = nullptr;
+      }
+      return *this;
+    }
     ~Slot() {
       if (owner_) owner_->release(tenant_);
     }
 
    private:
-    UploadSlots* owner_;
+    StreamSlots* owner_ = nullptr;
     TenantId tenant_;
   };
 
@@ -71,6 +88,7 @@ class UploadSlots {
 
  private:
   void release(const TenantId& tenant);
+  std::string kind_;
   int per_tenant_;
   mutable std::mutex mutex_;
   std::map<TenantId, int> open_;

@@ -10,6 +10,7 @@
 // NOT_SERVING, new calls are refused, in-flight calls get drain_grace_ms, then it exits 0.
 #include <signal.h>
 #include <spdlog/spdlog.h>
+#include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -88,8 +89,14 @@ class WorkerSupervisor {
     args.push_back(work_dir);
     args.push_back("--worker-id");
     args.push_back("embedded-" + std::to_string(index));
+    const pid_t supervisor = getpid();
     const pid_t pid = fork();
     if (pid == 0) {
+      // A supervised worker dies with its supervisor: a front end killed with SIGKILL must not
+      // leave workers that reconnect to its successor beside the successor's own. SIGTERM, so
+      // the worker gives its job back; the check closes the race with a parent already gone.
+      prctl(PR_SET_PDEATHSIG, SIGTERM);
+      if (getppid() != supervisor) _exit(0);
       sigprocmask(SIG_SETMASK, &mask_, nullptr);
       setenv("SCANRIG_TOKEN", token_.c_str(), 1);
       std::vector<char*> cargs;
@@ -148,7 +155,7 @@ class WorkerSupervisor {
 
 int main(int argc, char** argv) {
   CLI::App app{"scanrig-server: the scanrig front end (gRPC job and worker services)"};
-  std::string config_path, data_dir = "scanrig-data", listen, log_level = "info";
+  std::string config_path, data_dir = "scanrig-data", listen, worker_listen, log_level = "info";
   std::string worker_exe = self_dir() + "/../worker/scanrig-worker";
   std::string scanrig_exe = self_dir() + "/../client/scanrig";
   int workers = 0;
@@ -158,6 +165,9 @@ int main(int argc, char** argv) {
   app.add_option("--listen", listen,
                  "host:port to listen on (overrides the config; port 0 "
                  "picks a free one, written to DATA/server.addr)");
+  app.add_option("--worker-listen", worker_listen,
+                 "host:port of the worker service (overrides the config; default 127.0.0.1:0, "
+                 "written to DATA/worker.addr)");
   app.add_option("--workers", workers, "start and supervise this many scanrig-worker processes")
       ->check(CLI::Range(0, 64));
   app.add_option("--worker-exe", worker_exe, "the scanrig-worker executable")
@@ -194,6 +204,7 @@ int main(int argc, char** argv) {
     return 1;
   }
   if (!listen.empty()) config->listen = listen;
+  if (!worker_listen.empty()) config->worker_listen = worker_listen;
 
   // Signals are taken synchronously by sigwait below; every thread inherits the block.
   sigset_t stop_signals, original;
@@ -222,12 +233,13 @@ int main(int argc, char** argv) {
       return 1;
     }
     supervisor = std::make_unique<WorkerSupervisor>(
-        std::vector<std::string>{worker_exe, "--server", (*front_end)->address(), "--scanrig",
-                                 scanrig_exe, "--log-level", log_level},
+        std::vector<std::string>{worker_exe, "--server", (*front_end)->worker_address(),
+                                 "--scanrig", scanrig_exe, "--log-level", log_level},
         token, config->data_dir + "/work", workers);
     supervisor->start(original);
   }
-  std::printf("scanrig-server listening on %s\n", (*front_end)->address().c_str());
+  std::printf("scanrig-server listening on %s (workers: %s)\n", (*front_end)->address().c_str(),
+              (*front_end)->worker_address().c_str());
   std::fflush(stdout);
 
   int sig = 0;

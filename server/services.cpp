@@ -6,33 +6,14 @@
 #include <algorithm>
 #include <chrono>
 
+#include "server/job_streams.h"
+
 namespace scanrig::service {
 namespace {
 
 namespace v1 = scanrig::v1;
 
-constexpr size_t kChunkBytes = 1 << 20;
 constexpr int64_t kMaxArtifactBytes = 2ll << 30;
-
-grpc::Status to_grpc(const Status& s) {
-  if (s.ok()) return grpc::Status::OK;
-  return grpc::Status(static_cast<grpc::StatusCode>(s.code()), std::string(s.message()));
-}
-
-/// The caller's principal, if its token is valid and its role is one of `allowed`.
-StatusOr<Principal> authorize(const grpc::ServerContext* ctx, const Authenticator& auth,
-                              std::initializer_list<Role> allowed) {
-  const auto& md = ctx->client_metadata();
-  auto it = md.find("authorization");
-  const std::string value =
-      it == md.end() ? std::string() : std::string(it->second.data(), it->second.size());
-  SCANRIG_ASSIGN_OR_RETURN(Principal who, auth.authenticate(value));
-  if (std::find(allowed.begin(), allowed.end(), who.role) == allowed.end()) {
-    return absl::PermissionDeniedError("a " + std::string(role_name(who.role)) +
-                                       " token may not call this method");
-  }
-  return who;
-}
 
 JobState from_proto(v1::JobState s) { return static_cast<JobState>(static_cast<int>(s)); }
 
@@ -45,64 +26,18 @@ bool valid_artifact_name(const std::string& name) {
   });
 }
 
-class JobServiceImpl final : public v1::JobService::Service {
+// The streams are callback reactors (server/job_streams.h): they hold no thread while they wait.
+using JobServiceBase =
+    v1::JobService::WithCallbackMethod_SubmitJob<v1::JobService::WithCallbackMethod_WatchJob<
+        v1::JobService::WithCallbackMethod_GetArtifact<v1::JobService::Service>>>;
+
+class JobServiceImpl final : public JobServiceBase {
  public:
   explicit JobServiceImpl(ServiceDeps deps) : d_(deps) {}
 
-  grpc::Status SubmitJob(grpc::ServerContext* ctx, grpc::ServerReader<v1::SubmitJobRequest>* reader,
-                         v1::SubmitJobResponse* response) override {
-    auto who = authorize(ctx, d_.auth, {Role::kClient, Role::kOperator});
-    if (!who.ok()) return to_grpc(who.status());
-    if (d_.draining.load()) return {grpc::StatusCode::UNAVAILABLE, "front end is draining"};
-    v1::SubmitJobRequest msg;
-    if (!reader->Read(&msg) || !msg.has_header()) {
-      return {grpc::StatusCode::INVALID_ARGUMENT, "the first SubmitJob message must be a header"};
-    }
-    const v1::SubmitJobHeader& h = msg.header();
-    SubmitSpec spec;
-    spec.template_name = h.template_name().empty() ? "mannequin" : h.template_name();
-    spec.settings_json = h.settings_json();
-    spec.landmarks_json = h.landmarks_json();
-    spec.scan_size = h.scan_size();
-    spec.scan_digest = BlobDigest(h.scan_sha256());
-    spec.idempotency_key = h.idempotency_key();
-    if (Status s = check_submit(spec, d_.config.limits, d_.config.template_names()); !s.ok()) {
-      return to_grpc(s);
-    }
-    auto existing = d_.queue.find_idempotent(*who, spec);
-    if (!existing.ok()) return to_grpc(existing.status());
-    if (existing->has_value()) {  // an idempotent retry: no need to take the bytes again
-      to_proto(**existing, response->mutable_job());
-      response->set_deduplicated(true);
-      return grpc::Status::OK;
-    }
-    auto slot = d_.uploads.acquire(who->tenant);
-    if (!slot.ok()) return to_grpc(slot.status());
-    auto writer = d_.blobs.begin_write(spec.scan_size);
-    if (!writer.ok()) return to_grpc(writer.status());
-    while (reader->Read(&msg)) {
-      if (!msg.has_chunk() && msg.has_header()) {
-        return {grpc::StatusCode::INVALID_ARGUMENT, "a second header in one SubmitJob stream"};
-      }
-      if (static_cast<int64_t>(msg.chunk().size()) > d_.config.limits.max_chunk_bytes) {
-        return {grpc::StatusCode::INVALID_ARGUMENT,
-                "a chunk of " + std::to_string(msg.chunk().size()) + " bytes exceeds 1 MiB"};
-      }
-      if (Status s = (*writer)->append(msg.chunk()); !s.ok()) return to_grpc(s);
-    }
-    if (ctx->IsCancelled()) return {grpc::StatusCode::CANCELLED, "upload cancelled by client"};
-    auto stored = (*writer)->commit(spec.scan_digest);
-    if (!stored.ok()) {
-      return to_grpc(
-          absl::Status(stored.status().code(), "scan: " + std::string(stored.status().message())));
-    }
-    auto made = d_.queue.submit(*who, spec);
-    if (!made.ok()) return to_grpc(made.status());
-    to_proto(made->job, response->mutable_job());
-    response->set_deduplicated(made->deduplicated);
-    spdlog::info("job={} submitted by tenant {} ({} bytes{})", made->job.id.value(),
-                 who->tenant.value(), spec.scan_size, made->deduplicated ? ", deduplicated" : "");
-    return grpc::Status::OK;
+  grpc::ServerReadReactor<v1::SubmitJobRequest>* SubmitJob(
+      grpc::CallbackServerContext* ctx, v1::SubmitJobResponse* response) override {
+    return start_submit(d_, ctx, response);
   }
 
   grpc::Status GetJob(grpc::ServerContext* ctx, const v1::GetJobRequest* req,
@@ -115,35 +50,9 @@ class JobServiceImpl final : public v1::JobService::Service {
     return grpc::Status::OK;
   }
 
-  grpc::Status WatchJob(grpc::ServerContext* ctx, const v1::WatchJobRequest* req,
-                        grpc::ServerWriter<v1::Job>* writer) override {
-    auto who = authorize(ctx, d_.auth, {Role::kClient, Role::kOperator});
-    if (!who.ok()) return to_grpc(who.status());
-    const auto give_up =
-        std::chrono::steady_clock::now() + std::chrono::milliseconds(d_.config.limits.max_watch_ms);
-    uint64_t version = d_.queue.version();
-    auto job = d_.queue.get(*who, JobId(req->job_id()));
-    if (!job.ok()) return to_grpc(job.status());
-    v1::Job out;
-    to_proto(*job, &out);
-    if (!writer->Write(out)) return grpc::Status::OK;
-    while (!is_terminal(job->state)) {
-      if (ctx->IsCancelled()) return {grpc::StatusCode::CANCELLED, "watch cancelled"};
-      if (d_.draining.load()) return {grpc::StatusCode::UNAVAILABLE, "front end is draining"};
-      if (std::chrono::steady_clock::now() > give_up) {
-        return {grpc::StatusCode::DEADLINE_EXCEEDED, "watch exceeded the server's max_watch_ms"};
-      }
-      version = d_.queue.wait_for_change(version, 500);
-      auto now = d_.queue.get(*who, job->id);
-      if (!now.ok()) return to_grpc(now.status());
-      if (now->updated_ms != job->updated_ms || now->state != job->state ||
-          now->fraction != job->fraction || now->stage != job->stage) {
-        to_proto(*now, &out);
-        if (!writer->Write(out)) return grpc::Status::OK;
-      }
-      job = std::move(now);
-    }
-    return grpc::Status::OK;
+  grpc::ServerWriteReactor<v1::Job>* WatchJob(grpc::CallbackServerContext* ctx,
+                                              const v1::WatchJobRequest* req) override {
+    return start_watch(d_, ctx, req);
   }
 
   grpc::Status ListJobs(grpc::ServerContext* ctx, const v1::ListJobsRequest* req,
@@ -172,24 +81,9 @@ class JobServiceImpl final : public v1::JobService::Service {
     return grpc::Status::OK;
   }
 
-  grpc::Status GetArtifact(grpc::ServerContext* ctx, const v1::GetArtifactRequest* req,
-                           grpc::ServerWriter<v1::GetArtifactResponse>* writer) override {
-    auto who = authorize(ctx, d_.auth, {Role::kClient, Role::kOperator});
-    if (!who.ok()) return to_grpc(who.status());
-    auto job = d_.queue.get(*who, JobId(req->job_id()));
-    if (!job.ok()) return to_grpc(job.status());
-    if (job->state != JobState::kSucceeded) {
-      return {grpc::StatusCode::FAILED_PRECONDITION,
-              "job " + job->id.value() + " is " + std::string(state_name(job->state)) +
-                  "; artifacts exist only once it SUCCEEDED"};
-    }
-    auto it = std::find_if(job->artifacts.begin(), job->artifacts.end(),
-                           [&](const ArtifactRecord& a) { return a.name == req->name(); });
-    if (it == job->artifacts.end()) {
-      return {grpc::StatusCode::NOT_FOUND,
-              "job " + job->id.value() + " has no artifact '" + req->name().substr(0, 128) + "'"};
-    }
-    return stream_blob(d_.blobs, *it, writer);
+  grpc::ServerWriteReactor<v1::GetArtifactResponse>* GetArtifact(
+      grpc::CallbackServerContext* ctx, const v1::GetArtifactRequest* req) override {
+    return start_download(d_, ctx, req);
   }
 
   grpc::Status ListTemplates(grpc::ServerContext* ctx, const v1::ListTemplatesRequest*,
@@ -205,31 +99,6 @@ class JobServiceImpl final : public v1::JobService::Service {
   }
 
  private:
-  static grpc::Status stream_blob(BlobStore& blobs, const ArtifactRecord& artifact,
-                                  grpc::ServerWriter<v1::GetArtifactResponse>* writer) {
-    auto reader = blobs.open(artifact.digest);
-    if (!reader.ok()) {
-      return {grpc::StatusCode::DATA_LOSS, "artifact '" + artifact.name +
-                                               "' is missing from "
-                                               "the blob store"};
-    }
-    v1::GetArtifactResponse msg;
-    auto* a = msg.mutable_artifact();
-    a->set_name(artifact.name);
-    a->set_size(artifact.size);
-    a->set_sha256(artifact.digest.value());
-    if (!writer->Write(msg)) return grpc::Status::OK;
-    while (true) {
-      auto piece = (*reader)->read(kChunkBytes);
-      if (!piece.ok()) return to_grpc(piece.status());
-      if (piece->empty()) break;
-      msg.Clear();
-      msg.set_chunk(std::move(*piece));
-      if (!writer->Write(msg)) break;
-    }
-    return grpc::Status::OK;
-  }
-
   ServiceDeps d_;
 };
 
@@ -327,11 +196,22 @@ class WorkerServiceImpl final : public v1::WorkerService::Service {
     if (auto lease = d_.queue.check_lease(id, token); !lease.ok()) return to_grpc(lease.status());
     auto writer = d_.blobs.begin_write(declared.size());
     if (!writer.ok()) return to_grpc(writer.status());
+    // A sync stream cannot be finished from another thread: the cut cancels it, and the
+    // pending Read returns false.
+    const int64_t idle_ms = d_.config.limits.upload_idle_timeout_ms;
+    IdleCutter::Watch idle =
+        d_.cutter.watch(std::chrono::milliseconds(idle_ms), [ctx] { ctx->TryCancel(); });
     while (reader->Read(&msg)) {
+      idle.touch();
       if (msg.chunk().size() > kChunkBytes) {
         return {grpc::StatusCode::INVALID_ARGUMENT, "a chunk exceeds 1 MiB"};
       }
       if (Status s = (*writer)->append(msg.chunk()); !s.ok()) return to_grpc(s);
+    }
+    if (idle.fired()) {
+      return {grpc::StatusCode::DEADLINE_EXCEEDED,
+              "the artifact upload sent nothing for " + std::to_string(idle_ms) +
+                  " ms (upload_idle_timeout_ms); nothing was stored"};
     }
     if (ctx->IsCancelled()) return {grpc::StatusCode::CANCELLED, "upload cancelled"};
     auto stored = (*writer)->commit(BlobDigest(declared.sha256()));
@@ -386,6 +266,25 @@ class WorkerServiceImpl final : public v1::WorkerService::Service {
 };
 
 }  // namespace
+
+grpc::Status to_grpc(const Status& s) {
+  if (s.ok()) return grpc::Status::OK;
+  return grpc::Status(static_cast<grpc::StatusCode>(s.code()), std::string(s.message()));
+}
+
+StatusOr<Principal> authorize(const grpc::ServerContextBase* ctx, const Authenticator& auth,
+                              std::initializer_list<Role> allowed) {
+  const auto& md = ctx->client_metadata();
+  auto it = md.find("authorization");
+  const std::string value =
+      it == md.end() ? std::string() : std::string(it->second.data(), it->second.size());
+  SCANRIG_ASSIGN_OR_RETURN(Principal who, auth.authenticate(value));
+  if (std::find(allowed.begin(), allowed.end(), who.role) == allowed.end()) {
+    return absl::PermissionDeniedError("a " + std::string(role_name(who.role)) +
+                                       " token may not call this method");
+  }
+  return who;
+}
 
 void to_proto(const JobRecord& j, v1::Job* out) {
   out->Clear();

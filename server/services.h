@@ -1,18 +1,24 @@
 #pragma once
 // The gRPC adapters of the front end: thin handlers over JobQueue, BlobStore and the
-// Authenticator. Internal to server/ (it includes generated gRPC headers): only front_end.cpp
-// includes it.
+// Authenticator. Internal to server/ (it includes generated gRPC headers): front_end.cpp,
+// services.cpp and job_streams.cpp include it.
+#include <grpcpp/grpcpp.h>
+
 #include <atomic>
+#include <initializer_list>
 #include <memory>
 
 #include "scanrig/v1/job_service.grpc.pb.h"
 #include "scanrig/v1/worker_service.grpc.pb.h"
 #include "server/blob_store.h"
 #include "server/config.h"
+#include "server/idle_cutter.h"
 #include "server/job_queue.h"
 #include "server/limits.h"
 
 namespace scanrig::service {
+
+class WatchHub;
 
 /// Everything a handler needs; owned by the FrontEnd, outlives the services.
 struct ServiceDeps {
@@ -20,14 +26,27 @@ struct ServiceDeps {
   BlobStore& blobs;
   const Authenticator& auth;
   const ServerConfig& config;
-  UploadSlots& uploads;
+  StreamSlots& uploads;
+  StreamSlots& watches;
+  StreamSlots& downloads;
+  IdleCutter& cutter;
+  WatchHub& watch_hub;
   std::atomic<bool>& draining;
 };
+
+/// Bytes per streamed chunk of a scan or an artifact (the protocol's 1 MiB).
+inline constexpr size_t kChunkBytes = 1 << 20;
 
 std::unique_ptr<scanrig::v1::JobService::Service> make_job_service(ServiceDeps deps);
 std::unique_ptr<scanrig::v1::WorkerService::Service> make_worker_service(ServiceDeps deps);
 
 /// Record -> wire.
 void to_proto(const JobRecord& job, scanrig::v1::Job* out);
+
+grpc::Status to_grpc(const Status& s);
+
+/// The caller's principal, if its token is valid and its role is one of `allowed`.
+StatusOr<Principal> authorize(const grpc::ServerContextBase* ctx, const Authenticator& auth,
+                              std::initializer_list<Role> allowed);
 
 }  // namespace scanrig::service

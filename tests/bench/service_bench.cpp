@@ -100,7 +100,8 @@ int main(int argc, char** argv) {
   }
   auto channel = scanrig::rpc::make_channel((*fe)->address());
   auto jobs_stub = v1::JobService::NewStub(channel);
-  auto worker_stub = v1::WorkerService::NewStub(scanrig::rpc::make_channel((*fe)->address()));
+  auto worker_stub =
+      v1::WorkerService::NewStub(scanrig::rpc::make_channel((*fe)->worker_address()));
   std::mt19937_64 rng(1);
 
   std::printf("service_bench: front end %s, data in %s\n\n", (*fe)->address().c_str(), dir.c_str());

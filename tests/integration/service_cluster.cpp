@@ -25,14 +25,14 @@ namespace scanrig::testing {
 namespace fs = std::filesystem;
 namespace v1 = scanrig::v1;
 
-namespace {
-
 std::string slurp(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   std::stringstream s;
   s << in.rdbuf();
   return s.str();
 }
+
+namespace {
 
 int free_port() {
   const int fd = socket(AF_INET, SOCK_STREAM, 0);
@@ -109,8 +109,10 @@ Cluster::Cluster(ClusterOptions options) : options_(options) {
   dir_ = (fs::temp_directory_path() / ("scanrig-cluster-" + service::random_hex(6))).string();
   fs::create_directories(dir_ + "/data");
   address_ = "127.0.0.1:" + std::to_string(free_port());
+  worker_address_ = "127.0.0.1:" + std::to_string(free_port());
   std::ofstream(dir_ + "/config.json")
-      << R"({"listen": ")" << address_ << R"(", "data_dir": ")" << dir_ << R"(/data",
+      << R"({"listen": ")" << address_ << R"(", "worker_listen": ")" << worker_address_
+      << R"(", "data_dir": ")" << dir_ << R"(/data",
  "drain_grace_ms": 5000,
  "tokens": [
   {"token": "client-token-tenant-a", "tenant": "tenant-a", "role": "client"},
@@ -118,7 +120,10 @@ Cluster::Cluster(ClusterOptions options) : options_(options) {
   {"token": "operator-token-0001", "tenant": "ops", "role": "operator"},
   {"token": "worker-token-00001", "tenant": "workers", "role": "worker"}],
  "limits": {"max_scan_bytes": )"
-      << options_.max_scan_bytes << R"(, "max_concurrent_uploads_per_tenant": 4},
+      << options_.max_scan_bytes << R"(, "max_concurrent_uploads_per_tenant": 4,
+            "max_watch_streams_per_tenant": )"
+      << options_.max_watch_streams_per_tenant << R"(, "upload_idle_timeout_ms": )"
+      << options_.upload_idle_timeout_ms << R"(},
  "queue": {"lease_ttl_ms": )"
       << options_.lease_ttl_ms << R"(, "heartbeat_interval_ms": )" << options_.heartbeat_interval_ms
       << R"(, "sweep_interval_ms": )" << options_.sweep_interval_ms << R"(, "max_attempts": )"
@@ -149,8 +154,13 @@ void Cluster::start_server() {
   ASSERT_LE(server_, 0) << "server already running";
   std::error_code ec;
   fs::remove(dir_ + "/data/server.addr", ec);
-  server_ = spawn({SCANRIG_SERVER_EXE, "--config", dir_ + "/config.json", "--log-level", "info"},
-                  {}, dir_ + "/server.out", dir_ + "/server.log");
+  std::vector<std::string> argv = {SCANRIG_SERVER_EXE, "--config", dir_ + "/config.json",
+                                   "--log-level", "info"};
+  if (options_.embedded_workers > 0) {
+    argv.insert(argv.end(), {"--workers", std::to_string(options_.embedded_workers), "--worker-exe",
+                             SCANRIG_WORKER_EXE, "--scanrig-exe", SCANRIG_CLI_EXE});
+  }
+  server_ = spawn(argv, {}, dir_ + "/server.out", dir_ + "/server.log");
   for (int i = 0; i < 1000 && !fs::exists(dir_ + "/data/server.addr"); ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }
@@ -166,22 +176,24 @@ int Cluster::stop_server(int sig) {
   return code;
 }
 
-pid_t Cluster::start_worker(int index, const std::vector<std::string>& extra) {
+pid_t Cluster::start_worker(int index, const std::vector<std::string>& extra,
+                            const std::string& work_dir) {
   if (static_cast<int>(workers_.size()) <= index)
     workers_.resize(static_cast<size_t>(index) + 1, -1);
-  std::vector<std::string> argv = {SCANRIG_WORKER_EXE,
-                                   "--server",
-                                   address_,
-                                   "--scanrig",
-                                   SCANRIG_CLI_EXE,
-                                   "--work-dir",
-                                   dir_ + "/work" + std::to_string(index),
-                                   "--worker-id",
-                                   "w" + std::to_string(index),
-                                   "--lease-wait-ms",
-                                   "2000",
-                                   "--max-memory-mb",
-                                   "8192"};
+  std::vector<std::string> argv = {
+      SCANRIG_WORKER_EXE,
+      "--server",
+      worker_address_,
+      "--scanrig",
+      SCANRIG_CLI_EXE,
+      "--work-dir",
+      work_dir.empty() ? dir_ + "/work" + std::to_string(index) : work_dir,
+      "--worker-id",
+      "w" + std::to_string(index),
+      "--lease-wait-ms",
+      "2000",
+      "--max-memory-mb",
+      "8192"};
   if (!options_.pipeline_until.empty()) {
     argv.push_back("--pipeline-until");
     argv.push_back(options_.pipeline_until);
@@ -190,6 +202,25 @@ pid_t Cluster::start_worker(int index, const std::vector<std::string>& extra) {
   const std::string log = dir_ + "/worker" + std::to_string(index) + ".log";
   workers_[static_cast<size_t>(index)] = spawn(argv, {"SCANRIG_TOKEN=" + worker_token()}, log, log);
   return workers_[static_cast<size_t>(index)];
+}
+
+std::vector<pid_t> Cluster::children_of(pid_t parent) {
+  std::vector<pid_t> out;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator("/proc", ec)) {
+    const std::string name = entry.path().filename().string();
+    if (name.empty() || name.find_first_not_of("0123456789") != std::string::npos) continue;
+    // /proc/PID/stat: "pid (comm) state ppid ..."; comm may hold spaces, so parse after ')'.
+    const std::string stat = slurp(entry.path().string() + "/stat");
+    const size_t close = stat.rfind(')');
+    if (close == std::string::npos) continue;
+    std::istringstream rest(stat.substr(close + 1));
+    char state = 0;
+    pid_t ppid = 0;
+    rest >> state >> ppid;
+    if (ppid == parent && state != 'Z' && state != 'X') out.push_back(std::stoi(name));
+  }
+  return out;
 }
 
 void Cluster::signal_worker(int index, int sig) { kill(worker_pid(index), sig); }
@@ -234,7 +265,7 @@ std::unique_ptr<v1::JobService::Stub> Cluster::job_stub() const {
 }
 
 std::unique_ptr<v1::WorkerService::Stub> Cluster::worker_stub() const {
-  return v1::WorkerService::NewStub(rpc::make_channel(address_));
+  return v1::WorkerService::NewStub(rpc::make_channel(worker_address_));
 }
 
 v1::Job Cluster::get_job(const std::string& id) const {

@@ -28,8 +28,12 @@ struct ClusterOptions {
   int64_t heartbeat_interval_ms = 400;
   int64_t sweep_interval_ms = 300;
   int64_t max_scan_bytes = 8 << 20;
+  int max_watch_streams_per_tenant = 32;
+  int64_t upload_idle_timeout_ms = 30'000;
   /// Workers run `scanrig run --until` this stage ("" = the whole pipeline).
   std::string pipeline_until;
+  /// start_server() runs the front end with `--workers N`: workers it starts and supervises.
+  int embedded_workers = 0;
 };
 
 struct CliResult {
@@ -53,7 +57,9 @@ class Cluster {
   void start_server();
   /// SIGTERM (drain) or SIGKILL; waits for the exit.
   int stop_server(int sig = SIGTERM);
-  pid_t start_worker(int index, const std::vector<std::string>& extra = {});
+  /// A worker in dir()/work<index>, or in `work_dir` when given.
+  pid_t start_worker(int index, const std::vector<std::string>& extra = {},
+                     const std::string& work_dir = "");
   void signal_worker(int index, int sig);
   /// SIGKILL and reap.
   void kill_worker(int index);
@@ -64,6 +70,9 @@ class Cluster {
   CliResult cli(const std::vector<std::string>& args, const std::string& token = "");
 
   const std::string& address() const { return address_; }
+  /// The WorkerService's own port.
+  const std::string& worker_address() const { return worker_address_; }
+  pid_t server_pid() const { return server_; }
   const std::string& dir() const { return dir_; }
   std::string client_token() const { return "client-token-tenant-a"; }
   std::string other_tenant_token() const { return "client-token-tenant-b"; }
@@ -79,6 +88,8 @@ class Cluster {
                                               int timeout_s) const;
   /// The job store, opened read-only (stop the server first for a settled view).
   std::unique_ptr<service::SqliteJobStore> open_store() const;
+  /// Live processes (not zombies) whose parent is `parent`.
+  static std::vector<pid_t> children_of(pid_t parent);
   int64_t blob_count() const;
   int64_t temp_blob_count() const;
 
@@ -86,9 +97,13 @@ class Cluster {
   ClusterOptions options_;
   std::string dir_;
   std::string address_;
+  std::string worker_address_;
   pid_t server_ = -1;
   std::vector<pid_t> workers_;
 };
+
+/// A whole file's bytes ("" if it cannot be read).
+std::string slurp(const std::string& path);
 
 /// Sets `authorization` on a context with a 10 s deadline.
 void prepare_call(grpc::ClientContext& ctx, const std::string& token);

@@ -216,8 +216,8 @@ TEST(SubmitChecks, CapsAndMessages) {
       << "unknown template";
 }
 
-TEST(UploadSlotsTest, PerTenantCap) {
-  UploadSlots slots(2);
+TEST(StreamSlotsTest, PerTenantCap) {
+  StreamSlots slots("uploads", 2);
   auto a = slots.acquire(TenantId("t"));
   auto b = slots.acquire(TenantId("t"));
   ASSERT_TRUE(a.ok() && b.ok());

@@ -1,6 +1,8 @@
 #include "worker/daemon/worker_loop.h"
 
+#include <fcntl.h>
 #include <spdlog/spdlog.h>
+#include <sys/file.h>
 #include <unistd.h>
 
 #include <algorithm>
@@ -8,12 +10,14 @@
 #include <csignal>
 #include <cstdlib>
 
+#include <condition_variable>
 #include <filesystem>
 #include <fstream>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <thread>
+#include <vector>
 
 #include "core/log.h"
 #include "proto/rpc_util.h"
@@ -99,6 +103,78 @@ void parse_levels(const fs::path& report, v1::CompleteRequest* out) {
   }
 }
 
+// Heartbeats one attempt's lease from a thread of its own, from the moment the pipeline starts
+// until the attempt is completed or failed, so that long uploads of the artifacts keep the
+// lease as the pipeline's run does.
+//
+//   LeaseKeeper keeper(stub, lease, options);
+//   keeper.set_progress(p);                 // sent with the next heartbeat
+//   if (keeper.cancelled() || keeper.lost()) stop();
+class LeaseKeeper {
+ public:
+  LeaseKeeper(v1::WorkerService::Stub& stub, const v1::LeaseResponse& lease,
+              rpc::CallOptions options)
+      : stub_(stub), options_(std::move(options)) {
+    beat_.set_job_id(lease.job_id());
+    beat_.set_lease_token(lease.lease_token());
+    beat_.mutable_progress()->set_stage("fetch");
+    interval_ = milliseconds(std::max<int64_t>(lease.heartbeat_interval_ms(), 100));
+    options_.timeout = interval_ * 2;
+    thread_ = std::thread([this] { loop(); });
+  }
+  ~LeaseKeeper() {
+    {
+      std::lock_guard lock(mutex_);
+      stop_ = true;
+    }
+    cv_.notify_all();
+    thread_.join();
+  }
+  LeaseKeeper(const LeaseKeeper&) = delete;
+  LeaseKeeper& operator=(const LeaseKeeper&) = delete;
+
+  void set_progress(const v1::JobProgress& p) {
+    std::lock_guard lock(mutex_);
+    *beat_.mutable_progress() = p;
+  }
+  bool cancelled() const { return cancelled_.load(); }
+  bool lost() const { return lost_.load(); }
+
+ private:
+  void loop() {
+    std::unique_lock lock(mutex_);
+    while (!stop_) {
+      const v1::HeartbeatRequest beat = beat_;
+      lock.unlock();
+      v1::HeartbeatResponse hb;
+      grpc::ClientContext ctx;
+      rpc::prepare(ctx, options_);
+      const grpc::Status st = stub_.Heartbeat(&ctx, beat, &hb);
+      if (st.ok() && hb.cancelled()) cancelled_ = true;
+      if (st.error_code() == grpc::StatusCode::FAILED_PRECONDITION ||
+          st.error_code() == grpc::StatusCode::NOT_FOUND) {
+        spdlog::warn("heartbeat: {}", st.error_message());
+        lost_ = true;
+      } else if (!st.ok()) {
+        spdlog::warn("heartbeat: {} (will retry)", st.error_message());
+      }
+      lock.lock();
+      if (cancelled_ || lost_) break;
+      cv_.wait_for(lock, interval_, [this] { return stop_; });
+    }
+  }
+
+  v1::WorkerService::Stub& stub_;
+  rpc::CallOptions options_;
+  milliseconds interval_{1000};
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  bool stop_ = false;
+  v1::HeartbeatRequest beat_;
+  std::atomic<bool> cancelled_{false}, lost_{false};
+  std::thread thread_;
+};
+
 }  // namespace
 
 struct Worker::Impl {
@@ -108,6 +184,12 @@ struct Worker::Impl {
   std::mutex lease_mutex;
   grpc::ClientContext* pending_lease = nullptr;
   int jobs_done = 0;
+  int lock_fd = -1;  ///< flock on work_dir/.lock, held for the worker's life
+  /// The attempt's folder as passed to the child and as an absolute path: cut out of the
+  /// messages sent to the server.
+  std::vector<std::string> private_dirs;
+
+  Status take_work_dir();
 
   rpc::CallOptions options(milliseconds timeout = milliseconds(10'000), int attempts = 5) const {
     rpc::CallOptions o;
@@ -127,16 +209,53 @@ struct Worker::Impl {
 
 Worker::Worker(WorkerSettings settings) : impl_(std::make_unique<Impl>()) {
   impl_->s = std::move(settings);
-  if (impl_->s.worker_id.empty()) {
-    char host[256] = {0};
-    gethostname(host, sizeof host - 1);
-    impl_->s.worker_id = std::string(host) + ":" + std::to_string(getpid());
-  }
+  // Unique among live workers whatever name it was given: two processes started with the same
+  // --worker-id (a restarted supervisor beside orphans) never share an id in lease records.
+  char host[256] = {0};
+  gethostname(host, sizeof host - 1);
+  const std::string instance = std::string(host) + ":" + std::to_string(getpid());
+  impl_->s.worker_id = impl_->s.worker_id.empty() ? instance : impl_->s.worker_id + "@" + instance;
   impl_->channel = rpc::make_channel(impl_->s.server, impl_->s.tls_ca_file);
   impl_->stub = v1::WorkerService::NewStub(impl_->channel);
 }
 
-Worker::~Worker() = default;
+Worker::~Worker() {
+  if (impl_->lock_fd >= 0) close(impl_->lock_fd);
+}
+
+// A work folder belongs to one live worker: it is locked (flock, released by the kernel when
+// the process dies however it dies), and whatever a dead predecessor left in it (attempt
+// folders of jobs it never finished) is removed.
+Status Worker::Impl::take_work_dir() {
+  std::error_code ec;
+  fs::create_directories(s.work_dir, ec);
+  if (ec) return absl::FailedPreconditionError("cannot create work dir " + s.work_dir);
+  const fs::path lock_path = fs::path(s.work_dir) / ".lock";
+  lock_fd = ::open(lock_path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0600);
+  if (lock_fd < 0) return absl::FailedPreconditionError("cannot open " + lock_path.string());
+  if (flock(lock_fd, LOCK_EX | LOCK_NB) != 0) {
+    char holder[32] = {0};
+    const ssize_t n = pread(lock_fd, holder, sizeof holder - 1, 0);
+    close(lock_fd);
+    lock_fd = -1;
+    return absl::FailedPreconditionError(
+        "work dir " + s.work_dir + " is in use by another worker" +
+        (n > 0 ? " (pid " + std::string(holder, static_cast<size_t>(n)) + ")" : std::string()));
+  }
+  const std::string pid = std::to_string(getpid());
+  if (ftruncate(lock_fd, 0) != 0 || pwrite(lock_fd, pid.data(), pid.size(), 0) < 0) {
+    spdlog::warn("cannot record the pid in {}", lock_path.string());
+  }
+  int removed = 0;
+  for (const auto& entry : fs::directory_iterator(s.work_dir, ec)) {
+    if (entry.path().filename() == ".lock") continue;
+    std::error_code e;
+    fs::remove_all(entry.path(), e);
+    ++removed;
+  }
+  if (removed > 0) spdlog::info("removed {} folder(s) left by an earlier worker", removed);
+  return absl::OkStatus();
+}
 
 void Worker::wake() {
   std::lock_guard lock(impl_->lease_mutex);
@@ -145,9 +264,7 @@ void Worker::wake() {
 
 Status Worker::run(const std::atomic<bool>& stop) {
   Impl& m = *impl_;
-  std::error_code ec;
-  fs::create_directories(m.s.work_dir, ec);
-  if (ec) return absl::FailedPreconditionError("cannot create work dir " + m.s.work_dir);
+  SCANRIG_RETURN_IF_ERROR(m.take_work_dir());
   spdlog::info("worker {} serving {} (child limits: {} MiB address space, {} s CPU)", m.s.worker_id,
                m.s.server, m.s.limits.address_space_bytes >> 20, m.s.limits.cpu_seconds);
   int failures = 0;
@@ -198,7 +315,16 @@ void Worker::Impl::fail(const v1::LeaseResponse& lease, const std::string& code,
   request.set_job_id(lease.job_id());
   request.set_lease_token(lease.lease_token());
   request.mutable_error()->set_code(code);
-  request.mutable_error()->set_message(message);
+  // The client gets the problem, not the worker's file layout.
+  std::string text = message;
+  for (const std::string& dir : private_dirs) {
+    for (const std::string& prefix : {dir + "/out/", dir + "/"}) {
+      for (size_t at = text.find(prefix); at != std::string::npos; at = text.find(prefix, at)) {
+        text.erase(at, prefix.size());
+      }
+    }
+  }
+  request.mutable_error()->set_message(text);
   request.mutable_error()->set_retryable(retryable);
   v1::FailResponse response;
   const grpc::Status st = rpc::with_retry(
@@ -283,6 +409,7 @@ void Worker::Impl::run_job(const v1::LeaseResponse& lease, const std::atomic<boo
   std::error_code ec;
   fs::remove_all(dir, ec);
   fs::create_directories(dir / "out", ec);
+  private_dirs = {fs::absolute(dir, ec).lexically_normal().string(), dir.string()};
   struct Cleanup {
     fs::path dir;
     bool keep;
@@ -337,19 +464,17 @@ void Worker::Impl::run_job(const v1::LeaseResponse& lease, const std::atomic<boo
   }
   spdlog::info("pipeline child pid {} started", (*child)->pid());
 
-  v1::HeartbeatRequest beat;
-  beat.set_job_id(lease.job_id());
-  beat.set_lease_token(lease.lease_token());
-  beat.mutable_progress()->set_stage("fetch");
-  const auto interval = milliseconds(std::max<int64_t>(lease.heartbeat_interval_ms(), 100));
+  LeaseKeeper keeper(*stub, lease, options());
   const auto wall_limit = steady_clock::now() + std::chrono::seconds(s.max_wall_seconds);
-  auto next_beat = steady_clock::now();
+  const auto silence_limit = std::chrono::seconds(s.max_silent_seconds);
+  auto last_progress = steady_clock::now();
   const auto grace = milliseconds(2'000);
   while (true) {
     for (const std::string& line : (*child)->read_progress_lines()) {
       v1::JobProgress p;
       if (parse_progress(line, &p)) {
-        *beat.mutable_progress() = p;
+        keeper.set_progress(p);
+        last_progress = steady_clock::now();
       }
     }
     if ((*child)->poll_exit()) break;
@@ -366,24 +491,24 @@ void Worker::Impl::run_job(const v1::LeaseResponse& lease, const std::atomic<boo
            true);
       return;
     }
-    if (steady_clock::now() >= next_beat) {
-      v1::HeartbeatResponse hb;
-      grpc::ClientContext ctx;
-      rpc::prepare(ctx, options(interval * 2));
-      const grpc::Status st = stub->Heartbeat(&ctx, beat, &hb);
-      next_beat = steady_clock::now() + interval;
-      if (st.ok() && hb.cancelled()) {
-        spdlog::info("job cancelled: stopping the pipeline");
-        (*child)->terminate(grace);
-        return;
-      }
-      if (st.error_code() == grpc::StatusCode::FAILED_PRECONDITION ||
-          st.error_code() == grpc::StatusCode::NOT_FOUND) {
-        spdlog::warn("{}: stopping the pipeline", st.error_message());
-        (*child)->terminate(grace);
-        return;
-      }
-      if (!st.ok()) spdlog::warn("heartbeat: {} (will retry)", st.error_message());
+    if (steady_clock::now() - last_progress > silence_limit) {
+      // A hung pipeline: the lease would be kept alive by the heartbeats forever.
+      (*child)->terminate(grace);
+      fail(lease, "DEADLINE_EXCEEDED",
+           "pipeline reported no progress for " + std::to_string(s.max_silent_seconds) +
+               " s (the worker's --max-silent-seconds); stopped",
+           true);
+      return;
+    }
+    if (keeper.cancelled()) {
+      spdlog::info("job cancelled: stopping the pipeline");
+      (*child)->terminate(grace);
+      return;
+    }
+    if (keeper.lost()) {
+      spdlog::warn("lease lost: stopping the pipeline");
+      (*child)->terminate(grace);
+      return;
     }
     std::this_thread::sleep_for(milliseconds(50));
   }
@@ -398,6 +523,10 @@ void Worker::Impl::run_job(const v1::LeaseResponse& lease, const std::atomic<boo
     }
     std::sort(names.begin(), names.end());
     for (const std::string& name : names) {
+      if (keeper.lost() || keeper.cancelled()) {
+        spdlog::warn("lease lost or job cancelled during the uploads: stopping");
+        return;
+      }
       if (Status st = upload(lease, out / name, name); !st.ok()) {
         if (st.code() == absl::StatusCode::kFailedPrecondition) {
           spdlog::warn("upload of {} refused: {}", name, std::string(st.message()));

@@ -34,6 +34,9 @@ struct WorkerSettings {
   /// Wall-clock cap of one job, s: a child past it is killed and the attempt fails
   /// (retryable). Hung work is bounded even when CPU time is not (sleeping, blocked I/O).
   int64_t max_wall_seconds = 3600;
+  /// A child that reports no progress line for this long is stopped and the attempt fails
+  /// (retryable), s: heartbeats alone would keep a hung pipeline's lease forever.
+  int64_t max_silent_seconds = 600;
   int64_t lease_wait_ms = 10'000;  ///< long-poll length
   bool keep_work = false;          ///< keep each job's folder (debugging)
   /// Passed to `scanrig run --until`: stop the pipeline after this stage ("" = all stages).

@@ -47,6 +47,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--max-wall-seconds", s.max_wall_seconds, "wall-clock limit of one job, s")
       ->capture_default_str();
+  app.add_option("--max-silent-seconds", s.max_silent_seconds,
+                 "stop a job whose pipeline reports no progress for this long, s")
+      ->capture_default_str();
   app.add_option("--lease-wait-ms", s.lease_wait_ms, "long-poll length, ms")->capture_default_str();
   app.add_option("--pipeline-until", s.pipeline_until,
                  "stop each job's pipeline after this stage (fast test mode; default: all)");
