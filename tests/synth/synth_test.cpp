@@ -13,21 +13,13 @@
 #include "mesh/topology.h"
 #include "model/kinematics.h"
 #include "model/mannequin.h"
+#include "synth/synth_fixture.h"
 
 namespace scanrig {
 namespace {
 
-const Template& mannequin() {
-  static const Template t = make_mannequin();
-  return t;
-}
-
-SynthSettings small(uint64_t seed) {
-  SynthSettings s;
-  s.seed = seed;
-  s.target_triangles = 20'000;
-  return s;
-}
+using testing::mannequin;
+using testing::small;
 
 std::string file_bytes(const std::filesystem::path& p) {
   std::ifstream in(p, std::ios::binary);

@@ -1,5 +1,5 @@
 # Module synth: synthetic subjects with ground truth (issue 2; DESIGN.md 2).
 scanrig_library(scanrig_synth
-  SOURCES synth.cpp
+  SOURCES synth.cpp garment.cpp
   DEPS scanrig_model scanrig_mesh scanrig_core
   PRIVATE_DEPS scanrig_io absl::strings nlohmann_json::nlohmann_json spdlog::spdlog)

@@ -21,53 +21,12 @@
 #include "mesh/topology.h"
 #include "mesh/validate.h"
 #include "model/kinematics.h"
+#include "synth/synth_internal.h"
 
 namespace scanrig {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-
-// ---- Random numbers --------------------------------------------------------------------------
-// std::mt19937_64 is specified bit for bit by the standard; the distributions are not, so the
-// uniform and normal draws are written out here for output that is the same on every platform.
-uint64_t splitmix64(uint64_t x) {
-  x += 0x9e3779b97f4a7c15ULL;
-  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
-  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
-  return x ^ (x >> 31);
-}
-
-class Rng {
- public:
-  // One independent stream per stage: changing, say, the noise does not change the pose.
-  Rng(uint64_t seed, uint64_t stream) : engine_(splitmix64(seed ^ splitmix64(stream))) {}
-  double uniform() { return static_cast<double>(engine_() >> 11) * 0x1.0p-53; }  // [0, 1)
-  double uniform(double lo, double hi) { return lo + (hi - lo) * uniform(); }
-  double normal() {
-    const double u1 = 1.0 - uniform();  // (0, 1]
-    const double u2 = uniform();
-    return std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * kPi * u2);
-  }
-  Vec3 unit_vector() {
-    const double z = uniform(-1, 1), a = uniform(0, 2 * kPi);
-    const double r = std::sqrt(std::max(0.0, 1 - z * z));
-    return {r * std::cos(a), r * std::sin(a), z};
-  }
-  uint64_t index(uint64_t n) { return n == 0 ? 0 : engine_() % n; }
-
- private:
-  std::mt19937_64 engine_;
-};
-
-enum Stream : uint64_t {
-  kPoseStream = 1,
-  kShapeStream,
-  kDetailStream,
-  kNoiseStream,
-  kHoleStream,
-  kOutlierStream,
-  kLandmarkStream,
-};
+using namespace synth_internal;  // NOLINT(google-build-using-namespace): the module's own helpers
 
 // ---- Pose ------------------------------------------------------------------------------------
 bool ends_with(const std::string& s, const std::string& suffix) {
@@ -255,22 +214,6 @@ class Detail {
 };
 
 // ---- Scanner degradation ---------------------------------------------------------------------
-int dominant_bone(const SkinInfluences& s) {
-  int best = 0;
-  for (int k = 1; k < SkinInfluences::kMaxInfluences; ++k) {
-    if (s.weight[k] > s.weight[best]) best = k;
-  }
-  return s.bone[best];
-}
-
-double bone_weight(const SkinInfluences& s, int bone) {
-  double w = 0;
-  for (int k = 0; k < SkinInfluences::kMaxInfluences; ++k) {
-    if (s.bone[k] == bone) w += s.weight[k];
-  }
-  return w;
-}
-
 enum class HoleRegion { kSoles, kHeadTop, kArmpits, kAnywhere };
 
 // Where a scanner misses the surface: soles (on the platform), the top of the head (above the
@@ -371,10 +314,14 @@ std::vector<char> choose_holes(const TriangleMesh& m, double fraction, Rng& rng,
   return removed;
 }
 
-// Keeps the faces not removed and the vertices they use.
-TriangleMesh remove_faces(const TriangleMesh& m, const std::vector<char>& removed) {
+// Keeps the faces not removed and the vertices they use, with their scalars (and, if asked,
+// their skin weights).
+template <class Mask>
+TriangleMesh remove_faces(const TriangleMesh& m, const std::vector<Mask>& removed,
+                          bool keep_skin = false) {
   TriangleMesh out;
   std::vector<int32_t> remap(m.vertex_count(), -1);
+  std::vector<int32_t> kept;
   for (int32_t f = 0; f < m.face_count(); ++f) {
     if (removed[f]) continue;
     Face g;
@@ -383,10 +330,48 @@ TriangleMesh remove_faces(const TriangleMesh& m, const std::vector<char>& remove
       if (remap[v] < 0) {
         remap[v] = out.vertex_count();
         out.positions.push_back(m.positions[v]);
+        kept.push_back(v);
       }
       g[c] = remap[v];
     }
     out.faces.push_back(g);
+  }
+  for (const auto& [name, values] : m.scalars) {
+    std::vector<double>& to = out.scalars[name];
+    for (const int32_t v : kept) to.push_back(values[v]);
+  }
+  if (keep_skin && m.has_skin()) {
+    for (const int32_t v : kept) out.skin.push_back(m.skin[v]);
+  }
+  return out;
+}
+
+// Appends `part` (positions, faces, skin) to `mesh` with every new vertex labelled `region`.
+void append_region(TriangleMesh* mesh, const TriangleMesh& part, SurfaceRegion region) {
+  const int32_t base = mesh->vertex_count();
+  mesh->positions.insert(mesh->positions.end(), part.positions.begin(), part.positions.end());
+  mesh->skin.insert(mesh->skin.end(), part.skin.begin(), part.skin.end());
+  mesh->skin.resize(mesh->positions.size());
+  for (const Face& f : part.faces) mesh->faces.push_back({base + f[0], base + f[1], base + f[2]});
+  mesh->scalars[std::string(kRegionScalar)].resize(mesh->positions.size(),
+                                                   static_cast<double>(region));
+}
+
+// The dressed clean surface: the body without what the garment hides or the prop contains,
+// then the garment, then the prop, labelled by region.
+TriangleMesh dress(const TriangleMesh& body, const Dressing& dressing, SynthReport* report) {
+  TriangleMesh out = remove_faces(body, dressing.hidden_body_faces, /*keep_skin=*/true);
+  out.scalars[std::string(kRegionScalar)].assign(out.positions.size(),
+                                                 static_cast<double>(SurfaceRegion::kBody));
+  append_region(&out, dressing.garment, SurfaceRegion::kGarment);
+  append_region(&out, dressing.prop, SurfaceRegion::kProp);
+  for (const uint8_t h : dressing.hidden_body_faces) report->hidden_body_triangles += h;
+  const std::vector<double>& label = out.scalars[std::string(kRegionScalar)];
+  for (const Face& f : out.faces) {
+    const int32_t r = static_cast<int32_t>(std::max({label[f[0]], label[f[1]], label[f[2]]}));
+    ++report->region_triangles[r];
+    report->region_area_m2[r] += 0.5 * norm(cross(out.positions[f[1]] - out.positions[f[0]],
+                                                  out.positions[f[2]] - out.positions[f[0]]));
   }
   return out;
 }
@@ -403,6 +388,8 @@ void add_outliers(TriangleMesh* scan, const TriangleMesh& clean, double fraction
     for (int k = 0; k < 3; ++k) scan->positions.push_back(c + 0.003 * rng.unit_vector());
     scan->faces.push_back({base, base + 1, base + 2});
   }
+  // Labelled scans: an outlier is stray surface, counted with the body.
+  for (auto& [name, values] : scan->scalars) values.resize(scan->positions.size(), 0.0);
 }
 
 }  // namespace
@@ -524,6 +511,15 @@ StatusOr<Subject> make_subject(const Template& tmpl, const SynthSettings& settin
     }
   }
 
+  // Garment and prop over the posed body, replacing the body where they hide it.
+  if (settings.garment != GarmentKind::kNone || settings.prop != PropKind::kNone) {
+    const Dressing dressing =
+        dress_body(sk, subject.pose, clean, settings.garment, settings.prop, settings.seed);
+    clean = dress(clean, dressing, &subject.report);
+    compute_vertex_normals(clean);
+    subject.report.clean_triangles = clean.face_count();
+  }
+
   // The scan: noise, holes, outliers.
   TriangleMesh scan = clean;
   if (settings.noise_mm > 0) {
@@ -600,6 +596,20 @@ std::string truth_to_json(const Subject& s, const Skeleton& sk) {
                  {"outlier_triangles", s.report.outlier_triangles},
                  {"hole_area_fraction", s.report.hole_area_fraction},
                  {"subdivision_levels", s.report.subdivision_levels}};
+  if (st.garment != GarmentKind::kNone || st.prop != PropKind::kNone) {
+    // Which part of truth_clean.ply and scan.ply is what: their vertex property "region".
+    nlohmann::ordered_json regions = nlohmann::ordered_json::object();
+    for (int32_t r = 0; r < kSurfaceRegionCount; ++r) {
+      regions[std::string(region_name(r))] = {{"label", r},
+                                              {"clean_triangles", s.report.region_triangles[r]},
+                                              {"clean_area_m2", s.report.region_area_m2[r]}};
+    }
+    j["dressing"] = {{"garment", garment_name(st.garment)},
+                     {"prop", prop_name(st.prop)},
+                     {"vertex_property", kRegionScalar},
+                     {"hidden_body_triangles", s.report.hidden_body_triangles},
+                     {"regions", regions}};
+  }
   return j.dump(2) + "\n";
 }
 

@@ -21,14 +21,17 @@
 //   6. landmarks: joints by forward kinematics, sites by their bones, surface landmarks at their
 //      (face, barycentric) definition carried exactly through densification onto the clean
 //      surface; optionally a noisy copy.
+#include <array>
 #include <cstdint>
 #include <string>
 
 #include "core/status.h"
+#include "mesh/regions.h"
 #include "mesh/triangle_mesh.h"
 #include "model/landmarks.h"
 #include "model/skeleton.h"
 #include "model/template.h"
+#include "synth/garment.h"
 
 namespace scanrig {
 
@@ -58,6 +61,11 @@ struct SynthSettings {
   double outlier_fraction = 0.0;
   /// Noisy landmarks: isotropic Gaussian of this standard deviation (mm); 0 = no noisy copy.
   double landmark_noise_mm = 0.0;
+  /// A loose garment over the posed body (synth/garment.h); its surface replaces the body's
+  /// where it hides it. kNone keeps the plain body, byte for byte as without this option.
+  GarmentKind garment = GarmentKind::kNone;
+  /// A hand-held prop (synth/garment.h).
+  PropKind prop = PropKind::kNone;
 
   Status validate() const;
 };
@@ -70,14 +78,21 @@ struct SynthReport {
   int64_t scan_vertices = 0;
   double hole_area_fraction = 0;  ///< removed area / clean area
   int64_t outlier_triangles = 0;
+  /// Clean-surface triangles and area by region (body, garment, prop; mesh/regions.h): the
+  /// body's after the faces the garment hides or the prop contains are removed.
+  std::array<int64_t, kSurfaceRegionCount> region_triangles{};
+  std::array<double, kSurfaceRegionCount> region_area_m2{};
+  int64_t hidden_body_triangles = 0;
   double seconds = 0;
 };
 
 struct Subject {
   std::string template_name;
   SynthSettings settings;
-  Pose pose;                    ///< the true pose and lengths
-  TriangleMesh clean;           ///< posed, shaped, with detail, before noise, holes, outliers
+  Pose pose;  ///< the true pose and lengths
+  /// Posed, shaped, with detail, before noise, holes, outliers. A dressed subject's carries the
+  /// per-vertex scalar "region" (mesh/regions.h): body 0, garment 1, prop 2; so does its scan.
+  TriangleMesh clean;
   TriangleMesh scan;            ///< what a scanner would deliver
   LandmarkSet landmarks;        ///< exact (points only)
   LandmarkSet noisy_landmarks;  ///< empty unless settings.landmark_noise_mm > 0
@@ -89,7 +104,8 @@ struct Subject {
 StatusOr<Subject> make_subject(const Template& tmpl, const SynthSettings& settings);
 
 /// The ground truth as JSON: template, seed, settings, root translation, every DOF by name
-/// (rad), every length group by name (m), counts.
+/// (rad), every length group by name (m), counts; for a dressed subject also "regions": the
+/// garment and prop, the label of each region and its clean triangles and area.
 std::string truth_to_json(const Subject& subject, const Skeleton& skeleton);
 
 /// Writes DIR/scan.drc, scan.ply, landmarks.json (+ landmarks_noisy.json), truth.json and
