@@ -42,11 +42,14 @@ int run_evaluate(const EvaluateOptions& o) {
   std::printf("%lld area-uniform samples per direction, %d threads, %.2f M samples/s\n\n",
               static_cast<long long>(r->samples_per_direction), r->threads,
               r->samples_per_second / 1e6);
-  std::printf("| direction | mean (mm) | RMS (mm) | max (mm) |\n|---|---|---|---|\n");
-  std::printf("| A -> B | %.4f | %.4f | %.4f |\n", r->forward.mean_m * 1e3, r->forward.rms_m * 1e3,
-              r->forward.max_m * 1e3);
-  std::printf("| B -> A | %.4f | %.4f | %.4f |\n", r->backward.mean_m * 1e3,
-              r->backward.rms_m * 1e3, r->backward.max_m * 1e3);
+  std::printf("| direction | samples | mean (mm) | RMS (mm) | max (mm) |\n|---|---|---|---|---|\n");
+  auto row = [](const char* name, const DirectionalDistance& d) {
+    std::printf("| %s | %lld | %.4f +- %.4f | %.4f +- %.4f | %.4f |\n", name,
+                static_cast<long long>(d.samples), d.mean_m * 1e3, d.mean_bound_m * 1e3,
+                d.rms_m * 1e3, d.rms_bound_m * 1e3, d.max_m * 1e3);
+  };
+  row("A -> B", r->forward);
+  row("B -> A", r->backward);
   std::printf("\nHausdorff distance: %.4f mm\n", r->hausdorff_m * 1e3);
 
   if (!o.heatmap.empty()) {
@@ -70,9 +73,14 @@ void add_evaluate_command(CLI::App& app, CommandResult& result) {
   cmd->add_option("a", opts->a, "first mesh, S1 (.ply, .obj, .drc)")->required();
   cmd->add_option("b", opts->b, "second mesh, S2 (.ply, .obj, .drc)")->required();
   cmd->add_option("--samples", opts->settings.samples,
-                  "samples per direction; 0 = automatic (max(1M, 10 per face of the larger "
-                  "mesh), keeps mean and RMS within 1 %)")
+                  "samples per direction; 0 = automatic (rounds of samples until mean and RMS "
+                  "are within --target of their value at 3 standard errors)")
       ->capture_default_str();
+  cmd->add_option("--target", opts->settings.target_relative_error,
+                  "relative bound on mean and RMS for the automatic count")
+      ->capture_default_str();
+  cmd->add_flag("--precise", opts->settings.precise,
+                "fixed dense count instead: max(1M, 10 per face of the larger mesh)");
   cmd->add_option("--heatmap", opts->heatmap,
                   "write A with per-vertex error colours (.ply keeps the colours)");
   cmd->add_option("--heatmap-max-mm", opts->heatmap_max_mm,

@@ -23,6 +23,7 @@ namespace {
 struct RunOptions {
   PipelineRequest request;
   std::string settings_path;
+  bool precise = false;
   int progress_fd = -1;
 };
 
@@ -59,6 +60,16 @@ int run(RunOptions& options) {
     std::ostringstream text;
     text << in.rdbuf();
     options.request.settings_json = text.str();
+  }
+  if (options.precise) {
+    // Today's fixed sampling density for the evaluation, over whatever the settings say.
+    nlohmann::json j = options.request.settings_json.empty()
+                           ? nlohmann::json::object()
+                           : nlohmann::json::parse(options.request.settings_json, nullptr, false);
+    if (j.is_object()) {
+      j["metrics"]["precise"] = true;
+      options.request.settings_json = j.dump();
+    }  // else: run_pipeline reports the settings file's parse error
   }
   StageControl control;
   if (options.progress_fd >= 0) {
@@ -105,6 +116,9 @@ void add_run_command(CLI::App& app, CommandResult& result) {
   cmd->add_option(
       "--until", options->request.last_stage,
       "Stop after this stage (decode, register, fit, map, reconstruct, evaluate, export)");
+  cmd->add_flag("--precise", options->precise,
+                "Evaluate with the fixed dense sampling (about 10 samples per scan triangle) "
+                "instead of sampling until mean and RMS are within 0.5 %");
   cmd->add_option("--progress-fd", options->progress_fd,
                   "Write progress as JSON lines to this file descriptor");
   cmd->callback([options, &result] { result.exit_code = run(*options); });

@@ -1,6 +1,6 @@
 // Benchmark of the Metro-style evaluation (paper section 6.1): samples per second with 1 and 2
 // threads between a 250k-triangle scan and a ~270k-vertex reconstruction, and the convergence
-// of mean / RMS with the sample count (how the default was chosen).
+// of mean / RMS with the sample count, and the sequential default's samples, errors and bounds.
 //   build-*/tests/bench/metrics_bench
 #include <chrono>
 #include <cstdio>
@@ -61,6 +61,25 @@ int main(int argc, char** argv) {
     }
     std::printf("| %lld | %.3f | %.3f |\n", static_cast<long long>(n), 100 * worst_mean,
                 100 * worst_rms);
+  }
+  // The default: rounds until the bound is under the target; the bound beside the real error.
+  std::printf("\nsequential default (target %.2f %%), relative to the same reference:\n\n",
+              100 * MetricSettings{}.target_relative_error);
+  std::printf(
+      "| seed | samples | rounds | mean error %% | mean bound %% | RMS error %% | "
+      "RMS bound %% |\n|---|---|---|---|---|---|---|\n");
+  for (uint64_t seed = 1; seed <= 3; ++seed) {
+    MetricSettings s;
+    s.both_directions = false;
+    s.per_vertex_error = false;
+    s.seed = seed;
+    const auto r = evaluate(recon, scan, s);
+    if (!r.ok()) return 1;
+    const DirectionalDistance& d = r->forward;
+    std::printf("| %llu | %lld | %d | %.3f | %.3f | %.3f | %.3f |\n",
+                static_cast<unsigned long long>(seed), static_cast<long long>(d.samples), d.rounds,
+                100 * std::abs(d.mean_m / ref->forward.mean_m - 1), 100 * d.mean_bound_m / d.mean_m,
+                100 * std::abs(d.rms_m / ref->forward.rms_m - 1), 100 * d.rms_bound_m / d.rms_m);
   }
   std::printf("\nreference: mean %.4f mm, RMS %.4f mm\n", ref->forward.mean_m * 1e3,
               ref->forward.rms_m * 1e3);

@@ -3,6 +3,8 @@
 // area-uniform sampling.
 #include <gtest/gtest.h>
 
+#include <tuple>
+
 #include <algorithm>
 #include <cmath>
 #include <random>
@@ -154,30 +156,78 @@ TEST(Evaluate, AgreesWithBruteForceOnThreePairs) {
   }
 }
 
-TEST(Evaluate, DefaultSampleCountConvergesToOnePercent) {
-  // The automatic count (>= 1M samples) against a 3x denser estimate, over two seeds (the
-  // benchmark prints the full convergence table).
+TEST(Evaluate, SequentialSamplingMeetsItsBoundAgainstADenseReference) {
+  // The default (rounds of samples until mean and RMS are within 0.5 % at 3 standard errors)
+  // against a 3M-sample estimate, over two seeds; the benchmark prints the full table.
   const TriangleMesh scan = make_detailed_sphere_scan(0.4, 128, 64);
   const TriangleMesh control = make_uv_sphere(0.4, 32, 16);
   MetricSettings dense;
   dense.samples = 3'000'000;
-  dense.both_directions = false;
   dense.per_vertex_error = false;
   dense.seed = 1000;
   auto ref = evaluate(control, scan, dense);
   ASSERT_TRUE(ref.ok()) << ref.status();
+  EXPECT_EQ(ref->forward.rounds, 1) << "a fixed count is one round";
   for (uint64_t seed = 1; seed <= 2; ++seed) {
     MetricSettings settings;
-    settings.both_directions = false;
     settings.per_vertex_error = false;
     settings.seed = seed;
     auto r = evaluate(control, scan, settings);
     ASSERT_TRUE(r.ok()) << r.status();
-    EXPECT_EQ(r->samples_per_direction, settings.min_samples)
-        << "small meshes use the floor of the automatic count";
-    EXPECT_NEAR(r->forward.mean_m / ref->forward.mean_m, 1.0, 0.01) << "mean, seed " << seed;
-    EXPECT_NEAR(r->forward.rms_m / ref->forward.rms_m, 1.0, 0.01) << "RMS, seed " << seed;
+    for (const auto& [name, d, d_ref] : {std::tuple{"forward", r->forward, ref->forward},
+                                         std::tuple{"backward", r->backward, ref->backward}}) {
+      EXPECT_LT(d.samples, dense.samples) << name << ": no fewer samples than the reference";
+      EXPECT_LE(d.mean_bound_m, settings.target_relative_error * d.mean_m * 1.0001)
+          << name << ": stopped before the mean's bound met the target, seed " << seed;
+      EXPECT_LE(d.rms_bound_m, settings.target_relative_error * d.rms_m * 1.0001)
+          << name << ": stopped before the RMS's bound met the target, seed " << seed;
+      EXPECT_NEAR(d.mean_m / d_ref.mean_m, 1.0, 0.01) << name << ": mean, seed " << seed;
+      EXPECT_NEAR(d.rms_m / d_ref.rms_m, 1.0, 0.01) << name << ": RMS, seed " << seed;
+      EXPECT_LE(std::abs(d.mean_m - d_ref.mean_m), d.mean_bound_m + d_ref.mean_bound_m)
+          << name << ": the two estimates' bounds do not overlap, seed " << seed;
+    }
   }
+}
+
+TEST(Evaluate, PreciseKeepsTheFixedDensity) {
+  const TriangleMesh scan = make_detailed_sphere_scan(0.4, 48, 24);
+  const TriangleMesh control = make_uv_sphere(0.4, 16, 8);
+  MetricSettings settings;
+  settings.precise = true;
+  settings.per_vertex_error = false;
+  auto r = evaluate(control, scan, settings);
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_EQ(r->samples_per_direction, settings.min_samples)
+      << "small meshes use the floor of the fixed density";
+  EXPECT_EQ(r->forward.rounds, 1) << "a fixed count is one round";
+  EXPECT_GT(r->forward.mean_bound_m, 0) << "the bound is reported for a fixed count too";
+}
+
+TEST(Evaluate, OneEvaluatorServesManyMeshes) {
+  // The pipeline's use: one structure over the scan, every level measured against it.
+  const TriangleMesh scan = make_detailed_sphere_scan(0.4, 64, 32);
+  auto to_scan = SurfaceDistanceEvaluator::create(scan);
+  ASSERT_TRUE(to_scan.ok()) << to_scan.status();
+  MetricSettings settings;
+  settings.samples = 100'000;
+  for (int n : {8, 16, 32}) {
+    const TriangleMesh level = make_uv_sphere(0.4, 2 * n, n);
+    auto shared = to_scan->evaluate(level, settings);
+    auto one_off = evaluate(level, scan, settings);
+    ASSERT_TRUE(shared.ok() && one_off.ok()) << "level " << n;
+    EXPECT_DOUBLE_EQ(shared->forward.mean_m, one_off->forward.mean_m) << "level " << n;
+    EXPECT_DOUBLE_EQ(shared->backward.rms_m, one_off->backward.rms_m) << "level " << n;
+  }
+}
+
+TEST(Evaluate, IdenticalSurfacesStopAtTheAbsoluteFloor) {
+  const TriangleMesh sphere = make_uv_sphere(0.4, 32, 16);
+  MetricSettings settings;
+  settings.per_vertex_error = false;
+  auto r = evaluate(sphere, sphere, settings);
+  ASSERT_TRUE(r.ok()) << r.status();
+  EXPECT_EQ(r->forward.rounds, 1) << "a zero distance needs no second round";
+  EXPECT_LT(r->forward.mean_m, 1e-9) << "a surface is at distance 0 from itself";
 }
 
 TEST(Evaluate, ConcentricSpheresGiveTheRadiusGap) {

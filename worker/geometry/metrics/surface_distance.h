@@ -7,6 +7,7 @@
 //   MetricReport r = *evaluate(reconstructed, scan, MetricSettings{});
 //   printf("%.3f mm\n", r.forward.mean_m * 1e3);
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -17,16 +18,30 @@
 namespace scanrig {
 
 struct MetricSettings {
-  /// Samples per direction. 0 chooses automatically: max(min_samples, samples_per_face x the
-  /// face count of the larger mesh), at most max_samples. tests/metrics' convergence test
-  /// shows the automatic count keeps mean and RMS within 1 % of a 16x denser estimate.
+  /// Samples per direction, fixed. 0 (the default) sizes the count by the precision asked for
+  /// (target_relative_error), or by the density rule below with `precise`.
   int64_t samples = 0;
-  /// Metro's default density (about 10 samples per face of the larger mesh) for the automatic
-  /// count. More samples: smaller Monte-Carlo error, linear cost.
+  /// Sequential sampling (samples = 0, precise off): rounds of fresh stratified samples until
+  /// the confidence bound of both the mean and the RMS is below this fraction of the estimate
+  /// (or below absolute_error_floor_m). 0.005 keeps them within 1 % of a 32M-sample reference
+  /// with room for the reference's own error; cost grows as 1 / target^2.
+  double target_relative_error = 0.005;
+  /// Width of the bound in standard errors (3: 99.7 % two-sided under the CLT). The bound uses
+  /// the i.i.d. variance, which over-covers the stratified estimate.
+  double confidence_z = 3;
+  /// A bound under this many metres is good enough whatever the estimate (identical surfaces).
+  double absolute_error_floor_m = 1e-7;
+  /// Samples of the first sequential round; later rounds are sized from its variance.
+  int64_t initial_samples = 131'072;
+  /// Today's fixed density instead of sequential sampling: max(min_samples, samples_per_face x
+  /// the face count of the larger mesh), at most max_samples. Slower, for reference figures.
+  bool precise = false;
+  /// Metro's default density (about 10 samples per face of the larger mesh) for `precise`.
   double samples_per_face = 10;
-  /// Floor of the automatic count, so small meshes still give 1 %-accurate means.
+  /// Floor of the `precise` count, so small meshes still give 1 %-accurate means.
   int64_t min_samples = 1'000'000;
-  /// Ceiling of the automatic count (memory: none, time: about 0.2 s per million on 2 cores).
+  /// Ceiling of the `precise` count and of sequential sampling (memory: none, time: about
+  /// 0.2 s per million on 2 cores).
   int64_t max_samples = 20'000'000;
   /// Also measure S2 -> S1 (the Hausdorff distance needs both).
   bool both_directions = true;
@@ -47,6 +62,11 @@ struct DirectionalDistance {
   double mean_m = 0;   ///< Eq. 22
   double rms_m = 0;    ///< Eq. 23
   double max_m = 0;    ///< the largest sampled distance (one-sided Hausdorff)
+  /// Half-widths of the confidence intervals (confidence_z standard errors) of mean_m and
+  /// rms_m from the samples' own spread: the Monte-Carlo error the figures carry.
+  double mean_bound_m = 0;
+  double rms_bound_m = 0;
+  int rounds = 0;  ///< sampling rounds (1 for a fixed count)
   /// Share of S_from's area within 1 mm / 5 mm of S_to. Scan -> reconstruction, this is the
   /// coverage: how much of the scan the reconstruction explains to that tolerance.
   double within_1mm_fraction = 0;
@@ -64,12 +84,13 @@ struct MetricReport {
   DirectionalDistance forward;   ///< S1 -> S2 (the paper's tables: reconstruction -> scan)
   DirectionalDistance backward;  ///< S2 -> S1 (empty unless both_directions)
   /// S2 -> S1 split by S2's region labels (a "region" vertex scalar on S2, mesh/regions.h):
-  /// one entry per label present; empty when S2 is unlabelled or !both_directions.
+  /// one entry per label present; empty when S2 is unlabelled or !both_directions. From the
+  /// same samples as `backward`.
   std::vector<RegionDistance> backward_by_region;
   double hausdorff_m = 0;  ///< max(forward.max_m, backward.max_m)
   /// Distance of each vertex of S1 to S2 (heat map); empty unless per_vertex_error.
   std::vector<double> vertex_error_m;
-  int64_t samples_per_direction = 0;  ///< the count actually used
+  int64_t samples_per_direction = 0;  ///< the larger direction's count actually used
   int threads = 0;
   double build_seconds = 0;       ///< acceleration structures
   double query_seconds = 0;       ///< sampling + distance queries, both directions
@@ -79,8 +100,34 @@ struct MetricReport {
   double query_cpu_seconds = 0;
 };
 
-/// Distances between S1 and S2. Fails (InvalidArgument) on an empty or invalid mesh, bad
-/// settings or bad region labels on S2; Cancelled if `control.stop` fires.
+/// evaluate() of many S1 (a scan's reconstructed levels) against one S2 (the scan): S2's
+/// acceleration structure and area table are built once and shared by every call. S2 must
+/// outlive the evaluator. Calls are const and may run concurrently.
+///
+///   SCANRIG_ASSIGN_OR_RETURN(SurfaceDistanceEvaluator to_scan,
+///                            SurfaceDistanceEvaluator::create(scan));
+///   for (const TriangleMesh& level : levels) report = *to_scan.evaluate(level, settings);
+class SurfaceDistanceEvaluator {
+ public:
+  static StatusOr<SurfaceDistanceEvaluator> create(const TriangleMesh& s2);
+  SurfaceDistanceEvaluator(SurfaceDistanceEvaluator&&) noexcept;
+  SurfaceDistanceEvaluator& operator=(SurfaceDistanceEvaluator&&) noexcept;
+  ~SurfaceDistanceEvaluator();
+
+  StatusOr<MetricReport> evaluate(const TriangleMesh& s1, const MetricSettings& settings = {},
+                                  const StageControl& control = {}) const;
+
+  double build_seconds() const;  ///< of S2's structures, once
+
+ private:
+  struct Impl;
+  explicit SurfaceDistanceEvaluator(std::unique_ptr<Impl> impl);
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Distances between S1 and S2 (a one-off SurfaceDistanceEvaluator). Fails (InvalidArgument) on
+/// an empty or invalid mesh, bad settings or bad region labels on S2; Cancelled if
+/// `control.stop` fires.
 StatusOr<MetricReport> evaluate(const TriangleMesh& s1, const TriangleMesh& s2,
                                 const MetricSettings& settings = {},
                                 const StageControl& control = {});

@@ -54,6 +54,9 @@ json to_json(const DirectionalDistance& d) {
           {"mean_m", d.mean_m},
           {"rms_m", d.rms_m},
           {"max_m", d.max_m},
+          {"mean_bound_m", d.mean_bound_m},
+          {"rms_bound_m", d.rms_bound_m},
+          {"rounds", d.rounds},
           {"within_1mm_fraction", d.within_1mm_fraction},
           {"within_5mm_fraction", d.within_5mm_fraction}};
 }

@@ -112,24 +112,29 @@ struct LevelRow {
 std::string format_table(const std::vector<LevelRow>& rows, double quantisation_error_m) {
   std::string out;
   out += absl::StrCat("  level      vertices  triangles   mean mm    RMS mm    max mm",
-                      "   back mean  back RMS  back max   cover 1mm  cover 5mm\n");
+                      "   back mean  back RMS  back max   cover 1mm  cover 5mm   +-%\n");
   for (const LevelRow& r : rows) {
     const DirectionalDistance& f = r.metrics.forward;
     const DirectionalDistance& b = r.metrics.backward;
+    // The largest sampling bound of the four means and RMS, relative to its figure.
+    auto rel = [](double bound, double value) { return value > 0 ? bound / value : 0.0; };
+    const double bound = std::max({rel(f.mean_bound_m, f.mean_m), rel(f.rms_bound_m, f.rms_m),
+                                   rel(b.mean_bound_m, b.mean_m), rel(b.rms_bound_m, b.rms_m)});
     char line[320];
     std::snprintf(line, sizeof(line),
                   "  %-9s %9lld  %9lld  %8.3f  %8.3f  %8.3f    %8.3f  %8.3f  %8.3f    %7.2f %%  "
-                  "%7.2f %%\n",
+                  "%7.2f %%  %4.2f\n",
                   r.level.c_str(), static_cast<long long>(r.vertices),
                   static_cast<long long>(r.triangles), 1e3 * f.mean_m, 1e3 * f.rms_m, 1e3 * f.max_m,
                   1e3 * b.mean_m, 1e3 * b.rms_m, 1e3 * b.max_m, 100 * b.within_1mm_fraction,
-                  100 * b.within_5mm_fraction);
+                  100 * b.within_5mm_fraction, 100 * bound);
     out += line;
   }
   char e[128];
   std::snprintf(e, sizeof(e), "  quantisation error e = %.4f mm (16-bit map)\n",
                 1e3 * quantisation_error_m);
   out += e;
+  out += "  +-%: the largest sampling bound of the means and RMS (3 standard errors), relative\n";
   // The scan's error by region, where the scan says which part is which.
   for (const LevelRow& r : rows) {
     if (r.metrics.backward_by_region.empty()) continue;
@@ -359,13 +364,18 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
   std::vector<LevelRow> rows;
   json levels = json::array();
   const bool evaluate_levels = !stops_after(request, "reconstruct");
+  // The scan's acceleration structure, area table and labels, built once for every level.
+  std::optional<SurfaceDistanceEvaluator> to_scan;
+  if (evaluate_levels) {
+    SCANRIG_ASSIGN_OR_RETURN(to_scan, SurfaceDistanceEvaluator::create(scan.mesh));
+  }
   auto evaluate_level = [&](const std::string& name, TriangleMesh& mesh, bool heat_map) -> Status {
     LevelRow row{name, mesh.vertex_count(), mesh.face_count(), {}};
     if (evaluate_levels) {
       control.report("evaluate", static_cast<double>(rows.size()) / (settings.max_level + 2), name);
       MetricSettings metric_settings = settings.metrics;
       metric_settings.per_vertex_error = heat_map;
-      SCANRIG_ASSIGN_OR_RETURN(row.metrics, evaluate(mesh, scan.mesh, metric_settings, control));
+      SCANRIG_ASSIGN_OR_RETURN(row.metrics, to_scan->evaluate(mesh, metric_settings, control));
       if (heat_map) {
         // The red end at the 98th percentile: a few mm at the fingers or a fold would otherwise
         // leave the whole body the blue of "below a tenth of the worst".
@@ -404,6 +414,9 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
     SCANRIG_RETURN_IF_ERROR(evaluate_level("adaptive", rec.mesh, false));
   }
   report["levels"] = levels;
+  if (to_scan) {
+    report["stages"]["evaluate"] = {{"scan_structure_seconds", to_scan->build_seconds()}};
+  }
   if (evaluate_levels) {
     // The judged level: the verdict's, or the finest uniform level evaluated.
     judged_level_index = std::min(settings.verdict.level, settings.max_level);

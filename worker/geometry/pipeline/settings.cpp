@@ -137,6 +137,11 @@ FieldTable adaptive_fields(PipelineSettings& p) {
 FieldTable metric_fields(MetricSettings& s) {
   FieldTable t;
   t.number("samples", &s.samples)
+      .number("target_relative_error", &s.target_relative_error)
+      .number("confidence_z", &s.confidence_z)
+      .number("absolute_error_floor_m", &s.absolute_error_floor_m)
+      .number("initial_samples", &s.initial_samples)
+      .number("precise", &s.precise)
       .number("samples_per_face", &s.samples_per_face)
       .number("min_samples", &s.min_samples)
       .number("max_samples", &s.max_samples)
