@@ -81,6 +81,9 @@ add_subdirectory(worker)
 add_subdirectory(server)
 add_subdirectory(client)
 
+# What deploy/demo.sh runs: the CLI (with its command modules), the front end and the worker.
+add_custom_target(demo DEPENDS scanrig scanrig-server scanrig-worker)
+
 if(SCANRIG_BUILD_TESTS)
   enable_testing()
   find_package(GTest CONFIG REQUIRED)

@@ -1,5 +1,6 @@
 #!/usr/bin/env bash
 # Configures and builds scanrig into ./build (or $SCANRIG_BUILD_DIR). Extra args go to cmake.
+# SCANRIG_TARGETS="demo" builds only those targets (default: everything, tests included).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 build=${SCANRIG_BUILD_DIR:-build}
@@ -10,4 +11,5 @@ if [ ! -f "$build/CMakeCache.txt" ]; then
 elif [ "$#" -gt 0 ]; then
   cmake -S . -B "$build" "$@"
 fi
-cmake --build "$build" -j "$jobs"
+# shellcheck disable=SC2086  # a list of target names
+cmake --build "$build" -j "$jobs" ${SCANRIG_TARGETS:+--target $SCANRIG_TARGETS}

@@ -8,7 +8,8 @@
 #   bash deploy/demo.sh [TRIANGLES]        (default 100000)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-echo "== installing dependencies and building (first time: several minutes)"
+echo "== installing dependencies and building what the demo runs (first time: a few minutes)"
 bash deploy/install-deps.sh >/dev/null
-bash deploy/build.sh >/dev/null
+# The CLI, the server and the worker only; the tests are built by deploy/check.sh.
+SCANRIG_TARGETS=demo bash deploy/build.sh >/dev/null
 exec bash deploy/service_demo.sh "${1:-100000}"
