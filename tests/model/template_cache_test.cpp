@@ -68,19 +68,31 @@ TEST(TemplateCache, BuildsOnceThenHitsMemoryThenDisk) {
   EXPECT_EQ(r.outcome, "disk") << "a new process reads the entry";
   EXPECT_EQ(cache.builds, 1) << "the generator ran more than once";
 
-  // A miss and a hit give the same template, bit for bit.
-  ASSERT_EQ(first->mesh.positions.size(), third->mesh.positions.size());
-  for (size_t i = 0; i < first->mesh.positions.size(); ++i) {
-    ASSERT_EQ(first->mesh.positions[i].x, third->mesh.positions[i].x) << "position " << i;
-    ASSERT_EQ(first->mesh.positions[i].y, third->mesh.positions[i].y) << "position " << i;
-  }
-  ASSERT_EQ(first->mesh.uvs.size(), third->mesh.uvs.size()) << "UVs differ";
-  EXPECT_EQ(first->skeleton.sites.size(), third->skeleton.sites.size()) << "sites differ";
-  // And the cached one is the generated one up to the glb's float positions.
+  // A hit gives the built template bit for bit (the glb's floats are not what a job gets).
   const Template& ref = mannequin_uncached();
-  ASSERT_EQ(ref.mesh.positions.size(), third->mesh.positions.size());
-  for (size_t i = 0; i < ref.mesh.positions.size(); ++i) {
-    ASSERT_LT(distance(ref.mesh.positions[i], third->mesh.positions[i]), 1e-6) << "vertex " << i;
+  for (const Template* t : {&*first, &*third}) {
+    ASSERT_EQ(t->mesh.positions.size(), ref.mesh.positions.size()) << "vertex count";
+    for (size_t i = 0; i < ref.mesh.positions.size(); ++i) {
+      ASSERT_EQ(t->mesh.positions[i].x, ref.mesh.positions[i].x) << "position " << i;
+      ASSERT_EQ(t->mesh.positions[i].z, ref.mesh.positions[i].z) << "position " << i;
+      ASSERT_EQ(t->mesh.normals[i].y, ref.mesh.normals[i].y) << "normal " << i;
+      ASSERT_EQ(t->mesh.skin[i].weight, ref.mesh.skin[i].weight) << "weights " << i;
+      ASSERT_EQ(t->mesh.skin[i].bone, ref.mesh.skin[i].bone) << "bones " << i;
+    }
+    ASSERT_EQ(t->mesh.uvs.size(), ref.mesh.uvs.size()) << "UV count";
+    for (size_t i = 0; i < ref.mesh.uvs.size(); ++i) {
+      ASSERT_EQ(t->mesh.uvs[i].x, ref.mesh.uvs[i].x) << "uv " << i;
+    }
+    EXPECT_EQ(t->mesh.uv_faces, ref.mesh.uv_faces) << "UV faces";
+    EXPECT_EQ(t->mesh.faces, ref.mesh.faces) << "faces";
+    for (int j = 0; j < kJointCount; ++j) {
+      EXPECT_EQ(t->skeleton.joints[j].rest_position.y, ref.skeleton.joints[j].rest_position.y)
+          << "joint " << j;
+    }
+    ASSERT_EQ(t->skeleton.sites.size(), ref.skeleton.sites.size()) << "sites";
+    EXPECT_EQ(t->skeleton.sites[0].rest_position.x, ref.skeleton.sites[0].rest_position.x)
+        << "site 0";
+    ASSERT_EQ(t->landmarks.size(), ref.landmarks.size()) << "landmarks";
   }
 
   TemplateCacheReport other;

@@ -6,6 +6,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -23,7 +24,63 @@ namespace {
 namespace fs = std::filesystem;
 using nlohmann::json;
 
-constexpr int kManifestVersion = 1;
+constexpr int kManifestVersion = 2;
+constexpr char kExactFile[] = "exact.bin";
+
+// The glb stores positions, normals, UVs, weights and the joint centres (inverse bind matrices)
+// as floats; exact.bin keeps their doubles, so a template from the cache is bit for bit the one
+// that was built (a fit that runs to its iteration cap is sensitive to the last float bit).
+std::string exact_bytes(const Template& t) {
+  std::string out;
+  auto put = [&](double v) { out.append(reinterpret_cast<const char*>(&v), sizeof v); };
+  auto put_count = [&](size_t n) { put(static_cast<double>(n)); };
+  put_count(t.mesh.positions.size());
+  for (const Vec3& p : t.mesh.positions) put(p.x), put(p.y), put(p.z);
+  put_count(t.mesh.normals.size());
+  for (const Vec3& n : t.mesh.normals) put(n.x), put(n.y), put(n.z);
+  put_count(t.mesh.uvs.size());
+  for (const Vec2& uv : t.mesh.uvs) put(uv.x), put(uv.y);
+  put_count(t.mesh.skin.size());
+  for (const SkinInfluences& s : t.mesh.skin) {
+    for (int k = 0; k < SkinInfluences::kMaxInfluences; ++k) put(s.bone[k]), put(s.weight[k]);
+  }
+  for (const JointSpec& j : t.skeleton.joints) {
+    put(j.rest_position.x), put(j.rest_position.y), put(j.rest_position.z);
+  }
+  return out;
+}
+
+// Puts exact.bin's doubles back into a template read from the glb; false if they do not fit.
+bool apply_exact_bytes(const std::string& bytes, Template* t) {
+  size_t at = 0;
+  auto get = [&](double* v) {
+    if (at + sizeof(double) > bytes.size()) return false;
+    std::memcpy(v, bytes.data() + at, sizeof(double));
+    at += sizeof(double);
+    return true;
+  };
+  auto count_is = [&](size_t n) {
+    double c = 0;
+    return get(&c) && c == static_cast<double>(n);
+  };
+  bool ok = count_is(t->mesh.positions.size());
+  for (Vec3& p : t->mesh.positions) ok = ok && get(&p.x) && get(&p.y) && get(&p.z);
+  ok = ok && count_is(t->mesh.normals.size());
+  for (Vec3& n : t->mesh.normals) ok = ok && get(&n.x) && get(&n.y) && get(&n.z);
+  ok = ok && count_is(t->mesh.uvs.size());
+  for (Vec2& uv : t->mesh.uvs) ok = ok && get(&uv.x) && get(&uv.y);
+  ok = ok && count_is(t->mesh.skin.size());
+  for (SkinInfluences& s : t->mesh.skin) {
+    for (int k = 0; k < SkinInfluences::kMaxInfluences; ++k) {
+      double bone = 0;
+      ok = ok && get(&bone) && get(&s.weight[k]) && bone == s.bone[k];
+    }
+  }
+  for (JointSpec& j : t->skeleton.joints) {
+    ok = ok && get(&j.rest_position.x) && get(&j.rest_position.y) && get(&j.rest_position.z);
+  }
+  return ok && at == bytes.size();
+}
 
 std::string hex16(uint64_t v) {
   char buf[17];
@@ -64,7 +121,8 @@ StatusOr<Template> read_entry(const fs::path& dir, const std::string& name,
       !m["files"].is_object()) {
     return absl::DataLossError("manifest.json is not this entry's");
   }
-  for (const std::string& file : {name + ".glb", name + ".template.json"}) {
+  for (const std::string& file :
+       {name + ".glb", name + ".template.json", std::string(kExactFile)}) {
     const json& f = m["files"];
     if (!f.contains(file) || !f[file].is_string()) {
       return absl::DataLossError(absl::StrCat("manifest.json does not list ", file));
@@ -74,7 +132,13 @@ StatusOr<Template> read_entry(const fs::path& dir, const std::string& name,
       return absl::DataLossError(absl::StrCat(file, " does not match its hash"));
     }
   }
-  return read_template(dir.string(), name);  // validates the template too
+  SCANRIG_ASSIGN_OR_RETURN(Template t, read_template(dir.string(), name));  // validates it
+  SCANRIG_ASSIGN_OR_RETURN(const std::string exact, read_bytes(dir / kExactFile));
+  if (!apply_exact_bytes(exact, &t)) {
+    return absl::DataLossError(absl::StrCat(kExactFile, " does not fit the template"));
+  }
+  if (const Status s = validate_template(t); !s.ok()) return annotate(s, "exact values");
+  return t;
 }
 
 // Writes an entry into a private folder, then renames it into place (replacing a corrupt one).
@@ -89,8 +153,18 @@ Status write_entry(const Template& tmpl, const fs::path& dir, const std::string&
   const fs::path tmp = dir.parent_path() / absl::StrCat(".tmp-", dir.filename().string(), "-",
                                                         ::getpid(), "-", hex16(rd()));
   SCANRIG_RETURN_IF_ERROR(write_template(tmpl, tmp.string()));
+  {
+    std::ofstream out(tmp / kExactFile, std::ios::binary);
+    const std::string bytes = exact_bytes(tmpl);
+    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+    if (!out.flush()) {
+      fs::remove_all(tmp, ec);
+      return absl::PermissionDeniedError(absl::StrCat("cannot write in '", tmp.string(), "'"));
+    }
+  }
   json files = json::object();
-  for (const std::string& file : {tmpl.name + ".glb", tmpl.name + ".template.json"}) {
+  for (const std::string& file :
+       {tmpl.name + ".glb", tmpl.name + ".template.json", std::string(kExactFile)}) {
     SCANRIG_ASSIGN_OR_RETURN(const uint64_t h, file_hash(tmp / file));
     files[file] = hex16(h);
   }
@@ -198,9 +272,7 @@ StatusOr<Template> cached_template(const std::string& name, const std::string& k
     if (const Status s = write_entry(built, dir, r.key); !s.ok()) {
       r.note = absl::StrCat(r.note.empty() ? "" : r.note + "; ", "not cached: ", s.message());
       r.path.clear();
-    } else if (StatusOr<Template> back = read_entry(dir, name, r.key); back.ok()) {
-      built = *std::move(back);  // the same bits a later hit will see
-    } else {
+    } else if (StatusOr<Template> back = read_entry(dir, name, r.key); !back.ok()) {
       r.note = absl::StrCat("the entry just written does not read back: ", back.status().message());
     }
   }

@@ -9,11 +9,11 @@
 //   spdlog::info("template {}: {}", t->name, cache.outcome);  // "memory", "disk" or "built"
 //
 // On disk: DIR/templates/NAME-KEY/ holds NAME.glb + NAME.template.json (the template format,
-// model/TEMPLATE_FORMAT.md) and manifest.json (key and a hash of each file's bytes). Entries
-// are written into a private folder and renamed into place, so a reader sees all or nothing;
-// an entry that fails its hashes or the template's own validation is rebuilt, never trusted.
-// A built template is read back from its entry before use, so a job sees the same template
-// (float positions, as the glb stores them) whether the cache hit or missed.
+// model/TEMPLATE_FORMAT.md), exact.bin (the doubles the glb stores as floats) and
+// manifest.json (key and a hash of each file's bytes). Entries are written into a private
+// folder and renamed into place, so a reader sees all or nothing; an entry that fails its
+// hashes or the template's own validation is rebuilt, never trusted. A job sees the same
+// template, bit for bit, whether the cache hit or missed.
 #include <cstdint>
 #include <functional>
 #include <string>
