@@ -3,11 +3,17 @@
 #include <spdlog/spdlog.h>
 
 #include <chrono>
+#include <condition_variable>
 #include <cstdio>
+#include <deque>
 #include <filesystem>
 #include <fstream>
+#include <functional>
+#include <memory>
+#include <mutex>
 #include <nlohmann/json.hpp>
 #include <optional>
+#include <thread>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
@@ -43,6 +49,68 @@ class Stopwatch {
   std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
 };
 
+// Artifacts written on a thread of their own while the next stage computes (PNG and EXR
+// compression, PLY formatting), in order of submission. Each task owns what it writes. wait()
+// before anything reads a file back and before the job is reported done.
+//
+//   BackgroundWrites writes;
+//   writes.add([mesh = std::move(mesh)] { return write_mesh("level4.ply", mesh); });
+//   SCANRIG_RETURN_IF_ERROR(writes.wait());  // the first failure, if any
+class BackgroundWrites {
+ public:
+  BackgroundWrites() : thread_([this] { loop(); }) {}
+  ~BackgroundWrites() {
+    {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      closing_ = true;
+    }
+    changed_.notify_all();
+    thread_.join();
+  }
+
+  void add(std::function<Status()> write) {
+    {
+      const std::lock_guard<std::mutex> lock(mutex_);
+      queue_.push_back(std::move(write));
+    }
+    changed_.notify_all();
+  }
+
+  Status wait() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    changed_.wait(lock, [&] { return queue_.empty() && !busy_; });
+    Status s = first_error_;
+    first_error_ = absl::OkStatus();
+    return s;
+  }
+
+ private:
+  void loop() {
+    std::unique_lock<std::mutex> lock(mutex_);
+    for (;;) {
+      changed_.wait(lock, [&] { return closing_ || !queue_.empty(); });
+      if (queue_.empty()) return;  // closing, nothing left
+      std::function<Status()> write = std::move(queue_.front());
+      queue_.pop_front();
+      busy_ = true;
+      lock.unlock();
+      Status s = write();
+      lock.lock();
+      busy_ = false;
+      if (first_error_.ok() && !s.ok()) first_error_ = s;
+      changed_.notify_all();
+    }
+  }
+
+  std::mutex mutex_;
+  std::condition_variable changed_;
+  std::deque<std::function<Status()>> queue_;
+  bool busy_ = false;
+  bool closing_ = false;
+  Status first_error_;
+  std::thread thread_;  // last: started once the members above exist
+};
+
 // The output folder: every artifact is recorded, and report.json is rewritten after each stage
 // (to a temporary name, then renamed) so a reader never sees half a report.
 class OutputDir {
@@ -72,6 +140,12 @@ class OutputDir {
     SCANRIG_RETURN_IF_ERROR(write_mesh(path(name), mesh));
     record(name);
     return absl::OkStatus();
+  }
+
+  /// The same on `writes`' thread; the mesh is the task's own.
+  void write_mesh_later(BackgroundWrites& writes, const std::string& name, TriangleMesh mesh) {
+    record(name);
+    writes.add([file = path(name), mesh = std::move(mesh)] { return write_mesh(file, mesh); });
   }
 
   Status write_text(const std::string& name, const std::string& text) {
@@ -209,7 +283,9 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
   const MapReport* judged_map = nullptr;
   const MetricReport* judged_level = nullptr;
   int judged_level_index = -1;
+  BackgroundWrites writes;
   auto finish = [&]() -> StatusOr<PipelineOutcome> {
+    SCANRIG_RETURN_IF_ERROR(writes.wait());
     if (judged_fit) {
       const FitVerdict verdict =
           judge_fit(settings.verdict, *judged_fit, judged_map, judged_level, judged_level_index);
@@ -348,12 +424,15 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
                            map_scan(fitted.mesh, scan.mesh, settings.map, control));
   report["stages"]["map"] = to_json(mapped.report);
   judged_map = &mapped.report;
-  SCANRIG_RETURN_IF_ERROR(
-      write_displacement_image(out.path("displacement.png").string(), mapped.image));
+  // Compressed while the levels are reconstructed and measured (from a copy the task owns).
   out.record("displacement.png");
-  SCANRIG_RETURN_IF_ERROR(
-      write_displacement_image(out.path("displacement.exr").string(), mapped.image));
   out.record("displacement.exr");
+  writes.add([image = std::make_shared<const DisplacementImage>(mapped.image),
+              png = out.path("displacement.png").string(),
+              exr = out.path("displacement.exr").string()]() -> Status {
+    SCANRIG_RETURN_IF_ERROR(write_displacement_image(png, *image));
+    return write_displacement_image(exr, *image);
+  });
   summary += absl::StrCat("map       ", format_map_report(mapped.report), "\n");
   SCANRIG_RETURN_IF_ERROR(save_report());
   control.report("map", 1);
@@ -381,10 +460,10 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
         // leave the whole body the blue of "below a tenth of the worst".
         const double red_m = percentile(row.metrics.vertex_error_m, 0.98);
         SCANRIG_RETURN_IF_ERROR(color_by_error(mesh, row.metrics.vertex_error_m, red_m));
-        SCANRIG_RETURN_IF_ERROR(out.write_mesh_artifact("heatmap_" + name + ".ply", mesh));
         if (export_stage) {
           SCANRIG_RETURN_IF_ERROR(export_stage->set_heat_map_picture(name, mesh, red_m));
         }
+        out.write_mesh_later(writes, "heatmap_" + name + ".ply", std::move(mesh));
       }
     }
     levels.push_back(level_json(row, mapped.report.unmapped_area_fraction));
@@ -396,12 +475,14 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
     SCANRIG_ASSIGN_OR_RETURN(ReconstructedMesh rec,
                              reconstruct_level(fitted.mesh, mapped.image, level));
     const std::string name = absl::StrCat("L", level);
-    SCANRIG_RETURN_IF_ERROR(
-        out.write_mesh_artifact("level" + std::to_string(level) + ".ply", rec.mesh));
+    const std::string file = "level" + std::to_string(level) + ".ply";
     if (export_stage) SCANRIG_RETURN_IF_ERROR(export_stage->add_level_picture(rec.mesh));
-    // The heat map is of the level the paper's figures show (L3), or the finest if lower.
-    SCANRIG_RETURN_IF_ERROR(
-        evaluate_level(name, rec.mesh, level == std::min(3, settings.max_level)));
+    // The heat map is of the level the paper's figures show (L3), or the finest if lower; it
+    // colours the mesh, so that level's file is written from a copy first.
+    const bool heat_map = level == std::min(3, settings.max_level);
+    if (heat_map) out.write_mesh_later(writes, file, rec.mesh);
+    SCANRIG_RETURN_IF_ERROR(evaluate_level(name, rec.mesh, heat_map));
+    if (!heat_map) out.write_mesh_later(writes, file, std::move(rec.mesh));
     if (control.cancelled()) return cancelled();
   }
   if (settings.adaptive_enabled) {
@@ -410,8 +491,8 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
         ReconstructedMesh rec,
         reconstruct_adaptive(fitted.mesh, mapped.image, settings.adaptive, &adaptive_report));
     report["stages"]["reconstruct"] = {{"adaptive", to_json(adaptive_report)}};
-    SCANRIG_RETURN_IF_ERROR(out.write_mesh_artifact("adaptive.ply", rec.mesh));
     SCANRIG_RETURN_IF_ERROR(evaluate_level("adaptive", rec.mesh, false));
+    out.write_mesh_later(writes, "adaptive.ply", std::move(rec.mesh));
   }
   report["levels"] = levels;
   if (to_scan) {
@@ -434,6 +515,7 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
   if (exporting) {
     SCANRIG_RETURN_IF_ERROR(save_report());
     if (control.cancelled()) return cancelled();
+    SCANRIG_RETURN_IF_ERROR(writes.wait());  // the glb embeds displacement.png
     SCANRIG_RETURN_IF_ERROR(
         run_export(&mapped.image, &mapped.covered, out.path("displacement.png").string()));
   }
