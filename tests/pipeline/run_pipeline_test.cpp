@@ -150,6 +150,9 @@ TEST(RunPipeline, MannequinSubjectGivesAValidAvatarAndPreviewPictures) {
   EXPECT_GT(l3["coverage_5mm"].get<double>(), 0.99) << "L3 explains a plain subject";
   EXPECT_LT(report["stages"]["map"]["unmapped_area_fraction"].get<double>(), 0.01)
       << "a plain subject lies within the normal volumes";
+  ASSERT_TRUE(report["stages"].contains("residual")) << "report.json has the residual layer";
+  EXPECT_LT(report["stages"]["residual"]["area_fraction"].get<double>(), 0.01)
+      << "a plain subject leaves (almost) nothing to the residual layer";
   ASSERT_TRUE(report.contains("poor_fit")) << "report.json has the verdict";
   EXPECT_FALSE(report["poor_fit"].get<bool>())
       << "a plain synthetic subject is a good fit: " << report["poor_fit_reason"];

@@ -4,6 +4,7 @@
 
 #include "fit/fit.h"
 #include "map/map_scan.h"
+#include "map/residual_layer.h"
 #include "mesh/regions.h"
 #include "metrics/surface_distance.h"
 #include "model/skeleton.h"
@@ -210,6 +211,16 @@ json to_json(const MetricReport& r) {
           {"query_seconds", r.query_seconds},
           {"query_cpu_seconds", r.query_cpu_seconds},
           {"samples_per_second", r.samples_per_second}};
+}
+
+json to_json(const ResidualReport& r) {
+  return {{"cut_triangles", r.cut_triangles},
+          {"triangles", r.triangles},
+          {"vertices", r.vertices},
+          {"components", r.components},
+          {"area_fraction", r.area_fraction},
+          {"cluster_cell_m", r.cluster_cell_m},
+          {"seconds", r.seconds}};
 }
 
 json to_json(const FitVerdict& v) {

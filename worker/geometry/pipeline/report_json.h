@@ -16,6 +16,7 @@ struct MeshQuality;
 struct ExportReport;
 struct TemplateCacheReport;
 struct FitVerdict;
+struct ResidualReport;
 
 nlohmann::json to_json(const RegisterReport& report);
 /// Joint angles by DOF name, lengths by group name, the root translation.
@@ -28,5 +29,6 @@ nlohmann::json to_json(const MetricReport& report);
 nlohmann::json to_json(const ExportReport& report);
 nlohmann::json to_json(const TemplateCacheReport& report);
 nlohmann::json to_json(const FitVerdict& verdict);
+nlohmann::json to_json(const ResidualReport& report);
 
 }  // namespace scanrig

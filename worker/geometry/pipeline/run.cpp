@@ -21,6 +21,7 @@
 #include "io/mesh_file.h"
 #include "map/image_io.h"
 #include "map/map_scan.h"
+#include "map/residual_layer.h"
 #include "mesh/regions.h"
 #include "metrics/surface_distance.h"
 #include "model/landmarks.h"
@@ -237,6 +238,17 @@ json level_json(const LevelRow& r, double unmapped_area_fraction) {
           {"metrics", to_json(r.metrics)}};
 }
 
+// `level` and `layer` as one mesh (positions and triangles only), as the metrics see them.
+TriangleMesh with_layer(const TriangleMesh& level, const TriangleMesh& layer) {
+  TriangleMesh out;
+  out.positions = level.positions;
+  out.faces = level.faces;
+  const int32_t base = out.vertex_count();
+  out.positions.insert(out.positions.end(), layer.positions.begin(), layer.positions.end());
+  for (const Face& f : layer.faces) out.faces.push_back({base + f[0], base + f[1], base + f[2]});
+  return out;
+}
+
 bool stops_after(const PipelineRequest& request, const std::string& stage) {
   return request.last_stage == stage;
 }
@@ -434,6 +446,18 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
     return write_displacement_image(exr, *image);
   });
   summary += absl::StrCat("map       ", format_map_report(mapped.report), "\n");
+  // The residual layer: what no normal volume holds is carried beside the map, not dropped.
+  SCANRIG_ASSIGN_OR_RETURN(
+      const ResidualLayer residual,
+      extract_residual_layer(scan.mesh, mapped.scan_coordinates, fitted.mesh, settings.residual));
+  report["stages"]["residual"] = to_json(residual.report);
+  if (!residual.mesh.faces.empty()) {
+    SCANRIG_RETURN_IF_ERROR(out.write_mesh_artifact("residual.ply", residual.mesh));
+    summary += absl::StrCat("residual  ", residual.report.triangles, " triangles in ",
+                            residual.report.components, " patches (",
+                            absl::SixDigits(100 * residual.report.area_fraction),
+                            " % of the scan's area) carried beside the map in every level\n");
+  }
   SCANRIG_RETURN_IF_ERROR(save_report());
   control.report("map", 1);
   if (stops_after(request, "map")) return finish();
@@ -448,8 +472,13 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
   if (evaluate_levels) {
     SCANRIG_ASSIGN_OR_RETURN(to_scan, SurfaceDistanceEvaluator::create(scan.mesh));
   }
-  auto evaluate_level = [&](const std::string& name, TriangleMesh& mesh, bool heat_map) -> Status {
-    LevelRow row{name, mesh.vertex_count(), mesh.face_count(), {}};
+  auto evaluate_level = [&](const std::string& name, TriangleMesh& level_mesh,
+                            bool heat_map) -> Status {
+    LevelRow row{name, level_mesh.vertex_count(), level_mesh.face_count(), {}};
+    // The avatar's surface at this level: the reconstruction and the residual layer.
+    TriangleMesh combined;
+    if (!residual.mesh.faces.empty()) combined = with_layer(level_mesh, residual.mesh);
+    TriangleMesh& mesh = residual.mesh.faces.empty() ? level_mesh : combined;
     if (evaluate_levels) {
       control.report("evaluate", static_cast<double>(rows.size()) / (settings.max_level + 2), name);
       MetricSettings metric_settings = settings.metrics;
@@ -467,6 +496,8 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
       }
     }
     levels.push_back(level_json(row, mapped.report.unmapped_area_fraction));
+    levels.back()["residual_triangles"] = residual.report.triangles;
+    levels.back()["residual_area_fraction"] = residual.report.area_fraction;
     rows.push_back(std::move(row));
     return absl::OkStatus();
   };
@@ -505,7 +536,9 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
   }
   report["quantisation_error_m"] = mapped.report.quantisation_error_m;
   if (evaluate_levels) {
-    summary += "evaluate  reconstruction -> scan (mean, RMS, max) and scan -> reconstruction:\n";
+    summary += absl::StrCat("evaluate  reconstruction",
+                            residual.mesh.faces.empty() ? "" : " (with the residual layer)",
+                            " -> scan (mean, RMS, max) and scan -> reconstruction:\n");
     summary += format_table(rows, mapped.report.quantisation_error_m);
   } else {
     summary += absl::StrCat("reconstruct levels 0-", settings.max_level,

@@ -162,6 +162,12 @@ FieldTable export_fields(ExportSettings& s) {
   return t;
 }
 
+FieldTable residual_fields(ResidualSettings& s) {
+  FieldTable t;
+  t.number("enabled", &s.enabled).number("max_triangles", &s.max_triangles);
+  return t;
+}
+
 FieldTable verdict_fields(VerdictSettings& s) {
   FieldTable t;
   t.number("level", &s.level)
@@ -202,6 +208,7 @@ std::map<std::string, FieldTable> sections(PipelineSettings& p) {
   out.emplace("metrics", metric_fields(p.metrics));
   out.emplace("export", export_fields(p.export_settings));
   out.emplace("verdict", verdict_fields(p.verdict));
+  out.emplace("residual", residual_fields(p.residual));
   return out;
 }
 
@@ -214,6 +221,7 @@ Status PipelineSettings::validate() const {
   SCANRIG_RETURN_IF_ERROR(annotate(adaptive.validate(), "adaptive settings"));
   SCANRIG_RETURN_IF_ERROR(export_settings.validate());
   SCANRIG_RETURN_IF_ERROR(verdict.validate());
+  SCANRIG_RETURN_IF_ERROR(residual.validate());
   if (max_level < 0 || max_level > kMaxUniformLevel) {
     return absl::InvalidArgumentError(
         absl::StrCat("max_level must be in [0, ", kMaxUniformLevel, "], got ", max_level));
@@ -240,8 +248,8 @@ Status apply_settings_json(std::string_view text, PipelineSettings* settings) {
     if (it == tables.end()) {
       return absl::InvalidArgumentError(
           absl::StrCat("unknown settings section '", key,
-                       "' (known: register, fit, map, adaptive, metrics, export, verdict, "
-                       "max_level)"));
+                       "' (known: register, fit, map, residual, adaptive, metrics, export, "
+                       "verdict, max_level)"));
     }
     SCANRIG_RETURN_IF_ERROR(it->second.apply(key, value));
   }

@@ -8,6 +8,7 @@
 #include "core/status.h"
 #include "fit/fit.h"
 #include "map/map_scan.h"
+#include "map/residual_layer.h"
 #include "metrics/surface_distance.h"
 #include "pipeline/export.h"
 #include "pipeline/verdict.h"
@@ -20,6 +21,7 @@ struct PipelineSettings {
   RegisterSettings registration;
   FitSettings fit;
   MapSettings map;
+  ResidualSettings residual;  ///< the scan surface outside every normal volume
   /// Uniform levels reconstructed and evaluated: 0..max_level (the paper's tables: 0-4).
   int max_level = 4;
   AdaptiveSettings adaptive;
