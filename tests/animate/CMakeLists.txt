@@ -4,8 +4,9 @@ scanrig_test(animate_test SOURCES bvh_test.cpp retarget_test.cpp animate_detail_
 
 # The rigged export, checked by the Khronos glTF-Validator (deploy/gltf-validator.sh installs it
 # from npm into this build dir on first use; without node/npm the test fails, it does not skip).
-scanrig_test(animate_export_test SOURCES export_glb_test.cpp animate_result_test.cpp test_pelt.cpp gltf_validator.cpp
+scanrig_test(animate_export_test SOURCES export_glb_test.cpp animate_result_test.cpp normal_map_test.cpp test_pelt.cpp
+                     gltf_validator.cpp export_fixtures.cpp standard_gltf.cpp
              LIBS scanrig_animate_export scanrig_model scanrig_io scanrig_map_image_io
                   scanrig_reconstruct scanrig_mesh TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json
-                  draco::draco)
+                  draco::draco scanrig_render)
 target_compile_definitions(animate_export_test PRIVATE SCANRIG_BINARY_DIR="${CMAKE_BINARY_DIR}")

@@ -11,8 +11,10 @@
 #include <iterator>
 #include <sstream>
 
+#include "animate/export_fixtures.h"
 #include "animate/gltf_validator.h"
 #include "animate/retarget.h"
+#include "animate/standard_gltf.h"
 #include "animate/test_pelt.h"
 #include "map/image_io.h"
 #include "mesh/measure.h"
@@ -27,27 +29,9 @@ namespace {
 
 namespace fs = std::filesystem;
 
-DisplacementImage ripple_map(int size) {
-  DisplacementImage im;
-  im.width = im.height = size;
-  im.d_m.resize(size_t(size) * size);
-  for (int y = 0; y < size; ++y)
-    for (int x = 0; x < size; ++x) {
-      im.at(x, y) = float(0.004 * std::sin(0.2 * x) * std::cos(0.15 * y) - 0.001);
-    }
-  return im;
-}
-
-using testing::passes_gltf_validator;
-
-Template mannequin_with_chart() {
-  Template t = make_mannequin();
-  if (!t.mesh.has_uvs()) {
-    const Status s = testing::add_humanoid_pelt(&t.mesh);
-    EXPECT_TRUE(s.ok()) << s;
-  }
-  return t;
-}
+using testing::mannequin_with_chart;
+using testing::passes_gltf_validator_without_warnings;
+using testing::ripple_map;
 
 std::vector<Pose> some_poses(const Skeleton& s) {
   std::vector<Pose> poses;
@@ -69,7 +53,7 @@ TEST(ExportGlb, MannequinWithDisplacementAndAnimationIsValidGltf) {
   const fs::path out = fs::path(::testing::TempDir()) / "mannequin_rigged.glb";
   const Status s = export_rigged_glb(t.mesh, t.skeleton, &map, &anim, out.string());
   ASSERT_TRUE(s.ok()) << s;
-  EXPECT_TRUE(passes_gltf_validator(out));
+  EXPECT_TRUE(passes_gltf_validator_without_warnings(out));
 
   // The extension is there, used but not required, and carries the quantisation. Read from
   // the glb's JSON chunk directly.
@@ -88,8 +72,10 @@ TEST(ExportGlb, MannequinWithDisplacementAndAnimationIsValidGltf) {
   ASSERT_EQ(g["animations"].size(), 1u);
   EXPECT_EQ(g["animations"][0]["channels"].size(), size_t(kJointCount) + 1)
       << "a rotation per joint and the root translation";
-  ASSERT_EQ(g["images"].size(), 1u);
+  ASSERT_EQ(g["images"].size(), 2u) << "the displacement and the normal map";
   EXPECT_GE(g["images"][0]["bufferView"].get<int>(), 0) << "the PNG is in the binary chunk";
+  EXPECT_EQ(g["materials"][0]["normalTexture"]["index"].get<int>(), 1) << "the baked normal map";
+  EXPECT_TRUE(g["meshes"][0]["primitives"][0]["attributes"].contains("TANGENT"));
 
   // The skin and mesh are checked by the validator above; read_rigged_glb's in-process
   // tinygltf file read is not used here (see the report: "FS callback not set" in this binary).
@@ -111,7 +97,7 @@ TEST(ExportGlb, RetargetedWalkOnBothTemplatesIsValidGltf) {
     const fs::path out = fs::path(::testing::TempDir()) / (t.name + "_walk.glb");
     const Status s = export_rigged_glb(t.mesh, t.skeleton, &map, &anim, out.string());
     ASSERT_TRUE(s.ok()) << t.name << ": " << s;
-    EXPECT_TRUE(passes_gltf_validator(out)) << t.name;
+    EXPECT_TRUE(passes_gltf_validator_without_warnings(out)) << t.name;
   }
 }
 
@@ -129,10 +115,10 @@ TEST(ExportGlb, EmbedsAnExistingDisplacementPngAndChecksItsSize) {
   const fs::path out = dir / "existing_png.glb";
   const Status s = export_rigged_glb(t.mesh, t.skeleton, &map, nullptr, out.string(), settings);
   ASSERT_TRUE(s.ok()) << s;
-  EXPECT_TRUE(passes_gltf_validator(out));
+  EXPECT_TRUE(passes_gltf_validator_without_warnings(out));
   const nlohmann::json g = testing::glb_json_chunk(out);
   ASSERT_FALSE(g.is_discarded());
-  ASSERT_EQ(g["images"].size(), 1u);
+  ASSERT_EQ(g["images"].size(), 2u);
   const int view = g["images"][0]["bufferView"].get<int>();
   EXPECT_EQ(g["bufferViews"][view]["byteLength"].get<size_t>(), png_bytes.size())
       << "the given PNG is embedded byte for byte";
@@ -147,21 +133,18 @@ TEST(ExportGlb, EmbedsAnExistingDisplacementPngAndChecksItsSize) {
       << "a file that is not a PNG";
 }
 
-TEST(ExportGlb, DracoLevelsAreValidAndDecodeToTheSkinnedLevel) {
+TEST(ExportGlb, LevelSkinBlendsTheControlCornersWeights) {
   const Template t = mannequin_with_chart();
   const DisplacementImage map = ripple_map(128);
   auto rec = reconstruct_level(t.mesh, map, 1);
   ASSERT_TRUE(rec.ok()) << rec.status();
   auto skin = level_skin(t.mesh, rec->binding);
   ASSERT_TRUE(skin.ok()) << skin.status();
-  TriangleMesh level = rec->mesh;
-  level.skin = *skin;
-  compute_vertex_normals(level);
   // Blended weights sum to 1, and a vertex on a control corner has that corner's skin.
   int corners = 0;
-  for (size_t i = 0; i < level.skin.size(); ++i) {
+  for (size_t i = 0; i < skin->size(); ++i) {
     double sum = 0;
-    for (double w : level.skin[i].weight) sum += w;
+    for (double w : (*skin)[i].weight) sum += w;
     ASSERT_NEAR(sum, 1.0, 1e-12) << "vertex " << i << "'s weights";
     const NormalVolumeCoordinates& c = rec->binding[i];
     if (std::abs(c.a - 1.0) > 1e-12) continue;
@@ -171,77 +154,73 @@ TEST(ExportGlb, DracoLevelsAreValidAndDecodeToTheSkinnedLevel) {
       if (want.weight[k] == 0) continue;
       double got = 0;
       for (int m = 0; m < SkinInfluences::kMaxInfluences; ++m) {
-        if (level.skin[i].bone[m] == want.bone[k]) got += level.skin[i].weight[m];
+        if ((*skin)[i].bone[m] == want.bone[k]) got += (*skin)[i].weight[m];
       }
       EXPECT_NEAR(got, want.weight[k], 1e-9) << "corner vertex " << i << ", bone " << want.bone[k];
     }
   }
   EXPECT_GT(corners, 100) << "level 1 keeps the control vertices";
+}
 
-  const fs::path out = fs::path(::testing::TempDir()) / "draco_levels.glb";
-  const Status s = export_draco_levels_glb(t.mesh, t.skeleton, {{"level_1", &level}}, out.string());
-  ASSERT_TRUE(s.ok()) << s;
-  EXPECT_TRUE(passes_gltf_validator(out));
-  const nlohmann::json g = testing::glb_json_chunk(out);
-  ASSERT_FALSE(g.is_discarded());
-  EXPECT_EQ(g["extensionsRequired"], nlohmann::json::array({kDracoExtension}))
-      << "the Draco primitive has no fallback";
-  ASSERT_EQ(g["meshes"].size(), 2u) << "the control mesh and one level";
-  EXPECT_EQ(g["nodes"].back()["skin"].get<int>(), 0) << "the level is skinned to the rig";
-  const nlohmann::json& prim = g["meshes"][1]["primitives"][0];
-  const nlohmann::json& ext = prim["extensions"][kDracoExtension];
-  const nlohmann::json& view = g["bufferViews"][ext["bufferView"].get<int>()];
-  const std::string bin = testing::glb_binary_chunk(out);
-  ASSERT_GE(bin.size(), view["byteOffset"].get<size_t>() + view["byteLength"].get<size_t>());
-  draco::DecoderBuffer buffer;
-  buffer.Init(bin.data() + view["byteOffset"].get<size_t>(), view["byteLength"].get<size_t>());
-  draco::Decoder decoder;
-  auto decoded = decoder.DecodeMeshFromBuffer(&buffer);
-  ASSERT_TRUE(decoded.ok()) << decoded.status().error_msg();
-  const draco::Mesh& dm = *decoded.value();
-  EXPECT_EQ(int64_t(dm.num_points()), level.vertex_count()) << "one Draco point per vertex";
-  EXPECT_EQ(int64_t(dm.num_faces()), level.face_count());
-  EXPECT_EQ(g["accessors"][prim["attributes"]["POSITION"].get<int>()]["count"].get<int64_t>(),
-            int64_t(dm.num_points()))
-      << "the accessor counts the decoded points";
-  const auto* pos = dm.GetAttributeByUniqueId(ext["attributes"]["POSITION"].get<uint32_t>());
-  const auto* joints = dm.GetAttributeByUniqueId(ext["attributes"]["JOINTS_0"].get<uint32_t>());
-  const auto* weights = dm.GetAttributeByUniqueId(ext["attributes"]["WEIGHTS_0"].get<uint32_t>());
-  ASSERT_TRUE(pos && joints && weights) << "the extension names the Draco attributes";
-  // Edgebreaker renumbers points: match each to the nearest level vertex (brute force, 5k).
-  const double step = compute_bounds(level).size().y / (1 << 14);
-  double worst = 0;
-  int weight_mismatches = 0;
-  for (uint32_t p = 0; p < dm.num_points(); ++p) {
-    float x[3];
-    uint8_t j[4], w[4];
-    pos->GetMappedValue(draco::PointIndex(p), x);
-    joints->GetMappedValue(draco::PointIndex(p), j);
-    weights->GetMappedValue(draco::PointIndex(p), w);
-    int best = 0;
-    double best_d = 1e300;
-    for (int v = 0; v < level.vertex_count(); ++v) {
-      const double d = squared_norm(level.positions[v] - Vec3{x[0], x[1], x[2]});
-      if (d < best_d) best_d = d, best = v;
-    }
-    worst = std::max(worst, std::sqrt(best_d));
-    EXPECT_EQ(w[0] + w[1] + w[2] + w[3], 255) << "8-bit weights sum to one";
-    for (int k = 0; k < 4; ++k) {
-      const SkinInfluences& want = level.skin[best];
-      if (want.weight[k] == 0) continue;
-      double got = 0;
-      for (int m = 0; m < 4; ++m) got += j[m] == want.bone[k] ? w[m] / 255.0 : 0.0;
-      weight_mismatches += std::abs(got - want.weight[k]) > 1.5 / 255;
+TEST(ExportGlb, EachLevelIsAFileOfItsOwnPlainAndDracoBothValidWithoutWarnings) {
+  const Template t = mannequin_with_chart();
+  const DisplacementImage map = ripple_map(128);
+  GlbExportSettings gs;
+  gs.normal_map_settings.size = 128;
+  for (int level = 1; level <= 2; ++level) {
+    auto rec = reconstruct_level(t.mesh, map, level);
+    ASSERT_TRUE(rec.ok()) << rec.status();
+    const fs::path dir = fs::path(::testing::TempDir());
+    const std::string name = "level" + std::to_string(level);
+    const LevelGlbPaths paths{(dir / (name + ".glb")).string(),
+                              (dir / (name + ".draco.glb")).string()};
+    const Status s = export_level_glb(t.mesh, t.skeleton, *rec, &map, paths, gs);
+    ASSERT_TRUE(s.ok()) << s;
+    for (const bool compressed : {false, true}) {
+      const fs::path out = compressed ? paths.draco : paths.plain;
+      EXPECT_TRUE(passes_gltf_validator_without_warnings(out)) << out;
+      const nlohmann::json g = testing::glb_json_chunk(out);
+      ASSERT_FALSE(g.is_discarded());
+      ASSERT_EQ(g["meshes"].size(), 1u) << "one level per file: nothing drawn on top of it";
+      ASSERT_EQ(g["materials"].size(), 1u);
+      EXPECT_EQ(g["materials"][0]["pbrMetallicRoughness"]["metallicFactor"].get<double>(), 0.0)
+          << "a matte material, not glTF's default metal";
+      EXPECT_TRUE(g["materials"][0].contains("normalTexture")) << "the normal map";
+      const nlohmann::json& prim = g["meshes"][0]["primitives"][0];
+      for (const char* a : {"POSITION", "NORMAL", "TEXCOORD_0", "TANGENT", "JOINTS_0", "WEIGHTS_0"})
+        EXPECT_TRUE(prim["attributes"].contains(a)) << a;
+      const int vertices = g["accessors"][prim["attributes"]["POSITION"].get<int>()]["count"];
+      const int index_type = g["accessors"][prim["indices"].get<int>()]["componentType"];
+      EXPECT_EQ(index_type, vertices < 65535 ? 5123 : 5125) << "16-bit indices where they fit";
+      EXPECT_EQ(g.contains("extensionsRequired"), compressed) << "Draco only where compressed";
+      if (!compressed) continue;
+      std::string error;
+      const fs::path decoded = testing::decompress_draco_glb(out, &error);
+      ASSERT_FALSE(decoded.empty()) << error;
+      EXPECT_TRUE(passes_gltf_validator_without_warnings(decoded))
+          << "the decompressed level: no zero-weight joints, unit normals and tangents";
     }
   }
-  EXPECT_LT(worst, 2 * step) << "positions within the 14-bit quantisation (m)";
-  EXPECT_EQ(weight_mismatches, 0) << "joints and weights survive compression";
+  // The same level, plain and compressed, rendered through a standard reader: alike.
+  auto rec = reconstruct_level(t.mesh, map, 1);
+  ASSERT_TRUE(rec.ok());
+  const fs::path plain = fs::path(::testing::TempDir()) / "level1.glb";
+  const auto read = testing::read_standard_primitive(plain);
+  ASSERT_TRUE(read.ok()) << read.status();
+  EXPECT_EQ(read->mesh.face_count(), rec->mesh.face_count());
+  EXPECT_EQ(read->tangents.size(), read->mesh.positions.size());
+}
 
-  TriangleMesh no_skin = level;
-  no_skin.skin.clear();
-  EXPECT_EQ(export_draco_levels_glb(t.mesh, t.skeleton, {{"bad", &no_skin}}, out.string()).code(),
-            absl::StatusCode::kInvalidArgument)
-      << "a level without skin";
+TEST(ExportGlb, RejectsALevelThatIsNoSubdivisionOfTheControl) {
+  const Template t = mannequin_with_chart();
+  const DisplacementImage map = ripple_map(64);
+  auto rec = reconstruct_level(t.mesh, map, 1);
+  ASSERT_TRUE(rec.ok());
+  rec->mesh.faces.pop_back();
+  rec->mesh.uv_faces.pop_back();
+  const fs::path out = fs::path(::testing::TempDir()) / "bad_level.glb";
+  EXPECT_EQ(export_level_glb(t.mesh, t.skeleton, *rec, &map, {out.string(), ""}).code(),
+            absl::StatusCode::kInvalidArgument);
 }
 
 TEST(ExportGlb, RejectsAMeshWithoutSkinAndBadAnimations) {

@@ -1,5 +1,7 @@
 #include "animate/gltf_validator.h"
 
+#include <draco/compression/decode.h>
+
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -30,6 +32,17 @@ namespace scanrig::testing {
            << text.str();
   }
   return ::testing::AssertionSuccess() << text.str();
+}
+
+::testing::AssertionResult passes_gltf_validator_without_warnings(
+    const std::filesystem::path& path) {
+  ::testing::AssertionResult result = passes_gltf_validator(path);
+  if (!result) return result;
+  const std::string log = result.message();
+  if (log.find(" 0 errors, 0 warnings") == std::string::npos) {
+    return ::testing::AssertionFailure() << "gltf-validator warnings for " << path << ":\n" << log;
+  }
+  return result;
 }
 
 namespace {
@@ -63,5 +76,108 @@ nlohmann::json glb_json_chunk(const std::filesystem::path& path) {
 }
 
 std::string glb_binary_chunk(const std::filesystem::path& path) { return glb_chunks(path).second; }
+
+std::filesystem::path decompress_draco_glb(const std::filesystem::path& path, std::string* error) {
+  // nlohmann::json and the raw chunks, not tinygltf: the Debian tinygltf has no image decoder
+  // and refuses a glb with embedded images.
+  const char* kDraco = "KHR_draco_mesh_compression";
+  nlohmann::json g = glb_json_chunk(path);
+  std::string bin = glb_binary_chunk(path);
+  if (g.is_discarded()) {
+    *error = "not a glb";
+    return {};
+  }
+  auto append = [&](const std::string& data, int target) {
+    while (bin.size() % 4) bin.push_back('\0');
+    nlohmann::json view = {
+        {"buffer", 0}, {"byteOffset", bin.size()}, {"byteLength", data.size()}, {"target", target}};
+    bin += data;
+    g["bufferViews"].push_back(view);
+    return static_cast<int>(g["bufferViews"].size()) - 1;
+  };
+  for (auto& mesh : g["meshes"]) {
+    for (auto& prim : mesh["primitives"]) {
+      if (!prim.contains("extensions") || !prim["extensions"].contains(kDraco)) continue;
+      const nlohmann::json ext = prim["extensions"][kDraco];
+      const nlohmann::json& view = g["bufferViews"].at(ext["bufferView"].get<int>());
+      draco::DecoderBuffer db;
+      db.Init(bin.data() + view.value("byteOffset", size_t{0}), view["byteLength"].get<size_t>());
+      draco::Decoder decoder;
+      auto decoded = decoder.DecodeMeshFromBuffer(&db);
+      if (!decoded.ok()) {
+        *error = "Draco: " + decoded.status().error_msg_string();
+        return {};
+      }
+      const draco::Mesh& dm = *decoded.value();
+      for (const auto& [name, id] : ext["attributes"].items()) {
+        const auto* attribute = dm.GetAttributeByUniqueId(id.get<uint32_t>());
+        if (!attribute || !prim["attributes"].contains(name)) {
+          *error = "the Draco attribute " + name + " is missing";
+          return {};
+        }
+        nlohmann::json& a = g["accessors"].at(prim["attributes"][name].get<int>());
+        const std::string type = a["type"];
+        const int n = type == "SCALAR" ? 1 : type == "VEC2" ? 2 : type == "VEC3" ? 3 : 4;
+        std::string data;
+        for (uint32_t p = 0; p < dm.num_points(); ++p) {
+          const auto value = attribute->mapped_index(draco::PointIndex(p));
+          if (a["componentType"] == 5126) {
+            float v[4] = {0, 0, 0, 0};
+            attribute->ConvertValue<float>(value, static_cast<int8_t>(n), v);
+            data.append(reinterpret_cast<const char*>(v), 4 * n);
+          } else if (a["componentType"] == 5121) {
+            uint8_t v[4] = {0, 0, 0, 0};
+            attribute->ConvertValue<uint8_t>(value, static_cast<int8_t>(n), v);
+            data.append(reinterpret_cast<const char*>(v), n);
+          } else {
+            *error = "an attribute component type this decoder lacks";
+            return {};
+          }
+        }
+        a["bufferView"] = append(data, 34962);
+      }
+      nlohmann::json& ia = g["accessors"].at(prim["indices"].get<int>());
+      std::string data;
+      for (draco::FaceIndex f(0); f < dm.num_faces(); ++f) {
+        for (int k = 0; k < 3; ++k) {
+          const uint32_t v = dm.face(f)[k].value();
+          if (ia["componentType"] == 5123) {
+            const auto s16 = static_cast<uint16_t>(v);
+            data.append(reinterpret_cast<const char*>(&s16), 2);
+          } else {
+            data.append(reinterpret_cast<const char*>(&v), 4);
+          }
+        }
+      }
+      ia["bufferView"] = append(data, 34963);
+      prim["extensions"].erase(kDraco);
+      if (prim["extensions"].empty()) prim.erase("extensions");
+    }
+  }
+  for (const char* list : {"extensionsUsed", "extensionsRequired"}) {
+    if (!g.contains(list)) continue;
+    nlohmann::json kept = nlohmann::json::array();
+    for (const auto& e : g[list])
+      if (e != kDraco) kept.push_back(e);
+    if (kept.empty()) {
+      g.erase(list);
+    } else {
+      g[list] = kept;
+    }
+  }
+  // The compressed bytes stay in the buffer (an unused view is an info, not a warning).
+  while (bin.size() % 4) bin.push_back('\0');
+  g["buffers"][0]["byteLength"] = bin.size();
+  std::string text = g.dump();
+  while (text.size() % 4) text.push_back(' ');
+  auto u32 = [](uint32_t v) { return std::string(reinterpret_cast<const char*>(&v), 4); };
+  const std::string glb = "glTF" + u32(2) + u32(uint32_t(12 + 8 + text.size() + 8 + bin.size())) +
+                          u32(uint32_t(text.size())) + "JSON" + text + u32(uint32_t(bin.size())) +
+                          std::string("BIN\0", 4) + bin;
+  const std::filesystem::path out = path.parent_path() / (path.stem().string() + ".decoded.glb");
+  std::ofstream file(out, std::ios::binary | std::ios::trunc);
+  file << glb;
+  return out;
+}
 
 }  // namespace scanrig::testing

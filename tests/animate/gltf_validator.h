@@ -13,11 +13,21 @@ namespace scanrig::testing {
 /// exits 2 and this fails (CI has both): a validation that did not run is not a pass.
 ::testing::AssertionResult passes_gltf_validator(const std::filesystem::path& path);
 
+/// passes_gltf_validator, and the validator reported no warnings either.
+::testing::AssertionResult passes_gltf_validator_without_warnings(
+    const std::filesystem::path& path);
+
 /// The JSON chunk of a .glb (12-byte header, then chunk length, type "JSON", text), read
 /// directly; a discarded value if the file is not a glb.
 nlohmann::json glb_json_chunk(const std::filesystem::path& path);
 
 /// The binary chunk of a .glb (the one buffer's bytes); empty if there is none.
 std::string glb_binary_chunk(const std::filesystem::path& path);
+
+/// The glb at `path` with every KHR_draco_mesh_compression primitive decoded into plain
+/// accessors of the types the glTF accessors declare (and the extension removed), written
+/// beside it as <stem>.decoded.glb, whose path is returned; the validator cannot look into
+/// Draco buffers, so a compressed file is validated through this. Empty on failure (`error`).
+std::filesystem::path decompress_draco_glb(const std::filesystem::path& path, std::string* error);
 
 }  // namespace scanrig::testing

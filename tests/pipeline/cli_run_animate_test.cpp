@@ -69,7 +69,7 @@ void run_then_animate(const Template& tmpl, const std::string& makehuman_dir, co
   EXPECT_NE(text_of(dir / "run.log").find("export    "), std::string::npos)
       << "the summary has the export line";
   for (const char* name :
-       {"report.json", "avatar.glb", "avatar_levels.glb", "preview_fitted.png",
+       {"report.json", "avatar.glb", "avatar_L2.glb", "avatar_L2.draco.glb", "preview_fitted.png",
         "preview_levels.png", "preview_heatmap_L2.png", "preview_displacement.png"}) {
     EXPECT_TRUE(fs::exists(result / name)) << tmpl.name << ": scanrig run wrote no " << name;
   }

@@ -71,9 +71,12 @@ TEST(RunPipeline, MannequinSubjectGivesAValidAvatarAndPreviewPictures) {
   std::sort(listed.begin(), listed.end());
   EXPECT_EQ(on_disk, listed) << "the output folder and the outcome's artifacts disagree";
   EXPECT_EQ(outcome->artifacts.front(), "report.json") << "report.json first";
-  const std::vector<std::string> exported = {
-      "preview_fitted.png",       "preview_levels.png", "preview_heatmap_L3.png",
-      "preview_displacement.png", "avatar.glb",         "avatar_levels.glb"};
+  const std::vector<std::string> exported = {"preview_fitted.png",     "preview_levels.png",
+                                             "preview_heatmap_L3.png", "preview_displacement.png",
+                                             "normal_map.png",         "avatar.glb",
+                                             "avatar_L1.glb",          "avatar_L1.draco.glb",
+                                             "avatar_L2.glb",          "avatar_L2.draco.glb",
+                                             "avatar_L3.glb",          "avatar_L3.draco.glb"};
   for (const std::string& name : exported) {
     EXPECT_NE(std::find(listed.begin(), listed.end(), name), listed.end())
         << name << " is not among the artifacts";
@@ -100,8 +103,9 @@ TEST(RunPipeline, MannequinSubjectGivesAValidAvatarAndPreviewPictures) {
             0.5 * measure_mesh_quality(tmpl->mesh, tmpl->mesh).min_angle_deg)
       << "the fold guard keeps half the template's smallest angle";
 
-  // avatar.glb: valid glTF, rigged, with our extension (used, not required) on its material.
-  EXPECT_TRUE(testing::passes_gltf_validator(out / "avatar.glb"));
+  // avatar.glb: valid glTF, rigged, with our extension (used, not required) on its material
+  // and the baked normal map as its standard normalTexture.
+  EXPECT_TRUE(testing::passes_gltf_validator_without_warnings(out / "avatar.glb"));
   const json g = testing::glb_json_chunk(out / "avatar.glb");
   ASSERT_FALSE(g.is_discarded()) << "avatar.glb has a JSON chunk";
   ASSERT_EQ(g["skins"].size(), 1u) << "one skin";
@@ -109,15 +113,28 @@ TEST(RunPipeline, MannequinSubjectGivesAValidAvatarAndPreviewPictures) {
   ASSERT_EQ(g["materials"].size(), 1u);
   EXPECT_TRUE(g["materials"][0]["extensions"].contains(kDisplacementExtension))
       << "the displacement extension on the material";
+  EXPECT_TRUE(g["materials"][0].contains("normalTexture")) << "the baked normal map";
   EXPECT_FALSE(g.contains("extensionsRequired")) << "a loader ignoring it still loads the mesh";
-  EXPECT_EQ(g["images"].size(), 1u) << "the displacement image is embedded";
+  EXPECT_EQ(g["images"].size(), 2u) << "the displacement image and the normal map are embedded";
+  EXPECT_GT(stage["normal_map_mean_tilt_rad"].get<double>(), 0.01) << "the map has detail";
 
-  // avatar_levels.glb: the same rig with levels 1-3 as skinned Draco meshes.
-  EXPECT_TRUE(testing::passes_gltf_validator(out / "avatar_levels.glb"));
-  const json lg = testing::glb_json_chunk(out / "avatar_levels.glb");
-  ASSERT_FALSE(lg.is_discarded()) << "avatar_levels.glb has a JSON chunk";
-  EXPECT_EQ(lg["meshes"].size(), 4u) << "the control mesh and levels 1-3";
-  EXPECT_EQ(lg["extensionsRequired"], json::array({kDracoExtension})) << "Draco, required";
+  // avatar_L<n>(.draco).glb: one level per file, plain and Draco, valid without warnings (the
+  // Draco ones checked decompressed too).
+  for (int level = 1; level <= 3; ++level) {
+    for (const std::string suffix : {".glb", ".draco.glb"}) {
+      const fs::path file = out / ("avatar_L" + std::to_string(level) + suffix);
+      EXPECT_TRUE(testing::passes_gltf_validator_without_warnings(file)) << file;
+      const json lg = testing::glb_json_chunk(file);
+      ASSERT_FALSE(lg.is_discarded()) << file << " has a JSON chunk";
+      EXPECT_EQ(lg["meshes"].size(), 1u) << file << ": one level";
+      if (suffix == ".glb") continue;
+      std::string error;
+      const fs::path decoded = testing::decompress_draco_glb(file, &error);
+      ASSERT_FALSE(decoded.empty()) << error;
+      EXPECT_TRUE(testing::passes_gltf_validator_without_warnings(decoded)) << decoded;
+      fs::remove(decoded);
+    }
+  }
   EXPECT_EQ(stage["levels_glb_triangles"].get<int64_t>(), tmpl->mesh.face_count() * (4 + 16 + 64))
       << "levels 1-3 of the mannequin: 4, 16 and 64 triangles per control triangle";
 

@@ -8,7 +8,7 @@ scanrig_library(scanrig_animate
 # The rigged export and `scanrig animate` on a result folder: its own library because it links OpenImageIO (through the displacement
 # PNG) and tinygltf, which binaries that only animate need not load.
 scanrig_library(scanrig_animate_export
-  SOURCES export_glb.cpp animate_result.cpp
-  DEPS scanrig_animate scanrig_model scanrig_map
-  PRIVATE_DEPS absl::strings Eigen3::Eigen TinyGLTF::TinyGLTF scanrig_map_image_io scanrig_io
-               scanrig_render nlohmann_json::nlohmann_json draco::draco)
+  SOURCES export_glb.cpp animate_result.cpp normal_map.cpp
+  DEPS scanrig_animate scanrig_model scanrig_map scanrig_render scanrig_mesh
+  PRIVATE_DEPS absl::strings Eigen3::Eigen TinyGLTF::TinyGLTF scanrig_map_image_io scanrig_io scanrig_imageio
+               nlohmann_json::nlohmann_json draco::draco)

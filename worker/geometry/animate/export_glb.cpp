@@ -12,14 +12,18 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstring>
 #include <exception>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <map>
 #include <sstream>
+#include <tuple>
+#include <unordered_map>
 
 #include "absl/strings/str_cat.h"
+#include "imageio/image_file.h"
 #include "map/image_io.h"
 #include "mesh/measure.h"
 #include "model/template_io.h"
@@ -100,6 +104,44 @@ StatusOr<std::vector<unsigned char>> png_bytes(const DisplacementImage& image,
   return bytes;
 }
 
+// Adds `png` as image + texture (linear filtering, mipmaps if asked, clamped) and returns the
+// texture's index.
+int add_texture(tinygltf::Model& model, const std::string& name,
+                const std::vector<unsigned char>& png, bool mipmaps) {
+  tinygltf::Image gimage;
+  gimage.name = name;
+  gimage.mimeType = "image/png";
+  gimage.bufferView = append_view(model, png.data(), png.size());
+  model.images.push_back(gimage);
+  tinygltf::Sampler sampler;
+  sampler.magFilter = TINYGLTF_TEXTURE_FILTER_LINEAR;
+  sampler.minFilter =
+      mipmaps ? TINYGLTF_TEXTURE_FILTER_LINEAR_MIPMAP_LINEAR : TINYGLTF_TEXTURE_FILTER_LINEAR;
+  sampler.wrapS = sampler.wrapT = TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE;
+  model.samplers.push_back(sampler);
+  tinygltf::Texture texture;
+  texture.name = name;
+  texture.source = static_cast<int>(model.images.size()) - 1;
+  texture.sampler = static_cast<int>(model.samplers.size()) - 1;
+  model.textures.push_back(texture);
+  return static_cast<int>(model.textures.size()) - 1;
+}
+
+// The one material of an avatar file (matte skin-grey, not the glTF default of a black-looking
+// metal), on every primitive; returns its index.
+int add_material(tinygltf::Model& model) {
+  tinygltf::Material material;
+  material.name = "avatar_surface";
+  material.pbrMetallicRoughness.baseColorFactor = {0.8, 0.8, 0.82, 1.0};
+  material.pbrMetallicRoughness.metallicFactor = 0.0;
+  material.pbrMetallicRoughness.roughnessFactor = 0.8;
+  model.materials.push_back(material);
+  const int index = static_cast<int>(model.materials.size()) - 1;
+  for (auto& mesh : model.meshes)
+    for (auto& prim : mesh.primitives) prim.material = index;
+  return index;
+}
+
 Status add_displacement(tinygltf::Model& model, const DisplacementImage& image,
                         const std::string& path, const std::string& existing_png) {
   if (image.empty() || image.d_m.size() != size_t(image.width) * image.height) {
@@ -108,24 +150,8 @@ Status add_displacement(tinygltf::Model& model, const DisplacementImage& image,
   DisplacementImage quantised = image;
   quantise(quantised);  // the PNG's offset and scale, which the extension must carry
   SCANRIG_ASSIGN_OR_RETURN(const auto bytes, png_bytes(image, path, existing_png));
-  tinygltf::Image gimage;
-  gimage.name = "displacement";
-  gimage.mimeType = "image/png";
-  gimage.bufferView = append_view(model, bytes.data(), bytes.size());
-  model.images.push_back(gimage);
-  tinygltf::Sampler sampler;
-  sampler.magFilter = TINYGLTF_TEXTURE_FILTER_LINEAR;
-  sampler.minFilter = TINYGLTF_TEXTURE_FILTER_LINEAR;
-  sampler.wrapS = sampler.wrapT = TINYGLTF_TEXTURE_WRAP_CLAMP_TO_EDGE;
-  model.samplers.push_back(sampler);
-  tinygltf::Texture texture;
-  texture.name = "displacement";
-  texture.source = static_cast<int>(model.images.size()) - 1;
-  texture.sampler = static_cast<int>(model.samplers.size()) - 1;
-  model.textures.push_back(texture);
-
   tinygltf::Value::Object tex;
-  tex["index"] = tinygltf::Value(static_cast<int>(model.textures.size()) - 1);
+  tex["index"] = tinygltf::Value(add_texture(model, "displacement", bytes, false));
   tex["texCoord"] = tinygltf::Value(0);
   tinygltf::Value::Object ext;
   ext["texture"] = tinygltf::Value(tex);
@@ -133,15 +159,7 @@ Status add_displacement(tinygltf::Model& model, const DisplacementImage& image,
   ext["offset"] = tinygltf::Value(quantised.offset_m);
   ext["scale"] = tinygltf::Value(quantised.scale_m * 65535.0);
   ext["quantisationError"] = tinygltf::Value(quantised.quantisation_error_m);
-  tinygltf::Material material;
-  material.name = "control_surface";
-  material.pbrMetallicRoughness.baseColorFactor = {0.8, 0.8, 0.82, 1.0};
-  material.pbrMetallicRoughness.metallicFactor = 0.0;
-  material.pbrMetallicRoughness.roughnessFactor = 0.8;
-  material.extensions[kDisplacementExtension] = tinygltf::Value(ext);
-  model.materials.push_back(material);
-  for (auto& mesh : model.meshes)
-    for (auto& prim : mesh.primitives) prim.material = static_cast<int>(model.materials.size()) - 1;
+  model.materials.at(0).extensions[kDisplacementExtension] = tinygltf::Value(ext);
   model.extensionsUsed.push_back(kDisplacementExtension);
   return absl::OkStatus();
 }
@@ -256,78 +274,117 @@ Status write_glb_model(tinygltf::Model& model, const std::string& path) {
   return absl::OkStatus();
 }
 
-// One level as a Draco buffer plus the glTF accessors of its decompressed data.
-struct DracoPrimitive {
-  std::string bytes;
-  int64_t points = 0, faces = 0;
-  std::map<std::string, int> unique_ids;  // glTF attribute name -> Draco attribute id
+// A glTF primitive's vertex data, one entry per glTF vertex (a (position, UV) pair of the mesh,
+// as write_rigged_glb numbers them), for the Draco encoder.
+struct PrimitiveArrays {
+  std::vector<float> position, normal, texcoord, tangent;  // 3, 3, 2, 4 per vertex
+  std::vector<uint8_t> joints, weights;                    // 4 per vertex; weights sum to 255
+  std::vector<uint32_t> indices;
 };
 
-StatusOr<DracoPrimitive> encode_level(const TriangleMesh& mesh, const DracoLevelSettings& s) {
-  const auto n = static_cast<uint32_t>(mesh.vertex_count());
-  draco::Mesh dm;
-  dm.set_num_points(n);
-  auto add = [&](draco::GeometryAttribute::Type type, int components, draco::DataType dt,
-                 int bytes) {
-    draco::GeometryAttribute ga;
-    ga.Init(type, nullptr, static_cast<uint8_t>(components), dt, false, bytes * components, 0);
-    return dm.attribute(dm.AddAttribute(ga, /*identity_mapping=*/true, n));
-  };
-  DracoPrimitive out;
-  draco::PointAttribute* pos = add(draco::GeometryAttribute::POSITION, 3, draco::DT_FLOAT32, 4);
-  out.unique_ids["POSITION"] = static_cast<int>(pos->unique_id());
-  draco::PointAttribute* nrm = nullptr;
-  if (mesh.has_normals()) {
-    nrm = add(draco::GeometryAttribute::NORMAL, 3, draco::DT_FLOAT32, 4);
-    out.unique_ids["NORMAL"] = static_cast<int>(nrm->unique_id());
-  }
-  // Joints and weights as bytes (17 joints; weights as normalised 8-bit, summing to 255
-  // exactly): a quarter of float weights, and the rounding (< 0.2 %) is below what skinning shows.
-  draco::PointAttribute* joints = add(draco::GeometryAttribute::GENERIC, 4, draco::DT_UINT8, 1);
-  out.unique_ids["JOINTS_0"] = static_cast<int>(joints->unique_id());
-  draco::PointAttribute* weights = add(draco::GeometryAttribute::GENERIC, 4, draco::DT_UINT8, 1);
-  out.unique_ids["WEIGHTS_0"] = static_cast<int>(weights->unique_id());
-  for (uint32_t i = 0; i < n; ++i) {
-    const draco::AttributeValueIndex v(i);
-    const Vec3 p = mesh.positions[i];
-    const float pf[3] = {float(p.x), float(p.y), float(p.z)};
-    pos->SetAttributeValue(v, pf);
-    if (nrm) {
-      const Vec3 q = mesh.normals[i];
-      const float nf[3] = {float(q.x), float(q.y), float(q.z)};
-      nrm->SetAttributeValue(v, nf);
+// Per-vertex normals, UVs, tangents and skin of `mesh` at `map`'s glTF vertices. The weights are
+// quantised to bytes summing to 255 exactly (the rounding onto the largest), and a slot whose
+// weight rounds to 0 names joint 0, so no joint is referenced with zero weight.
+PrimitiveArrays primitive_arrays(const TriangleMesh& mesh, const std::vector<Tangent>& corner,
+                                 const GlbVertexMap& map) {
+  PrimitiveArrays a;
+  const size_t n = map.position.size();
+  std::unordered_map<uint64_t, uint32_t> vertex;  // (position << 32 | uv) -> glTF vertex
+  auto key = [](int32_t p, int32_t u) { return (uint64_t(uint32_t(p)) << 32) | uint32_t(u); };
+  vertex.reserve(n);
+  for (size_t i = 0; i < n; ++i) vertex[key(map.position[i], map.uv[i])] = static_cast<uint32_t>(i);
+  std::vector<Tangent> tangent(n);
+  for (size_t f = 0; f < mesh.faces.size(); ++f) {
+    for (int k = 0; k < 3; ++k) {
+      const uint32_t v = vertex.at(key(mesh.faces[f][k], mesh.uv_faces[f][k]));
+      a.indices.push_back(v);
+      tangent[v] = corner[3 * f + k];
     }
-    const SkinInfluences& sk = mesh.skin[i];
+  }
+  for (size_t i = 0; i < n; ++i) {
+    const int32_t p = map.position[i];
+    const Vec3 x = mesh.positions[p], nn = mesh.normals[p], t = tangent[i].direction;
+    const Vec2 uv = mesh.uvs[map.uv[i]];
+    a.position.insert(a.position.end(), {float(x.x), float(x.y), float(x.z)});
+    a.normal.insert(a.normal.end(), {float(nn.x), float(nn.y), float(nn.z)});
+    a.texcoord.insert(a.texcoord.end(), {float(uv.x), float(1.0 - uv.y)});
+    a.tangent.insert(a.tangent.end(),
+                     {float(t.x), float(t.y), float(t.z), float(tangent[i].handedness)});
+    const SkinInfluences& sk = mesh.skin[p];
     uint8_t j[4], w[4];
     double sum = 0;
     for (int k = 0; k < 4; ++k) sum += std::max(0.0, sk.weight[k]);
     int total = 0, largest = 0;
     for (int k = 0; k < 4; ++k) {
-      const double x = sum > 0 ? std::max(0.0, sk.weight[k]) / sum : (k == 0 ? 1.0 : 0.0);
-      j[k] = static_cast<uint8_t>(x > 0 ? sk.bone[k] : 0);
-      w[k] = static_cast<uint8_t>(std::lround(255.0 * x));
+      const double share = sum > 0 ? std::max(0.0, sk.weight[k]) / sum : (k == 0 ? 1.0 : 0.0);
+      w[k] = static_cast<uint8_t>(std::lround(255.0 * share));
+      j[k] = static_cast<uint8_t>(w[k] > 0 ? sk.bone[k] : 0);
       total += w[k];
       if (w[k] > w[largest]) largest = k;
     }
-    w[largest] = static_cast<uint8_t>(w[largest] + 255 - total);  // rounding onto the largest
-    joints->SetAttributeValue(v, j);
-    weights->SetAttributeValue(v, w);
+    w[largest] = static_cast<uint8_t>(w[largest] + 255 - total);
+    a.joints.insert(a.joints.end(), j, j + 4);
+    a.weights.insert(a.weights.end(), w, w + 4);
   }
-  dm.SetNumFaces(mesh.faces.size());
-  for (size_t f = 0; f < mesh.faces.size(); ++f) {
+  return a;
+}
+
+// One primitive as a Draco buffer plus the glTF attribute names of its Draco attributes.
+struct DracoPrimitive {
+  std::string bytes;
+  int64_t points = 0, faces = 0;
+  std::map<std::string, int> unique_ids;  // glTF attribute name -> Draco attribute id
+  // Bounds of the decoded (quantised) positions: what POSITION's min and max must state.
+  std::vector<double> min{1e300, 1e300, 1e300}, max{-1e300, -1e300, -1e300};
+};
+
+StatusOr<DracoPrimitive> encode_draco(const PrimitiveArrays& arrays, const DracoLevelSettings& s) {
+  const auto n = static_cast<uint32_t>(arrays.position.size() / 3);
+  draco::Mesh dm;
+  dm.set_num_points(n);
+  DracoPrimitive out;
+  auto add = [&](const char* name, draco::GeometryAttribute::Type type, int components,
+                 draco::DataType dt, int bytes, bool normalized, const void* values) {
+    draco::GeometryAttribute ga;
+    ga.Init(type, nullptr, static_cast<uint8_t>(components), dt, normalized, bytes * components, 0);
+    draco::PointAttribute* attribute =
+        dm.attribute(dm.AddAttribute(ga, /*identity_mapping=*/true, n));
+    const auto* p = static_cast<const uint8_t*>(values);
+    for (uint32_t i = 0; i < n; ++i) {
+      attribute->SetAttributeValue(draco::AttributeValueIndex(i),
+                                   p + size_t(i) * bytes * components);
+    }
+    out.unique_ids[name] = static_cast<int>(attribute->unique_id());
+  };
+  add("POSITION", draco::GeometryAttribute::POSITION, 3, draco::DT_FLOAT32, 4, false,
+      arrays.position.data());
+  add("NORMAL", draco::GeometryAttribute::NORMAL, 3, draco::DT_FLOAT32, 4, false,
+      arrays.normal.data());
+  add("TEXCOORD_0", draco::GeometryAttribute::TEX_COORD, 2, draco::DT_FLOAT32, 4, false,
+      arrays.texcoord.data());
+  // Tangents unquantised (generic attributes are stored as given): their handedness must stay
+  // exactly +-1 and their length 1.
+  add("TANGENT", draco::GeometryAttribute::GENERIC, 4, draco::DT_FLOAT32, 4, false,
+      arrays.tangent.data());
+  add("JOINTS_0", draco::GeometryAttribute::GENERIC, 4, draco::DT_UINT8, 1, false,
+      arrays.joints.data());
+  add("WEIGHTS_0", draco::GeometryAttribute::GENERIC, 4, draco::DT_UINT8, 1, true,
+      arrays.weights.data());
+  dm.SetNumFaces(arrays.indices.size() / 3);
+  for (size_t f = 0; f < arrays.indices.size() / 3; ++f) {
     draco::Mesh::Face face;
-    for (int k = 0; k < 3; ++k)
-      face[k] = draco::PointIndex(static_cast<uint32_t>(mesh.faces[f][k]));
+    for (int k = 0; k < 3; ++k) face[k] = draco::PointIndex(arrays.indices[3 * f + k]);
     dm.SetFace(draco::FaceIndex(static_cast<uint32_t>(f)), face);
   }
   draco::Encoder enc;
   enc.SetAttributeQuantization(draco::GeometryAttribute::POSITION, s.position_bits);
   enc.SetAttributeQuantization(draco::GeometryAttribute::NORMAL, s.normal_bits);
+  enc.SetAttributeQuantization(draco::GeometryAttribute::TEX_COORD, s.texcoord_bits);
   enc.SetSpeedOptions(s.speed, s.speed);
   enc.SetEncodingMethod(draco::MESH_EDGEBREAKER_ENCODING);
   draco::EncoderBuffer buffer;
   if (const draco::Status st = enc.EncodeMeshToBuffer(dm, &buffer); !st.ok()) {
-    return absl::InternalError(absl::StrCat("Draco encoding of a level failed: ", st.error_msg()));
+    return absl::InternalError(absl::StrCat("Draco encoding failed: ", st.error_msg()));
   }
   out.bytes.assign(buffer.data(), buffer.size());
   // The accessors must count the decoder's points, which edgebreaker may renumber (and split at
@@ -338,10 +395,22 @@ StatusOr<DracoPrimitive> encode_level(const TriangleMesh& mesh, const DracoLevel
   auto decoded = dec.DecodeMeshFromBuffer(&in);
   if (!decoded.ok()) {
     return absl::InternalError(
-        absl::StrCat("a Draco level does not decode: ", decoded.status().error_msg()));
+        absl::StrCat("a Draco primitive does not decode: ", decoded.status().error_msg()));
   }
-  out.points = decoded.value()->num_points();
-  out.faces = decoded.value()->num_faces();
+  const draco::Mesh& dec_mesh = *decoded.value();
+  out.points = dec_mesh.num_points();
+  out.faces = dec_mesh.num_faces();
+  const draco::PointAttribute* dpos =
+      dec_mesh.GetAttributeByUniqueId(static_cast<uint32_t>(out.unique_ids.at("POSITION")));
+  if (!dpos) return absl::InternalError("a decoded Draco primitive has no positions");
+  for (uint32_t p = 0; p < dec_mesh.num_points(); ++p) {
+    float v[3];
+    dpos->ConvertValue<float>(dpos->mapped_index(draco::PointIndex(p)), 3, v);
+    for (int c = 0; c < 3; ++c) {
+      out.min[c] = std::min<double>(out.min[c], v[c]);
+      out.max[c] = std::max<double>(out.max[c], v[c]);
+    }
+  }
   return out;
 }
 
@@ -355,6 +424,243 @@ int add_decoded_accessor(tinygltf::Model& model, int component_type, int type, i
   return static_cast<int>(model.accessors.size()) - 1;
 }
 
+// Index component type for `vertices` vertices: 16 bits where they fit (65535 is the
+// primitive-restart value, which glTF forbids as an index), else 32.
+int index_component_type(int64_t vertices) {
+  return vertices <= 65535 ? TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT
+                           : TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
+}
+
+// Replaces primitive 0 of mesh 0 by its Draco-compressed form (KHR_draco_mesh_compression,
+// listed as required: the primitive keeps no uncompressed data).
+Status compress_primitive(tinygltf::Model& model, const PrimitiveArrays& arrays,
+                          const DracoLevelSettings& settings) {
+  SCANRIG_ASSIGN_OR_RETURN(const DracoPrimitive encoded, encode_draco(arrays, settings));
+  tinygltf::Primitive& prim = model.meshes.at(0).primitives.at(0);
+  tinygltf::Primitive out;
+  out.mode = TINYGLTF_MODE_TRIANGLES;
+  out.material = prim.material;
+  const int pos = add_decoded_accessor(model, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3,
+                                       encoded.points);
+  model.accessors[pos].minValues = encoded.min;
+  model.accessors[pos].maxValues = encoded.max;
+  out.attributes["POSITION"] = pos;
+  out.attributes["NORMAL"] = add_decoded_accessor(model, TINYGLTF_COMPONENT_TYPE_FLOAT,
+                                                  TINYGLTF_TYPE_VEC3, encoded.points);
+  out.attributes["TEXCOORD_0"] = add_decoded_accessor(model, TINYGLTF_COMPONENT_TYPE_FLOAT,
+                                                      TINYGLTF_TYPE_VEC2, encoded.points);
+  out.attributes["TANGENT"] = add_decoded_accessor(model, TINYGLTF_COMPONENT_TYPE_FLOAT,
+                                                   TINYGLTF_TYPE_VEC4, encoded.points);
+  out.attributes["JOINTS_0"] = add_decoded_accessor(model, TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE,
+                                                    TINYGLTF_TYPE_VEC4, encoded.points);
+  const int weights = add_decoded_accessor(model, TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE,
+                                           TINYGLTF_TYPE_VEC4, encoded.points);
+  model.accessors[weights].normalized = true;
+  out.attributes["WEIGHTS_0"] = weights;
+  out.indices = add_decoded_accessor(model, index_component_type(encoded.points),
+                                     TINYGLTF_TYPE_SCALAR, 3 * encoded.faces);
+  tinygltf::Value::Object attributes;
+  for (const auto& [name, id] : encoded.unique_ids) attributes[name] = tinygltf::Value(id);
+  tinygltf::Value::Object ext;
+  ext["bufferView"] =
+      tinygltf::Value(append_view(model, encoded.bytes.data(), encoded.bytes.size()));
+  ext["attributes"] = tinygltf::Value(attributes);
+  out.extensions[kDracoExtension] = tinygltf::Value(ext);
+  prim = out;
+  model.extensionsUsed.push_back(kDracoExtension);
+  model.extensionsRequired.push_back(kDracoExtension);
+  return absl::OkStatus();
+}
+
+// TANGENT (float, unit xyz, w = +-1) on primitive 0 of mesh 0.
+void add_tangents(tinygltf::Model& model, const PrimitiveArrays& arrays) {
+  model.meshes.at(0).primitives.at(0).attributes["TANGENT"] =
+      append_accessor(model, arrays.tangent, TINYGLTF_TYPE_VEC4, 4, false);
+}
+
+// 32-bit index accessors whose values fit 16 bits rewritten as 16-bit ones (new views; the old
+// ones are dropped by compact_buffer).
+void narrow_indices(tinygltf::Model& model) {
+  for (auto& mesh : model.meshes) {
+    for (auto& prim : mesh.primitives) {
+      if (prim.indices < 0) continue;
+      tinygltf::Accessor& a = model.accessors[prim.indices];
+      if (a.bufferView < 0 || a.componentType != TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT) continue;
+      const tinygltf::BufferView& view = model.bufferViews[a.bufferView];
+      const unsigned char* p =
+          model.buffers[view.buffer].data.data() + view.byteOffset + a.byteOffset;
+      std::vector<uint16_t> narrow(a.count);
+      bool fits = true;
+      for (size_t i = 0; i < a.count && fits; ++i) {
+        uint32_t v;
+        std::memcpy(&v, p + 4 * i, 4);
+        fits = v < 65535;
+        narrow[i] = static_cast<uint16_t>(v);
+      }
+      if (!fits) continue;
+      const int target = view.target;
+      a.bufferView = append_view(model, narrow.data(), narrow.size() * 2);
+      model.bufferViews[a.bufferView].target = target;
+      a.byteOffset = 0;
+      a.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_SHORT;
+    }
+  }
+}
+
+// Accessors no primitive, skin or animation refers to (a primitive's data replaced by its Draco
+// form) removed, the references renumbered.
+void compact_accessors(tinygltf::Model& model) {
+  std::vector<int*> refs;
+  for (auto& mesh : model.meshes)
+    for (auto& prim : mesh.primitives) {
+      for (auto& [name, index] : prim.attributes) refs.push_back(&index);
+      if (prim.indices >= 0) refs.push_back(&prim.indices);
+    }
+  for (auto& skin : model.skins)
+    if (skin.inverseBindMatrices >= 0) refs.push_back(&skin.inverseBindMatrices);
+  for (auto& anim : model.animations)
+    for (auto& sampler : anim.samplers) {
+      refs.push_back(&sampler.input);
+      refs.push_back(&sampler.output);
+    }
+  std::vector<int> remap(model.accessors.size(), -1);
+  for (int* r : refs) remap[*r] = 0;
+  std::vector<tinygltf::Accessor> kept;
+  for (size_t i = 0; i < model.accessors.size(); ++i) {
+    if (remap[i] < 0) continue;
+    remap[i] = static_cast<int>(kept.size());
+    kept.push_back(model.accessors[i]);
+  }
+  for (int* r : refs) *r = remap[*r];
+  model.accessors = std::move(kept);
+}
+
+// Buffer 0 rebuilt from the views still referenced (by accessors, images, Draco primitives), in
+// their order, 4-byte aligned.
+void compact_buffer(tinygltf::Model& model) {
+  compact_accessors(model);
+  std::vector<int*> refs;
+  for (auto& a : model.accessors)
+    if (a.bufferView >= 0) refs.push_back(&a.bufferView);
+  for (auto& im : model.images)
+    if (im.bufferView >= 0) refs.push_back(&im.bufferView);
+  std::vector<tinygltf::Value*> draco_refs;
+  for (auto& mesh : model.meshes)
+    for (auto& prim : mesh.primitives) {
+      const auto it = prim.extensions.find(kDracoExtension);
+      if (it == prim.extensions.end()) continue;
+      auto& obj = it->second.Get<tinygltf::Value::Object>();
+      draco_refs.push_back(&obj.at("bufferView"));
+    }
+  std::vector<int> used(model.bufferViews.size(), 0);
+  for (int* r : refs) used[*r] = 1;
+  for (tinygltf::Value* v : draco_refs) used[v->GetNumberAsInt()] = 1;
+  std::vector<int> remap(model.bufferViews.size(), -1);
+  std::vector<tinygltf::BufferView> views;
+  std::vector<unsigned char> data;
+  const auto& old = model.buffers[0].data;
+  for (size_t i = 0; i < model.bufferViews.size(); ++i) {
+    if (!used[i]) continue;
+    tinygltf::BufferView v = model.bufferViews[i];
+    while (data.size() % 4) data.push_back(0);
+    const size_t from = v.byteOffset;
+    v.byteOffset = data.size();
+    data.insert(data.end(), old.begin() + from, old.begin() + from + v.byteLength);
+    remap[i] = static_cast<int>(views.size());
+    views.push_back(v);
+  }
+  for (int* r : refs) *r = remap[*r];
+  for (tinygltf::Value* v : draco_refs) *v = tinygltf::Value(remap[v->GetNumberAsInt()]);
+  model.bufferViews = std::move(views);
+  model.buffers[0].data = std::move(data);
+}
+
+// The normal map as the material's normalTexture, baked now unless the settings bring it.
+Status add_normal_texture(tinygltf::Model& model, const TriangleMesh& control,
+                          const DisplacementImage* displacement, const std::string& path,
+                          const GlbExportSettings& settings) {
+  BakedNormalMap own;
+  const BakedNormalMap* baked = settings.baked_normal_map;
+  if (!baked) {
+    if (!displacement) return absl::InternalError("a normal map needs a displacement image");
+    SCANRIG_ASSIGN_OR_RETURN(
+        own, bake_control_normal_map(control, *displacement, settings.normal_map_settings,
+                                     path + ".normal.tmp.png"));
+    baked = &own;
+  }
+  model.materials.at(0).normalTexture.index = add_texture(model, "normal", baked->png, true);
+  model.materials.at(0).normalTexture.texCoord = 0;
+  return absl::OkStatus();
+}
+
+// A level ready for write_rigged_glb, and its corner tangents: each vertex gets the control
+// surface's interpolated normal nc (normalised) and each corner the control's interpolated
+// MikkTSpace tangent, so the control's normal map applies to the level unchanged (the level's
+// shape carries the detail's silhouette, the map its shading). Corners with the same position
+// and the same chart point share a UV (the reconstruction gives each control face its own grid).
+struct LevelForGlb {
+  TriangleMesh mesh;
+  std::vector<Tangent> corner_tangents;
+};
+
+StatusOr<LevelForGlb> level_for_glb(const TriangleMesh& control, const ReconstructedMesh& level) {
+  const TriangleMesh& lm = level.mesh;
+  const int64_t per = control.face_count() > 0 ? lm.face_count() / control.face_count() : 0;
+  int64_t n = 1;
+  while (n * n < per) n *= 2;
+  if (per < 1 || n * n != per || lm.face_count() != per * control.face_count() ||
+      lm.uv_faces.size() != lm.faces.size() || level.binding.size() != lm.positions.size()) {
+    return absl::InvalidArgumentError(
+        "the level is not a uniform subdivision of the control mesh with a chart and a binding");
+  }
+  SCANRIG_ASSIGN_OR_RETURN(const std::vector<Vec3> normals, control_vertex_normals(control));
+  SCANRIG_ASSIGN_OR_RETURN(const CornerTangents ct, corner_tangents(control, normals));
+  LevelForGlb out;
+  out.mesh.positions = lm.positions;
+  out.mesh.faces = lm.faces;
+  out.mesh.normals.resize(lm.positions.size());
+  for (size_t v = 0; v < lm.positions.size(); ++v) {
+    const NormalVolumeCoordinates& c = level.binding[v];
+    Vec3 pc, nc;
+    control_point_and_normal(control, normals, c.face, c.a, c.b, &pc, &nc);
+    out.mesh.normals[v] = normalized(nc);
+  }
+  SCANRIG_ASSIGN_OR_RETURN(out.mesh.skin, level_skin(control, level.binding));
+  // (position, chart point to 1e-9) -> UV index; the chart point hashed with the position.
+  struct KeyHash {
+    size_t operator()(const std::tuple<int32_t, int64_t, int64_t>& k) const {
+      const auto [p, u, v] = k;
+      return std::hash<int64_t>()((int64_t(p) * 1000003 + u) * 1000003 + v);
+    }
+  };
+  std::unordered_map<std::tuple<int32_t, int64_t, int64_t>, int32_t, KeyHash> uv_of;
+  uv_of.reserve(3 * lm.faces.size() / 2);
+  out.mesh.uv_faces.resize(lm.faces.size());
+  out.corner_tangents.resize(3 * lm.faces.size());
+  std::vector<ChartTriangle> charts(control.faces.size());
+  for (int32_t f = 0; f < control.face_count(); ++f) charts[f] = ChartTriangle::of(control, f);
+  for (size_t f = 0; f < lm.faces.size(); ++f) {
+    const int32_t cf = static_cast<int32_t>(f / per);
+    const Tangent* t = &ct.tangents[3 * size_t(cf)];
+    for (int k = 0; k < 3; ++k) {
+      const Vec2 uv = lm.uvs[lm.uv_faces[f][k]];
+      const int32_t p = lm.faces[f][k];
+      const auto key = std::make_tuple(p, std::llround(uv.x * 1e9), std::llround(uv.y * 1e9));
+      const auto [it, inserted] = uv_of.try_emplace(key, static_cast<int32_t>(out.mesh.uvs.size()));
+      if (inserted) out.mesh.uvs.push_back(uv);
+      out.mesh.uv_faces[f][k] = it->second;
+      const Vec2 ab = charts[cf].valid ? charts[cf].barycentrics(uv) : Vec2{1.0 / 3, 1.0 / 3};
+      const double c = 1.0 - ab.x - ab.y;
+      const Vec3 tangent = ab.x * t[0].direction + ab.y * t[1].direction + c * t[2].direction;
+      const Vec3 nn = out.mesh.normals[p];
+      Vec3 ortho = normalized(tangent - dot(tangent, nn) * nn);
+      if (!is_finite(ortho) || squared_norm(ortho) == 0) ortho = t[0].direction;
+      out.corner_tangents[3 * f + k] = {ortho, t[0].handedness};
+    }
+  }
+  return out;
+}
+
 }  // namespace
 
 Status DracoLevelSettings::validate() const {
@@ -363,6 +669,9 @@ Status DracoLevelSettings::validate() const {
   }
   if (normal_bits < 4 || normal_bits > 30) {
     return absl::InvalidArgumentError("normal_bits must be in [4, 30]");
+  }
+  if (texcoord_bits < 8 || texcoord_bits > 30) {
+    return absl::InvalidArgumentError("texcoord_bits must be in [8, 30]");
   }
   if (speed < 0 || speed > 10) return absl::InvalidArgumentError("speed must be in [0, 10]");
   return absl::OkStatus();
@@ -407,75 +716,45 @@ StatusOr<std::vector<SkinInfluences>> level_skin(
   return out;
 }
 
-Status export_draco_levels_glb(const TriangleMesh& control, const Skeleton& skeleton,
-                               const std::vector<GlbLevel>& levels, const std::string& path,
-                               const GlbExportSettings& settings, const DracoLevelSettings& draco) {
-  SCANRIG_RETURN_IF_ERROR(draco.validate());
-  for (const GlbLevel& level : levels) {
-    if (!level.mesh || level.mesh->faces.empty() || !level.mesh->has_skin() ||
-        level.mesh->skin.size() != level.mesh->positions.size()) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("level '", level.name, "' has no faces or no skin"));
-    }
-    for (const SkinInfluences& s : level.mesh->skin) {
-      for (int k = 0; k < SkinInfluences::kMaxInfluences; ++k) {
-        if (s.weight[k] > 0 && (s.bone[k] < 0 || s.bone[k] >= kJointCount)) {
-          return absl::InvalidArgumentError(
-              absl::StrCat("level '", level.name, "' has a bone outside the skeleton"));
-        }
-      }
-    }
+Status export_level_glb(const TriangleMesh& control, const Skeleton& skeleton,
+                        const ReconstructedMesh& level, const DisplacementImage* displacement,
+                        const LevelGlbPaths& paths, const GlbExportSettings& settings,
+                        const DracoLevelSettings& draco) {
+  if (!paths.draco.empty()) SCANRIG_RETURN_IF_ERROR(draco.validate());
+  if (paths.plain.empty() && paths.draco.empty()) {
+    return absl::InvalidArgumentError("a level export needs a plain or a Draco path");
   }
-  SCANRIG_RETURN_IF_ERROR(export_rigged_glb(control, skeleton, nullptr, nullptr, path, settings));
-  SCANRIG_ASSIGN_OR_RETURN(tinygltf::Model model, read_glb_model(path));
-  if (model.skins.size() != 1 || model.scenes.empty()) {
-    return absl::InternalError("the rigged glb is expected to have one skin and a scene");
+  if (!control.has_skin()) {
+    return absl::FailedPreconditionError("the control mesh has no skin: a level needs its weights");
   }
-  for (const GlbLevel& level : levels) {
-    SCANRIG_ASSIGN_OR_RETURN(const DracoPrimitive encoded, encode_level(*level.mesh, draco));
-    tinygltf::Primitive prim;
-    prim.mode = TINYGLTF_MODE_TRIANGLES;
-    const int pos = add_decoded_accessor(model, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3,
-                                         encoded.points);
-    const Bounds b = compute_bounds(*level.mesh);  // POSITION needs min and max
-    model.accessors[pos].minValues = {b.min.x, b.min.y, b.min.z};
-    model.accessors[pos].maxValues = {b.max.x, b.max.y, b.max.z};
-    prim.attributes["POSITION"] = pos;
-    if (encoded.unique_ids.count("NORMAL")) {
-      prim.attributes["NORMAL"] = add_decoded_accessor(model, TINYGLTF_COMPONENT_TYPE_FLOAT,
-                                                       TINYGLTF_TYPE_VEC3, encoded.points);
-    }
-    prim.attributes["JOINTS_0"] = add_decoded_accessor(model, TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE,
-                                                       TINYGLTF_TYPE_VEC4, encoded.points);
-    const int weights = add_decoded_accessor(model, TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE,
-                                             TINYGLTF_TYPE_VEC4, encoded.points);
-    model.accessors[weights].normalized = true;
-    prim.attributes["WEIGHTS_0"] = weights;
-    prim.indices = add_decoded_accessor(model, TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT,
-                                        TINYGLTF_TYPE_SCALAR, 3 * encoded.faces);
-    tinygltf::Value::Object attributes;
-    for (const auto& [name, id] : encoded.unique_ids) attributes[name] = tinygltf::Value(id);
-    tinygltf::Value::Object ext;
-    ext["bufferView"] =
-        tinygltf::Value(append_view(model, encoded.bytes.data(), encoded.bytes.size()));
-    ext["attributes"] = tinygltf::Value(attributes);
-    prim.extensions[kDracoExtension] = tinygltf::Value(ext);
-    tinygltf::Mesh mesh;
-    mesh.name = level.name;
-    mesh.primitives.push_back(prim);
-    model.meshes.push_back(mesh);
-    tinygltf::Node node;
-    node.name = level.name;
-    node.mesh = static_cast<int>(model.meshes.size()) - 1;
-    node.skin = 0;
-    model.nodes.push_back(node);
-    model.scenes[0].nodes.push_back(static_cast<int>(model.nodes.size()) - 1);
+  if (level.mesh.faces.empty()) return absl::InvalidArgumentError("the level has no faces");
+  if (settings.normal_map && !displacement && !settings.baked_normal_map) {
+    return absl::InvalidArgumentError("a level's normal map needs the displacement image");
   }
-  if (!levels.empty()) {
-    model.extensionsUsed.push_back(kDracoExtension);
-    model.extensionsRequired.push_back(kDracoExtension);
+  SCANRIG_ASSIGN_OR_RETURN(const LevelForGlb glb_level, level_for_glb(control, level));
+  RiggedGlbOptions options;
+  options.mesh_name = settings.mesh_name;
+  options.generator = settings.generator;
+  const std::string& scratch = paths.plain.empty() ? paths.draco : paths.plain;
+  SCANRIG_ASSIGN_OR_RETURN(const GlbVertexMap map,
+                           write_rigged_glb(glb_level.mesh, skeleton, scratch, options));
+  SCANRIG_ASSIGN_OR_RETURN(tinygltf::Model model, read_glb_model(scratch));
+  add_material(model);
+  if (settings.normal_map) {
+    SCANRIG_RETURN_IF_ERROR(add_normal_texture(model, control, displacement, scratch, settings));
   }
-  return write_glb_model(model, path);
+  const PrimitiveArrays arrays = primitive_arrays(glb_level.mesh, glb_level.corner_tangents, map);
+  if (!paths.draco.empty()) {
+    tinygltf::Model compressed = model;
+    SCANRIG_RETURN_IF_ERROR(compress_primitive(compressed, arrays, draco));
+    compact_buffer(compressed);
+    SCANRIG_RETURN_IF_ERROR(write_glb_model(compressed, paths.draco));
+  }
+  if (paths.plain.empty()) return absl::OkStatus();
+  add_tangents(model, arrays);
+  narrow_indices(model);
+  compact_buffer(model);
+  return write_glb_model(model, paths.plain);
 }
 
 Status export_rigged_glb(const TriangleMesh& control, const Skeleton& skeleton,
@@ -488,17 +767,29 @@ Status export_rigged_glb(const TriangleMesh& control, const Skeleton& skeleton,
   RiggedGlbOptions options;
   options.mesh_name = settings.mesh_name;
   options.generator = settings.generator;
-  SCANRIG_ASSIGN_OR_RETURN(const GlbVertexMap map,
-                           write_rigged_glb(control, skeleton, path, options));
-  (void)map;
-  if (!displacement && !animation) return absl::OkStatus();
-
+  const bool normal_map = displacement && settings.normal_map;
+  TriangleMesh with_normals;
+  if (normal_map) {
+    SCANRIG_RETURN_IF_ERROR(settings.normal_map_settings.validate());
+    with_normals = control;
+    SCANRIG_ASSIGN_OR_RETURN(with_normals.normals, control_vertex_normals(control));
+  }
+  const TriangleMesh& mesh = normal_map ? with_normals : control;
+  SCANRIG_ASSIGN_OR_RETURN(const GlbVertexMap map, write_rigged_glb(mesh, skeleton, path, options));
   SCANRIG_ASSIGN_OR_RETURN(tinygltf::Model model, read_glb_model(path));
+  add_material(model);
   if (displacement) {
     SCANRIG_RETURN_IF_ERROR(
         add_displacement(model, *displacement, path, settings.displacement_png_path));
   }
+  if (normal_map) {
+    SCANRIG_RETURN_IF_ERROR(add_normal_texture(model, mesh, displacement, path, settings));
+    SCANRIG_ASSIGN_OR_RETURN(const CornerTangents tangents, corner_tangents(mesh, mesh.normals));
+    add_tangents(model, primitive_arrays(mesh, tangents.tangents, map));
+  }
   if (animation) SCANRIG_RETURN_IF_ERROR(add_animation(model, skeleton, *animation));
+  narrow_indices(model);
+  compact_buffer(model);
   return write_glb_model(model, path);
 }
 

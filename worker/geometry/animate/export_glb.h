@@ -10,15 +10,20 @@
 //    so a loader that ignores it still gets a valid, animatable mesh;
 //  - optionally a motion clip as a glTF animation: one rotation sampler per joint node (the
 //    joint's rotation relative to the rest pose) and a translation sampler on the root node.
-// export_draco_levels_glb writes the rig with detail levels as Draco-compressed skinned meshes.
+//  - with the displacement image, its baked tangent-space normal map as the standard
+//    normalTexture with TANGENT attributes (animate/normal_map.h), which every client shows.
+// export_level_glb writes one reconstruction level with the same rig and material, plain or
+// Draco-compressed.
 #include <string>
 #include <vector>
 
+#include "animate/normal_map.h"
 #include "core/status.h"
 #include "map/control_surface.h"
 #include "map/displacement_image.h"
 #include "mesh/triangle_mesh.h"
 #include "model/skeleton.h"
+#include "reconstruct/reconstruct.h"
 
 namespace scanrig {
 
@@ -38,10 +43,21 @@ struct GlbExportSettings {
   /// anew (which costs ~0.3 s for a 2048^2 map): it must be write_displacement_image's 16-bit
   /// PNG of the same image, as the pipeline's map stage leaves it (displacement.png).
   std::string displacement_png_path;
+  /// With a displacement image: also bake it into a tangent-space normal map
+  /// (animate/normal_map.h), embedded as an 8-bit RGB PNG and referenced as the material's
+  /// standard normalTexture, with MikkTSpace TANGENT attributes (mesh/tangents.h), so that
+  /// clients that ignore the extension still show the detail.
+  bool normal_map = true;
+  NormalMapSettings normal_map_settings;
+  /// If set, embedded as the normal map instead of baking one (every file of an avatar shares
+  /// it): bake_control_normal_map of the same control mesh and displacement image.
+  const BakedNormalMap* baked_normal_map = nullptr;
 };
 
 /// Writes `control` (rest pose, with skin and UVs) rigged to `skeleton`, with the displacement
-/// image if given and the animation if given. Errors: what write_rigged_glb reports (no skin,
+/// image (and its baked normal map, settings.normal_map) if given and the animation if given.
+/// With a normal map, the NORMAL attribute is control_vertex_normals(control), the normals the
+/// map is baked against. Errors: what write_rigged_glb reports (no skin,
 /// no UVs, bad weights), an empty image, poses with the wrong DOF count or non-finite values,
 /// a non-positive frame time, files that cannot be written.
 Status export_rigged_glb(const TriangleMesh& control, const Skeleton& skeleton,
@@ -50,19 +66,14 @@ Status export_rigged_glb(const TriangleMesh& control, const Skeleton& skeleton,
 
 inline constexpr const char* kDracoExtension = "KHR_draco_mesh_compression";
 
-/// A mesh for export_draco_levels_glb: rest pose, with skin (e.g. level_skin) and optionally
-/// vertex normals.
-struct GlbLevel {
-  std::string name;  ///< mesh and node name, e.g. "level_3"
-  const TriangleMesh* mesh = nullptr;
-};
-
 struct DracoLevelSettings {
   /// Position quantisation: 2^-bits of the bounding box's largest side, 14 bits = 0.11 mm on a
   /// 1.8 m subject (below the paper's level-4 errors); fewer bits, smaller files.
   int position_bits = 14;
   /// Normal quantisation (octahedral); 10 bits shade without visible banding.
   int normal_bits = 10;
+  /// UV quantisation: 12 bits = 1/4096 of the chart, a quarter texel of a 1024 normal map.
+  int texcoord_bits = 12;
   /// Draco's encoder speed, 0 (smallest) to 10 (fastest): 8 encodes levels 1-3 of the mannequin
   /// in ~0.1 s; 5 makes the file ~25 % smaller in twice the time.
   int speed = 8;
@@ -70,17 +81,25 @@ struct DracoLevelSettings {
   Status validate() const;
 };
 
-/// The rigged control mesh as export_rigged_glb writes it (no displacement, no animation), plus
-/// every mesh of `levels` as a further mesh node skinned to the same joints, its primitive
-/// compressed with Draco (KHR_draco_mesh_compression: POSITION, NORMAL if present, JOINTS_0,
-/// WEIGHTS_0 and the indices). The level primitives have no uncompressed fallback, so the
-/// extension is listed as required: a loader without a Draco decoder refuses the file, which is
-/// why it is a file of its own beside the plain avatar glb. Errors: as export_rigged_glb; a
-/// level without faces, without skin, or with bone indices outside the skeleton.
-Status export_draco_levels_glb(const TriangleMesh& control, const Skeleton& skeleton,
-                               const std::vector<GlbLevel>& levels, const std::string& path,
-                               const GlbExportSettings& settings = {},
-                               const DracoLevelSettings& draco = {});
+/// Where export_level_glb writes a level: either or both may be set.
+struct LevelGlbPaths {
+  std::string plain;  ///< uncompressed: any glTF client loads it
+  std::string draco;  ///< Draco-compressed (KHR_draco_mesh_compression, then required)
+};
+
+/// One reconstruction level (reconstruct_level's output, rest pose) as a file of its own, so a
+/// client picks a level by picking a file and never draws two: the same 17-joint rig, the level
+/// skinned with level_skin's weights, the pelt UVs, the material with the control's normal map
+/// (settings.baked_normal_map, or baked now from `displacement`; the level's NORMAL and TANGENT
+/// are the control surface's interpolated frames, which the map is baked against, so the map
+/// applies unchanged), 16-bit indices where the vertices fit. The material carries no
+/// SCANRIG_displacement: the level is displaced already. The plain and the Draco file share
+/// one preparation. Errors: a control without skin or chart, a level that is not a uniform
+/// subdivision of `control`, no path, invalid Draco settings, files that cannot be written.
+Status export_level_glb(const TriangleMesh& control, const Skeleton& skeleton,
+                        const ReconstructedMesh& level, const DisplacementImage* displacement,
+                        const LevelGlbPaths& paths, const GlbExportSettings& settings = {},
+                        const DracoLevelSettings& draco = {});
 
 /// Skin weights of a mesh bound to `control` (a reconstructed level's binding: face and
 /// barycentrics of corners 0 and 1): the corners' weights blended with the barycentrics, the

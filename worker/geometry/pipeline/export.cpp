@@ -6,11 +6,12 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 
 #include "absl/strings/str_cat.h"
 #include "animate/animate_result.h"
 #include "animate/export_glb.h"
-#include "mesh/normals.h"
+#include "animate/normal_map.h"
 #include "model/kinematics.h"
 #include "model/template.h"
 #include "reconstruct/reconstruct.h"
@@ -71,6 +72,10 @@ Status ExportSettings::validate() const {
   if (picture_height < 32 || picture_height > 4096) {
     return absl::InvalidArgumentError(
         absl::StrCat("export picture_height must be in [32, 4096], got ", picture_height));
+  }
+  if (normal_map_size != 0 && (normal_map_size < 16 || normal_map_size > 8192)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("export normal_map_size must be 0 or in [16, 8192], got ", normal_map_size));
   }
   if (draco_max_level < 0 || draco_max_level > 5) {
     return absl::InvalidArgumentError(
@@ -215,10 +220,26 @@ StatusOr<ExportReport> ExportStage::finish(const std::string& out_dir,
     report_.seconds_unpose = seconds_since(t);
     t = std::chrono::steady_clock::now();
     std::error_code ec;
-    const fs::path path = dir / "avatar.glb";
     GlbExportSettings gs;
     gs.mesh_name = "avatar";
     if (displacement) gs.displacement_png_path = displacement_png;
+    BakedNormalMap baked;
+    gs.normal_map = displacement && settings_.normal_map_size > 0;
+    if (gs.normal_map) {
+      gs.normal_map_settings.size = settings_.normal_map_size;
+      SCANRIG_ASSIGN_OR_RETURN(
+          baked,
+          bake_control_normal_map(rest.rest_control, rest.displacement, gs.normal_map_settings,
+                                  (dir / "normal_map.tmp.png").string()));
+      std::ofstream png(dir / "normal_map.png", std::ios::binary | std::ios::trunc);
+      png.write(reinterpret_cast<const char*>(baked.png.data()),
+                static_cast<std::streamsize>(baked.png.size()));
+      if (!png) return absl::PermissionDeniedError("cannot write normal_map.png");
+      report_.files.push_back("normal_map.png");
+      report_.normal_map_mean_tilt_rad = baked.report.mean_tilt_rad;
+      gs.baked_normal_map = &baked;
+    }
+    const fs::path path = dir / "avatar.glb";
     SCANRIG_RETURN_IF_ERROR(export_rigged_glb(rest.rest_control, rest.skeleton,
                                               displacement ? &rest.displacement : nullptr, nullptr,
                                               path.string(), gs));
@@ -228,24 +249,24 @@ StatusOr<ExportReport> ExportStage::finish(const std::string& out_dir,
     report_.seconds_glb = seconds_since(t);
     if (displacement && settings_.draco_max_level > 0) {
       t = std::chrono::steady_clock::now();
-      std::vector<TriangleMesh> meshes;
+      const DracoLevelSettings draco;
       for (int level = 1; level <= settings_.draco_max_level; ++level) {
-        SCANRIG_ASSIGN_OR_RETURN(ReconstructedMesh rec,
+        SCANRIG_ASSIGN_OR_RETURN(const ReconstructedMesh rec,
                                  reconstruct_level(rest.rest_control, rest.displacement, level));
-        SCANRIG_ASSIGN_OR_RETURN(rec.mesh.skin, level_skin(rest.rest_control, rec.binding));
-        compute_vertex_normals(rec.mesh);
         report_.levels_glb_triangles += rec.mesh.face_count();
-        meshes.push_back(std::move(rec.mesh));
+        const std::string name = absl::StrCat("avatar_L", level);
+        LevelGlbPaths paths;
+        paths.plain = (dir / (name + ".glb")).string();
+        if (settings_.level_draco) paths.draco = (dir / (name + ".draco.glb")).string();
+        gs.mesh_name = name;
+        SCANRIG_RETURN_IF_ERROR(export_level_glb(rest.rest_control, rest.skeleton, rec,
+                                                 &rest.displacement, paths, gs, draco));
+        for (const std::string& file : {paths.plain, paths.draco}) {
+          if (file.empty()) continue;
+          report_.levels_glb_bytes += static_cast<int64_t>(fs::file_size(file, ec));
+          report_.files.push_back(fs::path(file).filename().string());
+        }
       }
-      std::vector<GlbLevel> levels;
-      for (size_t k = 0; k < meshes.size(); ++k) {
-        levels.push_back({absl::StrCat("level_", k + 1), &meshes[k]});
-      }
-      const fs::path levels_path = dir / "avatar_levels.glb";
-      SCANRIG_RETURN_IF_ERROR(export_draco_levels_glb(rest.rest_control, rest.skeleton, levels,
-                                                      levels_path.string(), gs));
-      report_.levels_glb_bytes = static_cast<int64_t>(fs::file_size(levels_path, ec));
-      report_.files.push_back("avatar_levels.glb");
       report_.seconds_levels_glb = seconds_since(t);
     }
   }

@@ -4,9 +4,13 @@
 //   avatar.glb                the fitted control mesh in the skeleton's rest pose, skinned, with
 //                             the pelt UVs and the displacement image (animate/export_glb.h,
 //                             extension SCANRIG_displacement)
-//   avatar_levels.glb         the same rig with levels 1..3 as skinned Draco-compressed meshes
-//                             (KHR_draco_mesh_compression, required: a file of its own so that
-//                             avatar.glb loads without a Draco decoder)
+//   normal_map.png            the displacement baked into a tangent-space normal map over the
+//                             pelt UVs (animate/normal_map.h), embedded in every glb as its
+//                             standard normalTexture, so clients ignoring the extension show
+//                             the detail
+//   avatar_L1.glb ...         levels 1..draco_max_level, each a file of its own (a client picks
+//                             one, never draws two), same rig, UVs, material and normal map;
+//   avatar_L1.draco.glb ...   the same Draco-compressed (KHR_draco_mesh_compression, required)
 //   preview_fitted.png        the fitted control mesh in the scan's pose (flat shaded)
 //   preview_levels.png        levels 0..max_level side by side, same camera (Tables 1-2)
 //   preview_heatmap_L3.png    the reconstruction error of the evaluated level as colours (Fig. 11)
@@ -44,11 +48,15 @@ struct ExportSettings {
   /// Height of each rendered view in pixels; a view is 3/4 as wide (a standing subject). Larger
   /// pictures cost render and PNG time in proportion to the pixels.
   int picture_height = 384;
-  /// avatar_levels.glb: the control mesh and levels 1..this reconstructed in the rest pose,
-  /// skinned (weights blended from the control triangle) and Draco-compressed
-  /// (KHR_draco_mesh_compression, required by that file); 0 writes no such file. Level 3 is
-  /// ~170k triangles and ~1 MB; level 4 would quadruple time and size.
+  /// Levels 1..this, each reconstructed in the rest pose, skinned (weights blended from the
+  /// control triangle) and written as avatar_L<n>.glb (and avatar_L<n>.draco.glb with
+  /// level_draco); 0 writes no level files. Level 3 is ~170k triangles (~6 MB plain, ~1 MB
+  /// Draco); level 4 would quadruple time and size.
   int draco_max_level = 3;
+  /// Also write each level Draco-compressed, beside the plain file.
+  bool level_draco = true;
+  /// The baked normal map's side in texels (animate/normal_map.h); 0: no normal map.
+  int normal_map_size = 1024;
   /// The displacement picture's larger side in pixels: the map is box-filtered down to at most
   /// this (a 2048^2 map as a 512^2 picture), never up.
   int displacement_picture_size = 512;
@@ -71,10 +79,11 @@ struct ExportReport {
   int64_t triangles_rendered = 0;
   int64_t pixels_covered_fitted = 0;  ///< silhouette of preview_fitted.png, pixels
   double seconds_unpose = 0;
-  int64_t levels_glb_bytes = 0;      ///< avatar_levels.glb; 0 if not written
-  int64_t levels_glb_triangles = 0;  ///< of the Draco-compressed levels together
+  int64_t levels_glb_bytes = 0;         ///< every level file together; 0 if none written
+  int64_t levels_glb_triangles = 0;     ///< of the levels together (each counted once)
+  double normal_map_mean_tilt_rad = 0;  ///< NormalMapReport::mean_tilt_rad; 0 without a map
   double seconds_glb = 0;
-  double seconds_levels_glb = 0;  ///< reconstructing, skinning and Draco-encoding the levels
+  double seconds_levels_glb = 0;  ///< reconstructing, skinning, writing and encoding the levels
   double seconds_render = 0;      ///< every view, including those rendered during reconstruct
   double seconds_png = 0;         ///< PNG encoding and writing
   double seconds_total = 0;       ///< the stage's cost to a run: render + finish()

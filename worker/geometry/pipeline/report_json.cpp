@@ -243,6 +243,7 @@ json to_json(const ExportReport& r) {
           {"seconds_unpose", r.seconds_unpose},
           {"levels_glb_bytes", r.levels_glb_bytes},
           {"levels_glb_triangles", r.levels_glb_triangles},
+          {"normal_map_mean_tilt_rad", r.normal_map_mean_tilt_rad},
           {"seconds_glb", r.seconds_glb},
           {"seconds_levels_glb", r.seconds_levels_glb},
           {"seconds_render", r.seconds_render},

@@ -158,6 +158,8 @@ FieldTable export_fields(ExportSettings& s) {
       .number("pictures", &s.pictures)
       .number("picture_height", &s.picture_height)
       .number("draco_max_level", &s.draco_max_level)
+      .number("level_draco", &s.level_draco)
+      .number("normal_map_size", &s.normal_map_size)
       .number("displacement_picture_size", &s.displacement_picture_size);
   return t;
 }

@@ -61,6 +61,25 @@ bool owns_edge(double ax, double ay, double bx, double by) {
   return dy < 0 || (dy == 0 && dx > 0);
 }
 
+// Bilinear sample of an 8-bit image at chart position uv (v up, row 0 at the top), clamped.
+Vec3 sample_rgb(const Image& image, Vec2 uv) {
+  const double x = std::clamp(uv.x * image.width - 0.5, 0.0, image.width - 1.0);
+  const double y = std::clamp((1.0 - uv.y) * image.height - 0.5, 0.0, image.height - 1.0);
+  const int x0 = static_cast<int>(x), y0 = static_cast<int>(y);
+  const int x1 = std::min(x0 + 1, image.width - 1), y1 = std::min(y0 + 1, image.height - 1);
+  const double fx = x - x0, fy = y - y0;
+  auto rgb = [&](int px, int py) {
+    const Rgba8 c = image.at(px, py);
+    return Vec3{c.r / 255.0, c.g / 255.0, c.b / 255.0};
+  };
+  return (1 - fy) * ((1 - fx) * rgb(x0, y0) + fx * rgb(x1, y0)) +
+         fy * ((1 - fx) * rgb(x0, y1) + fx * rgb(x1, y1));
+}
+
+StatusOr<Image> render_impl(const std::vector<const TriangleMesh*>& meshes,
+                            const NormalMapping* mapping, const Camera& camera,
+                            const RenderSettings& settings, RenderReport* report);
+
 uint8_t to_byte(double v) {
   return static_cast<uint8_t>(std::clamp(std::lround(v * 255.0), 0l, 255l));
 }
@@ -113,8 +132,39 @@ StatusOr<Image> render_mesh(const TriangleMesh& mesh, const Camera& camera,
   return render_meshes({&mesh}, camera, settings, report);
 }
 
+StatusOr<Image> render_mesh(const TriangleMesh& mesh, const NormalMapping& mapping,
+                            const Camera& camera, const RenderSettings& settings,
+                            RenderReport* report) {
+  if (!mapping.normal_map || mapping.normal_map->width < 1 || mapping.normal_map->height < 1 ||
+      mapping.normal_map->pixels.size() !=
+          size_t(mapping.normal_map->width) * mapping.normal_map->height) {
+    return absl::InvalidArgumentError("a normal mapping needs a non-empty normal map");
+  }
+  if (mapping.tangents.size() != mesh.positions.size() ||
+      mesh.normals.size() != mesh.positions.size() || mesh.uv_faces.size() != mesh.faces.size()) {
+    return absl::InvalidArgumentError(
+        "a normal-mapped mesh needs one tangent and one normal per vertex and a UV chart");
+  }
+  for (const Face& f : mesh.uv_faces) {
+    for (int k = 0; k < 3; ++k) {
+      if (f[k] < 0 || f[k] >= static_cast<int32_t>(mesh.uvs.size())) {
+        return absl::InvalidArgumentError("a UV face has an index out of range");
+      }
+    }
+  }
+  return render_impl({&mesh}, &mapping, camera, settings, report);
+}
+
 StatusOr<Image> render_meshes(const std::vector<const TriangleMesh*>& meshes, const Camera& camera,
                               const RenderSettings& settings, RenderReport* report) {
+  return render_impl(meshes, nullptr, camera, settings, report);
+}
+
+namespace {
+
+StatusOr<Image> render_impl(const std::vector<const TriangleMesh*>& meshes,
+                            const NormalMapping* mapping, const Camera& camera,
+                            const RenderSettings& settings, RenderReport* report) {
   SCANRIG_RETURN_IF_ERROR(settings.validate());
   if (!is_finite(camera.eye) || !is_finite(camera.target) ||
       squared_norm(camera.target - camera.eye) == 0) {
@@ -160,6 +210,7 @@ StatusOr<Image> render_meshes(const std::vector<const TriangleMesh*>& meshes, co
                         mesh.colors.size() == mesh.positions.size();
     const bool smooth = settings.shading == RenderSettings::Shading::kLambert &&
                         mesh.normals.size() == mesh.positions.size();
+    const bool mapped = smooth && mapping != nullptr;
     std::vector<ScreenVertex> sv(n);
     for (int i = 0; i < n; ++i) sv[i] = to_screen(camera, basis, W, H, mesh.positions[i]);
     for (int f = 0; f < mesh.face_count(); ++f) {
@@ -228,9 +279,23 @@ StatusOr<Image> render_meshes(const std::vector<const TriangleMesh*>& meshes, co
           z = depth;
           const double a0 = w0 / wsum, a1 = w1 / wsum, a2 = w2 / wsum;
           const Vec3 rgb = a0 * c[0] + a1 * c[1] + a2 * c[2];
-          const Vec3 normal = smooth ? a0 * mesh.normals[face[0]] + a1 * mesh.normals[face[1]] +
-                                           a2 * mesh.normals[face[2]]
-                                     : face_normal;
+          Vec3 normal = smooth ? a0 * mesh.normals[face[0]] + a1 * mesh.normals[face[1]] +
+                                     a2 * mesh.normals[face[2]]
+                               : face_normal;
+          if (mapped) {
+            const Face& uf = mesh.uv_faces[f];
+            // face[1] and face[2] may have been swapped above; the UV corners follow them.
+            const bool swapped = face[1] != mesh.faces[f][1];
+            const Vec2 t0 = mesh.uvs[uf[0]], t1 = mesh.uvs[uf[swapped ? 2 : 1]],
+                       t2 = mesh.uvs[uf[swapped ? 1 : 2]];
+            const Tangent* tg[3] = {&mapping->tangents[face[0]], &mapping->tangents[face[1]],
+                                    &mapping->tangents[face[2]]};
+            const Vec3 T = a0 * tg[0]->direction + a1 * tg[1]->direction + a2 * tg[2]->direction;
+            const Vec3 B = tg[0]->handedness * cross(normal, T);
+            const Vec3 texel =
+                2.0 * sample_rgb(*mapping->normal_map, a0 * t0 + a1 * t1 + a2 * t2) - Vec3{1, 1, 1};
+            normal = mapping->scale * texel.x * T + mapping->scale * texel.y * B + texel.z * normal;
+          }
           const Vec3 out = shade(normal, rgb);
           image.at(x, y) = {to_byte(out.x), to_byte(out.y), to_byte(out.z), 255};
         }
@@ -240,6 +305,8 @@ StatusOr<Image> render_meshes(const std::vector<const TriangleMesh*>& meshes, co
   if (report) *report = rep;
   return image;
 }
+
+}  // namespace
 
 Rgba8 heat_color(double value, double lo, double hi) {
   if (std::isnan(value)) return {128, 128, 128, 255};

@@ -12,6 +12,7 @@
 
 #include "core/status.h"
 #include "core/vec.h"
+#include "mesh/tangents.h"
 #include "mesh/triangle_mesh.h"
 
 namespace scanrig {
@@ -80,6 +81,24 @@ StatusOr<Image> render_meshes(const std::vector<const TriangleMesh*>& meshes, co
                               const RenderSettings& settings, RenderReport* report = nullptr);
 StatusOr<Image> render_mesh(const TriangleMesh& mesh, const Camera& camera,
                             const RenderSettings& settings, RenderReport* report = nullptr);
+
+/// glTF's normalTexture on one mesh, shaded as glTF's reference viewer and MikkTSpace's pixel
+/// shader do: at each pixel the interpolated vertex normal N and tangent T, the bitangent
+/// B = w cross(N, T), the texel's (x, y, z) = 2 rgb - 1 (x, y times `scale`), and the shading
+/// normal normalize(x T + y B + z N). The map is sampled bilinearly at the mesh's chart UV
+/// (uvs + uv_faces, v up; texel convention of map/displacement_image.h: glTF's t = 1 - v).
+struct NormalMapping {
+  const Image* normal_map = nullptr;
+  std::vector<Tangent> tangents;  ///< one per position (glTF TANGENT)
+  double scale = 1.0;             ///< glTF normalTexture.scale
+};
+
+/// render_mesh with a normal map (Lambert shading only; the other shadings ignore it). Errors:
+/// as render_mesh; a mapping without a map, without one tangent per vertex, or a mesh without
+/// a chart or normals.
+StatusOr<Image> render_mesh(const TriangleMesh& mesh, const NormalMapping& mapping,
+                            const Camera& camera, const RenderSettings& settings,
+                            RenderReport* report = nullptr);
 
 /// World point -> (pixel x, pixel y, view depth in m). Pixel coordinates are continuous: the
 /// centre of pixel (i, j) is (i + 0.5, j + 0.5).
