@@ -51,6 +51,9 @@ TEST(ResidualLayer, CarriesWhatNoNormalVolumeHolds) {
   const int32_t prop_faces = s.scan.face_count() - s.prop_first_face;
   EXPECT_EQ(r->report.triangles, prop_faces) << "the prop, all of it and nothing else";
   EXPECT_EQ(r->report.components, 1) << "one patch";
+  ASSERT_EQ(r->report.patches.size(), 1u) << "one patch";
+  EXPECT_EQ(r->report.patches[0].triangles, prop_faces) << "the patch is the prop";
+  EXPECT_EQ(r->report.patches[0].bones, std::vector<int32_t>{1}) << "it follows bone 1 only";
   EXPECT_NEAR(r->report.area_fraction, mapped->report.unmapped_area_fraction, 1e-9)
       << "the cut is what the map left out";
   ASSERT_EQ(r->mesh.skin.size(), r->mesh.positions.size()) << "the layer is skinned";

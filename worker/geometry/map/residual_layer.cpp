@@ -69,7 +69,10 @@ TriangleMesh cluster(const TriangleMesh& m, double cell) {
   return out;
 }
 
-int64_t count_components(const TriangleMesh& m) {
+// The patches (connected through shared vertices), largest first, with the bones their skin
+// follows: a patch whose bones span both legs, or an arm and the torso, is surface the control
+// mesh does not cover between limbs (a robe joining the legs, a cape spanning arm and torso).
+std::vector<ResidualPatch> find_patches(const TriangleMesh& m, double scan_area) {
   std::vector<int32_t> parent(m.positions.size());
   std::iota(parent.begin(), parent.end(), 0);
   const auto find = [&](int32_t x) {
@@ -80,10 +83,32 @@ int64_t count_components(const TriangleMesh& m) {
     parent[find(f[1])] = find(f[0]);
     parent[find(f[2])] = find(f[0]);
   }
-  int64_t n = 0;
-  for (size_t v = 0; v < parent.size(); ++v)
-    n += find(static_cast<int32_t>(v)) == static_cast<int32_t>(v);
-  return n;
+  std::vector<int32_t> patch_of(m.positions.size(), -1);
+  std::vector<ResidualPatch> patches;
+  for (const Face& f : m.faces) {
+    int32_t& p = patch_of[find(f[0])];
+    if (p < 0) {
+      p = static_cast<int32_t>(patches.size());
+      patches.emplace_back();
+    }
+    ResidualPatch& patch = patches[p];
+    ++patch.triangles;
+    patch.area_fraction += scan_area > 0 ? triangle_area(m, f) / scan_area : 0;
+    for (const int32_t v : f) {
+      if (m.skin.empty()) continue;
+      const SkinInfluences& w = m.skin[v];
+      const int32_t bone =
+          w.bone[std::max_element(w.weight.begin(), w.weight.end()) - w.weight.begin()];
+      if (std::find(patch.bones.begin(), patch.bones.end(), bone) == patch.bones.end()) {
+        patch.bones.push_back(bone);
+      }
+    }
+  }
+  for (ResidualPatch& p : patches) std::sort(p.bones.begin(), p.bones.end());
+  std::sort(patches.begin(), patches.end(), [](const ResidualPatch& x, const ResidualPatch& y) {
+    return x.triangles > y.triangles;
+  });
+  return patches;
 }
 
 }  // namespace
@@ -163,7 +188,8 @@ StatusOr<ResidualLayer> extract_residual_layer(
   }
   out.report.triangles = layer.face_count();
   out.report.vertices = layer.vertex_count();
-  out.report.components = count_components(layer);
+  out.report.patches = find_patches(layer, total);
+  out.report.components = static_cast<int64_t>(out.report.patches.size());
   out.mesh = std::move(layer);
   out.report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return out;

@@ -29,13 +29,24 @@ struct ResidualSettings {
   Status validate() const;
 };
 
+/// One connected patch of the layer.
+struct ResidualPatch {
+  int64_t triangles = 0;
+  double area_fraction = 0;  ///< of the scan's area (after reduction)
+  /// The bones its vertices follow (the dominant bone of each), ascending: a patch that spans
+  /// both legs, or an arm and the torso, is a garment bridging limbs that the control mesh
+  /// leaves uncovered.
+  std::vector<int32_t> bones;
+};
+
 struct ResidualReport {
   int64_t cut_triangles = 0;  ///< scan triangles cut out (with their overlap ring)
   int64_t triangles = 0;      ///< in the layer, after reduction
   int64_t vertices = 0;
-  int64_t components = 0;     ///< patches (connected through shared vertices)
-  double area_fraction = 0;   ///< the cut's share of the scan's area
-  double cluster_cell_m = 0;  ///< 0: not reduced
+  int64_t components = 0;              ///< patches (connected through shared vertices)
+  double area_fraction = 0;            ///< the cut's share of the scan's area
+  double cluster_cell_m = 0;           ///< 0: not reduced
+  std::vector<ResidualPatch> patches;  ///< largest first
   double seconds = 0;
 };
 

@@ -1,6 +1,8 @@
 #include "pipeline/report_json.h"
 
+#include <algorithm>
 #include <nlohmann/json.hpp>
+#include <string>
 
 #include "fit/fit.h"
 #include "map/map_scan.h"
@@ -213,8 +215,40 @@ json to_json(const MetricReport& r) {
           {"samples_per_second", r.samples_per_second}};
 }
 
+// Which limbs a residual patch spans: surface the control mesh leaves between them.
+std::string bridged_limbs(const std::vector<int32_t>& bones) {
+  const auto any = [&](std::initializer_list<int> of) {
+    for (const int32_t b : bones) {
+      if (std::find(of.begin(), of.end(), b) != of.end()) return true;
+    }
+    return false;
+  };
+  const bool left_leg = any({kLHip, kLKnee, kLAnkle}), right_leg = any({kRHip, kRKnee, kRAnkle});
+  const bool left_arm = any({kLShoulder, kLElbow, kLWrist});
+  const bool right_arm = any({kRShoulder, kRElbow, kRWrist});
+  const bool torso = any({kRoot, kVl1, kLSternoclavicular, kRSternoclavicular});
+  std::string out;
+  const auto add = [&](const char* what) { out += (out.empty() ? "" : ", ") + std::string(what); };
+  if (left_leg && right_leg) add("both legs");
+  if (left_arm && torso) add("left arm and torso");
+  if (right_arm && torso) add("right arm and torso");
+  return out;
+}
+
 json to_json(const ResidualReport& r) {
-  return {{"cut_triangles", r.cut_triangles},
+  json patches = json::array();
+  for (const ResidualPatch& p : r.patches) {
+    json bones = json::array();
+    for (const int32_t b : p.bones) {
+      bones.push_back(b >= 0 && b < kJointCount ? std::string(joint_name(b)) : std::to_string(b));
+    }
+    patches.push_back({{"triangles", p.triangles},
+                       {"area_fraction", p.area_fraction},
+                       {"bones", bones},
+                       {"bridges", bridged_limbs(p.bones)}});
+  }
+  return {{"patches", patches},
+          {"cut_triangles", r.cut_triangles},
           {"triangles", r.triangles},
           {"vertices", r.vertices},
           {"components", r.components},

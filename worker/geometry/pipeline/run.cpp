@@ -457,6 +457,13 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
                             residual.report.components, " patches (",
                             absl::SixDigits(100 * residual.report.area_fraction),
                             " % of the scan's area) carried beside the map in every level\n");
+    const json& largest = report["stages"]["residual"]["patches"][0];
+    if (!largest["bridges"].get<std::string>().empty()) {
+      summary += absl::StrCat("          the largest patch (",
+                              absl::SixDigits(100 * largest["area_fraction"].get<double>()),
+                              " % of the area) spans ", largest["bridges"].get<std::string>(),
+                              ": a garment the control mesh does not cover\n");
+    }
   }
   SCANRIG_RETURN_IF_ERROR(save_report());
   control.report("map", 1);
