@@ -27,8 +27,8 @@ target_link_libraries(scanrig_cli_pipeline PRIVATE scanrig_core scanrig_pipeline
   nlohmann_json::nlohmann_json)
 scanrig_warnings(scanrig_cli_pipeline)
 
-# The service commands' gRPC calls (issue 7), kept out of the command files (CLI11) and out of
-# the pipeline.
+# The service commands' gRPC calls (docs/architecture.md), kept out of the command files (CLI11)
+# and out of the pipeline.
 add_library(scanrig_service_client STATIC service_client.cpp)
 target_include_directories(scanrig_service_client PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(scanrig_service_client PRIVATE scanrig_proto scanrig_service_core scanrig_io)

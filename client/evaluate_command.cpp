@@ -1,7 +1,7 @@
 // scanrig evaluate A B [--samples N] [--heatmap out.ply]: Metro-style surface distances between
-// two mesh files (paper section 6.1, Eq. 22-23; DESIGN.md 2.6): mean, RMS and maximum from A
-// to B and from B to A, and the Hausdorff distance. --heatmap writes A with per-vertex colours
-// (blue = 0 to red = the largest error) and an "error_m" scalar.
+// two mesh files (paper section 6.1, Eq. 22-23; docs/pipeline.md, "evaluate"): mean, RMS and
+// maximum from A to B and from B to A, and the Hausdorff distance. --heatmap writes A with
+// per-vertex colours (blue = 0 to red = the largest error) and an "error_m" scalar.
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <string>

@@ -1,6 +1,6 @@
 // scanrig fit SOURCE TARGET --out fitted.ply [--mode rpm|icp|cicp]: one fit from files, for
-// comparisons with other registration tools (paper section 4; DESIGN.md 2.3-2.4). SOURCE is the
-// control mesh (its shape is the default local shape), TARGET a scan mesh or point cloud.
+// comparisons with other registration tools (paper section 4; docs/pipeline.md, "fit"). SOURCE is
+// the control mesh (its shape is the default local shape), TARGET a scan mesh or point cloud.
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <string>

@@ -1,7 +1,7 @@
-# Wire formats (scanrig/v1/*.proto) and their generated library: see issue 7.
+# Wire formats (scanrig/v1/*.proto) and their generated library (docs/architecture.md).
 # One library, built once: the generated gRPC code is slow to compile (6 s per .grpc.pb.cc).
-# protobuf_generate puts -I and the outputs relative to this folder (notes/deps.md), so the
-# generated headers are included as "scanrig/v1/job.pb.h".
+# protobuf_generate puts -I and the outputs relative to this folder (CMAKE_CURRENT_SOURCE_DIR),
+# so the generated headers are included as "scanrig/v1/job.pb.h".
 add_library(scanrig_proto STATIC
   scanrig/v1/job.proto
   scanrig/v1/job_service.proto

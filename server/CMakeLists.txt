@@ -1,4 +1,4 @@
-# The front end: services, job store, blob store, auth, scheduler (issue 7, DESIGN.md 4).
+# The front end: services, job store, blob store, auth, scheduler (docs/architecture.md).
 #
 # scanrig_service_core: the plain C++ core (no gRPC): job store, blob store, queue logic,
 # auth and config. Tests drive it without a network; the worker and the CLI use its ids and

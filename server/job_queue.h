@@ -29,7 +29,7 @@ namespace scanrig::service {
 
 enum class Role { kClient, kOperator, kWorker };
 
-/// Who is calling: from the bearer token (server/auth.h).
+/// Who is calling: from the bearer token (Authenticator, server/config.h).
 struct Principal {
   TenantId tenant;
   Role role = Role::kClient;

@@ -1,6 +1,6 @@
 #pragma once
-// The job as the store keeps it: plain data, no protobuf (server/grpc_convert.cpp maps it to
-// scanrig.v1.Job). States and their meaning are those of proto/scanrig/v1/job.proto.
+// The job as the store keeps it: plain data, no protobuf (to_proto in server/services.cpp maps it
+// to scanrig.v1.Job). States and their meaning are those of proto/scanrig/v1/job.proto.
 #include <cstdint>
 #include <map>
 #include <string>

@@ -380,7 +380,7 @@ Status SqliteJobStore::open(const std::string& path, bool read_only) {
   if (read_only) return absl::OkStatus();
   SCANRIG_RETURN_IF_ERROR(exec(db, "PRAGMA journal_mode=WAL"));
   SCANRIG_RETURN_IF_ERROR(exec(db, "PRAGMA synchronous=FULL"));
-  // Self-test (reliability G4): refuse to run with weaker durability than documented.
+  // Self-test: refuse to run with weaker durability than docs/architecture.md promises.
   {
     Stmt s(db, "PRAGMA journal_mode");
     SCANRIG_RETURN_IF_ERROR(s.prepared());

@@ -1,8 +1,9 @@
 #pragma once
 // The one-machine job store: one SQLite file, one connection, owned by the front end (the only
 // writer; workers go through gRPC). SQLite 3.40 has the WAL-reset race between concurrent
-// writers (notes/reliability.md 1.8), so there is exactly one read-write connection, guarded
-// by a mutex, and a lock file keeps a second front end off the same file.
+// writers (fixed only in 3.51.3; docs/architecture.md, "Durability"), so there is exactly one
+// read-write connection, guarded by a mutex, and a lock file keeps a second front end off the same
+// file.
 //
 //   SqliteJobStore store;
 //   if (Status s = store.open(data_dir + "/jobs.db"); !s.ok()) return s;  // WAL, FULL, checked

@@ -16,7 +16,7 @@ function(scanrig_test name)
 endfunction()
 
 # scanrig_benchmark(NAME SOURCES ... LIBS ...): a separate executable that prints a table.
-# Never run by ctest: speed targets are checked by running these by hand or from deploy/bench.sh.
+# Never run by ctest: speed targets are checked by running these by hand.
 function(scanrig_benchmark name)
   cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
   if(SCANRIG_BUILD_BENCHMARKS)

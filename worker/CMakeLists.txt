@@ -1,2 +1,2 @@
 add_subdirectory(geometry)
-add_subdirectory(daemon)    # scanrig-worker: lease loop, child runner (issue 7)
+add_subdirectory(daemon)    # scanrig-worker: lease loop, child runner (docs/job_protocol.md)

@@ -113,7 +113,7 @@ TEST_F(AnimateDetail, RestPoseReproducesTheMapAndRejectsAMeshWithoutSkin) {
   EXPECT_FALSE(anim->pose(bad).ok()) << "a pose outside the bounds";
 }
 
-// Acceptance of issue 6: over a walk clip, every frame's surface is closed where the control
+// Acceptance of animation: over a walk clip, every frame's surface is closed where the control
 // mesh is, and each vertex's displacement along the (posed) normal equals the map's value
 // within the quantisation error.
 TEST_F(AnimateDetail, WalkClipKeepsSurfaceClosedAndDetailAlongTheNormal) {

@@ -1,5 +1,5 @@
 #pragma once
-// The Khronos glTF-Validator in tests (issue 6: every exported .glb passes with 0 errors).
+// The Khronos glTF-Validator in tests: every exported .glb must pass with 0 errors.
 #include <gtest/gtest.h>
 
 #include <filesystem>

@@ -1,4 +1,4 @@
-// Registration benchmark (issue 3): seeded synthetic subjects per template, the acceptance
+// Registration benchmark: seeded synthetic subjects per template, the acceptance
 // figures and the time per registration. Run: build/tests/bench/register_bench [subjects]
 //
 // Subjects come from tests/register/register_support.h: a random pose (any orientation, joints

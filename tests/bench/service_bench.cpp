@@ -1,4 +1,4 @@
-// The service's speed over loopback (issue 7): upload throughput of a 64 MiB scan, submit-to-lease
+// The service's speed over loopback: upload throughput of a 64 MiB scan, submit-to-lease
 // latency, and GetJob latency with 1000 queued jobs. An in-process front end (the real gRPC
 // services, SQLite with synchronous=FULL, the blob store on the temp folder's disk) and clients
 // over TCP on 127.0.0.1. Prints a table; not a test.

@@ -1,4 +1,4 @@
-// The pipeline on a batch of synthetic subjects of both templates (issue 5 acceptance): each
+// The pipeline on a batch of synthetic subjects of both templates (acceptance): each
 // subject (synth/, 5 mm detail, 250k triangles, no noise) is written to files and run through
 // run_pipeline exactly as `scanrig run` runs it (decode, register, fit, map, reconstruct,
 // evaluate), and the per-level errors of report.json are tabulated in the form of the paper's

@@ -1,4 +1,4 @@
-// Time to make a synthetic subject (issue 2 asks for the 500k-triangle figure), per size, with
+// Time to make a synthetic subject per size (up to the 500k triangles of a real scan), with
 // and without the scanner degradations. Prints a table; run by hand:
 //   build/tests/bench/synth_bench
 #include <chrono>

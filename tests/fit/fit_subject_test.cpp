@@ -1,4 +1,4 @@
-// The fit stage on synthetic subjects of both templates (issue 4 acceptance): subjects with
+// The fit stage on synthetic subjects of both templates (acceptance): subjects with
 // 5 mm surface detail, 1 mm scanner noise and 5 % holes (synth/), the template registered to
 // their landmarks (register/), then fitted (fit/). Measured against each subject's clean surface
 // (with its detail, without noise and holes): Metro-style, samples on the fitted control mesh.

@@ -40,7 +40,7 @@ TEST(FitSettings, DefaultsAreValidAndBadValuesRejected) {
 // Fig. 7: a regular sphere fitted to head scans by ICP, constrained ICP and constrained RPM.
 // The scans are given as area-uniform samples of the scan meshes (a scanner's point cloud;
 // nefertiti's own vertices crowd in the face); the distance is the Metro scan-to-mesh RMS.
-// Acceptance (issue 4): RPM has the lowest RMS, and no flipped or degenerate triangles.
+// Acceptance (Fig. 7): RPM has the lowest RMS, and no flipped or degenerate triangles.
 TEST(FitFig7, SphereToHeadsRpmLowestRmsWithoutFolds) {
   SCANRIG_SHARED_DATA_OR_SKIP(data);
   std::printf("\nFig. 7: icosphere (2562 vertices) to head scans; scan-to-mesh distances, mm\n");

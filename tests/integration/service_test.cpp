@@ -1,4 +1,4 @@
-// The service end to end with real processes on 127.0.0.1 (issue 7 acceptance): scanrig-server,
+// The service end to end with real processes on 127.0.0.1 (acceptance): scanrig-server,
 // scanrig-worker running the real `scanrig run`, and the scanrig CLI.
 #include <gtest/gtest.h>
 #include <signal.h>

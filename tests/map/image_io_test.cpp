@@ -1,6 +1,6 @@
 // Displacement images on disk (16-bit PNG, float EXR) and editing (paper section 6.3, Fig. 14):
 // a bump painted into the image shows up in the reconstructed mesh. One binary for everything
-// that links OpenImageIO, which is slow to start (deps.md).
+// that links OpenImageIO, which is slow to start (~260 libraries).
 #include <gtest/gtest.h>
 
 #include <cmath>

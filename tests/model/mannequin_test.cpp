@@ -1,4 +1,4 @@
-// Invariants of the generated `mannequin` template (issue 2): topology, size, triangle shape,
+// Invariants of the generated `mannequin` template: topology, size, triangle shape,
 // symmetry, skin weights, skeleton and landmark definitions.
 #include "model/mannequin.h"
 

@@ -1,4 +1,4 @@
-// Template invariants, the file format's round trip and its error messages (issue 2).
+// Template invariants, the file format's round trip and its error messages.
 #include "model/template.h"
 
 #include <gtest/gtest.h>

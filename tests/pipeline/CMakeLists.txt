@@ -19,7 +19,7 @@ target_compile_definitions(pipeline_cli_test PRIVATE SCANRIG_BINARY_DIR="${CMAKE
                                                      SCANRIG_CLI_EXE="$<TARGET_FILE:scanrig>")
 add_dependencies(pipeline_cli_test scanrig)
 
-# Issue 5's level-3 targets on one 250k-triangle subject per template (the batch of 10 is
+# The level-3 acceptance targets on one 250k-triangle subject per template (the batch of 10 is
 # tests/bench/subjects_bench).
 scanrig_test(pipeline_subject_levels_test SOURCES subject_levels_test.cpp
   LIBS scanrig_pipeline scanrig_synth scanrig_model nlohmann_json::nlohmann_json)

@@ -1,4 +1,4 @@
-// End to end through the CLI (issue 6): `scanrig run` on a synthetic subject into a folder, then
+// End to end through the CLI: `scanrig run` on a synthetic subject into a folder, then
 // `scanrig animate FOLDER --bvh cmu_12_03.bvh --level 2 --out DIR --frames 5`, for both
 // templates: exit codes, the frame meshes closed and manifold, both .glb files valid glTF.
 #include <gtest/gtest.h>

@@ -1,4 +1,4 @@
-// The whole pipeline on a small synthetic subject, and its export stage (issue 6): avatar.glb
+// The whole pipeline on a small synthetic subject, and its export stage: avatar.glb
 // passes the Khronos glTF-Validator, the preview pictures exist with the expected sizes and
 // show the subject, and every file the run leaves is listed in the outcome's artifacts (the
 // worker uploads the folder, the service lists the artifacts: the two must agree).

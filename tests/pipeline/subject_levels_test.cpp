@@ -1,4 +1,4 @@
-// Issue 5 acceptance in the test suite: one 250k-triangle synthetic subject with 5 mm detail per
+// Pipeline acceptance in the test suite: one 250k-triangle synthetic subject with 5 mm detail per
 // template through the whole run_pipeline, at production map resolution (2048^2) and metric
 // sampling; the level-3 reconstruction -> scan error must be within the targets (mean <= 0.3 mm,
 // RMS <= 0.8 mm) and every level must improve on the one before. The 10-subject table is

@@ -68,7 +68,7 @@ TEST(RegisterSettingsTest, DefaultsAreValid) {
 
 class RegisterAcceptanceTest : public ::testing::TestWithParam<std::string> {};
 
-// Issue 3 acceptance: exact landmarks -> joint-landmark RMS <= 1 mm and median joint-angle
+// Acceptance: exact landmarks -> joint-landmark RMS <= 1 mm and median joint-angle
 // error <= 1 degree; facial landmarks within 0.1 mm after the warp.
 TEST_P(RegisterAcceptanceTest, ExactLandmarksRecoverThePose) {
   TEMPLATE_OR_SKIP(t);
@@ -96,7 +96,7 @@ TEST_P(RegisterAcceptanceTest, ExactLandmarksRecoverThePose) {
       GetParam().c_str(), worst_rms, med, worst_facial);
 }
 
-// Issue 3 acceptance: landmarks with 5 mm Gaussian noise -> joint-position RMS <= 6 mm. "5 mm"
+// Acceptance: landmarks with 5 mm Gaussian noise -> joint-position RMS <= 6 mm. "5 mm"
 // is read as the RMS length of the 3D noise vector (sigma = 5/sqrt(3) mm per axis). With
 // sigma = 5 mm per axis (8.7 mm 3D) no estimator can reach 6 mm: a limb joint keeps two free
 // directions (the sphere about its parent joint), so its error cannot drop below about

@@ -33,7 +33,7 @@ const Template* synth_template(const std::string& name) {
 
 class SynthRegisterTest : public ::testing::TestWithParam<std::string> {};
 
-// Issue 3 acceptance on 20 seeded synth subjects per template.
+// Registration acceptance on 20 seeded synth subjects per template.
 TEST_P(SynthRegisterTest, AcceptanceOnSynthSubjects) {
   const Template* tp = synth_template(GetParam());
   if (tp == nullptr) GTEST_SKIP() << "../shared/data is absent: no makehuman template";

@@ -1,4 +1,4 @@
-// Synthetic subjects (issue 2): reproducible to the byte, the requested size, ground truth that
+// Synthetic subjects: reproducible to the byte, the requested size, ground truth that
 // agrees with the model, and the degradations present when asked for.
 #include "synth/synth.h"
 

@@ -1,5 +1,5 @@
-# The worker daemon (issue 7): lease loop, child-process runner with resource limits, scan
-# pre-check. The pipeline itself runs in the child (`scanrig run`), so this links no geometry.
+# The worker daemon (docs/architecture.md): lease loop, child-process runner with resource limits,
+# scan pre-check. The pipeline itself runs in the child (`scanrig run`), so this links no geometry.
 add_library(scanrig_worker_daemon STATIC child_runner.cpp scan_precheck.cpp worker_loop.cpp)
 target_include_directories(scanrig_worker_daemon PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(scanrig_worker_daemon

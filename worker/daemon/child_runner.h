@@ -1,7 +1,7 @@
 #pragma once
 // Runs one program in a child process with resource limits, so that a hostile scan that makes
-// the decoder allocate without bound or spin cannot take the worker down (reliability 1.6,
-// G22). The child gets its own process group (every process it starts is stopped with it),
+// the decoder allocate without bound or spin cannot take the worker down (docs/job_protocol.md).
+// The child gets its own process group (every process it starts is stopped with it),
 // RLIMIT_AS and RLIMIT_CPU set between fork and exec, stdin from /dev/null, stdout and stderr
 // into a log file, and the write end of a progress pipe as file descriptor 3.
 //

@@ -1,5 +1,5 @@
 #pragma once
-// The worker's check of a scan before any decoder sees it (reliability G22): the bytes must be
+// The worker's check of a scan before any decoder sees it (docs/job_protocol.md): the bytes must be
 // the ones submitted (size and SHA-256), start with a Draco header the decoder supports, and
 // stay under the size cap. The full count checks (faces and points against caps and against
 // the compressed size) run again in the child, in io/draco_io (inspect_draco), under rlimits.

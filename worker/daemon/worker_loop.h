@@ -40,7 +40,7 @@ struct WorkerSettings {
   int64_t lease_wait_ms = 10'000;  ///< long-poll length
   bool keep_work = false;          ///< keep each job's folder (debugging)
   /// Passed to `scanrig run --until`: stop the pipeline after this stage ("" = all stages).
-  /// The fast test mode of reliability.md 4.3: the real lease, heartbeat, upload and complete
+  /// A fast test mode (docs/job_protocol.md): the real lease, heartbeat, upload and complete
   /// code with a short pipeline.
   std::string pipeline_until;
   /// Stop after this many jobs (0 = never); tests and one-shot runs.

@@ -1,6 +1,6 @@
 #pragma once
-// `scanrig animate RESULT_DIR --bvh FILE --level L --out DIR` as library functions (issue 6,
-// paper 6.2): load what a pipeline run left in its output folder, drive it with a BVH clip,
+// `scanrig animate RESULT_DIR --bvh FILE --level L --out DIR` as library functions (paper
+// 6.2): load what a pipeline run left in its output folder, drive it with a BVH clip,
 // and write one reconstructed detail mesh per frame, the rigged .glb with the clip, and a few
 // rendered frames.
 #include <string>

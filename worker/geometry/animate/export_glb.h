@@ -1,5 +1,6 @@
 #pragma once
-// The product's rigged export (issue 6): a glTF 2.0 binary a web portal or game engine loads.
+// The product's rigged export (docs/pipeline.md, "export"): a glTF 2.0 binary a web portal or game
+// engine loads.
 //
 // Built on the template writer (model/template_io.h write_rigged_glb: mesh with positions,
 // normals, TEXCOORD_0 = the pelt UV, JOINTS_0/WEIGHTS_0, 17 joint nodes, inverse bind matrices)

@@ -1,6 +1,6 @@
 #pragma once
 // Retargeting a BVH clip onto the control skeleton (paper 6.2: "the control skeleton is driven
-// from motion capture data"; DESIGN.md 2.1 for the skeleton).
+// from motion capture data"; model/skeleton.h for the skeleton).
 //
 // The clip's skeleton differs from ours in joint count, names, proportions, units, facing and
 // rest pose (CMU rigs stand in a T-pose, ours in an A-pose). Method, per frame, walking our

@@ -1,4 +1,4 @@
-# Module fit: paper section 4 (DESIGN.md 2.3-2.4): the shape-constrained deformable model in
+# Module fit: paper section 4 (docs/pipeline.md, "fit"): the shape-constrained deformable model in
 # face-based frames and robust point matching with deterministic annealing.
 scanrig_library(scanrig_fit
   SOURCES fit.cpp shape_model.cpp mesh_quality.cpp

@@ -1,5 +1,5 @@
 #pragma once
-// The fit stage (paper section 4, DESIGN.md 2.3-2.4): the registered control mesh is deformed
+// The fit stage (paper section 4; docs/pipeline.md, "fit"): the registered control mesh is deformed
 // onto the scan as a shape-constrained deformable model (Eq. 10-12) driven by robust point
 // matching with deterministic annealing (Eq. 13-18). Topology, UVs, skin and every other
 // per-vertex attribute are kept; only positions (and normals) change.

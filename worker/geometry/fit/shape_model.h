@@ -1,6 +1,6 @@
 #pragma once
 // The shape-constrained deformable model in face-based frames (paper section 4.1, Eq. 10-12;
-// DESIGN.md 2.3).
+// docs/pipeline.md, "fit").
 //
 // For every triangle f = (a, b, c) the frame is the triangle (p, q, r) of the "outer" vertices
 // of the three faces that share an edge with f (the vertex of each neighbour that is not on

@@ -1,5 +1,5 @@
 #pragma once
-// Draco (.drc) meshes and point clouds: the wire format for scans (DESIGN.md, "decode").
+// Draco (.drc) meshes and point clouds: the wire format for scans (docs/pipeline.md, "decode").
 //
 // Hostile input: Draco's decoder sizes its tables from counts in the stream before it checks
 // them against the bytes present (edgebreaker: CornerTable::Reset(num_faces, ...); older

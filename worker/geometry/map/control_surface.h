@@ -1,6 +1,6 @@
 #pragma once
 // The control mesh as a continuous surface with interpolated normals (paper section 5,
-// Eq. 19-21; DESIGN.md 2.5):
+// Eq. 19-21; docs/pipeline.md, "map"):
 //   pc(a, b) = a v_r + b v_s + (1 - a - b) v_t        (r, s, t = corners 0, 1, 2 of the face)
 //   nc(a, b) = a n_r + b n_s + (1 - a - b) n_t        (not renormalised: Eq. 20 as written)
 //   u(a, b)  = a u_r + b u_s + (1 - a - b) u_t        (the face's corners in the UV chart)

@@ -1,6 +1,6 @@
 #pragma once
 // The displacement image: one scalar d (metres, along the interpolated control normal) per
-// texel of the control mesh's UV chart (paper section 5, Fig. 9-10; DESIGN.md 2.5).
+// texel of the control mesh's UV chart (paper section 5, Fig. 9-10; docs/pipeline.md, "map").
 //
 // Texel convention: texel (x, y) -- column x, row y, row 0 at the top of the image -- has its
 // centre at u = (x + 0.5) / width, v = 1 - (y + 0.5) / height (v up, as OBJ and the chart).

@@ -1,7 +1,7 @@
 #pragma once
 // Displacement images on disk (paper section 5, Fig. 10; section 6.3 editing), through
 // OpenImageIO. This is its own small library (scanrig_map_image_io) because a binary linked to
-// OIIO loads ~260 shared libraries at start-up (deps.md): only binaries that write images pay.
+// OIIO loads ~260 shared libraries (0.4 s of CPU) at start-up: only binaries that write images pay.
 //
 //   .png  single-channel 16-bit: d = offset_m + q * scale_m, q in [0, 65535]
 //   .exr  single-channel 32-bit float: d in metres directly

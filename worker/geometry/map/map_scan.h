@@ -1,6 +1,6 @@
 #pragma once
-// The map stage (paper section 5, Fig. 9; DESIGN.md 2.5): every scan vertex is mapped into
-// the control mesh's normal volume (map/normal_volume.h), the scan's triangles are rasterised
+// The map stage (paper section 5, Fig. 9; docs/pipeline.md, "map"): every scan vertex is mapped
+// into the control mesh's normal volume (map/normal_volume.h), the scan's triangles are rasterised
 // in the control's UV chart interpolating d, uncovered texels are filled (push-pull), and the
 // image's 16-bit quantisation is recorded.
 //

@@ -1,6 +1,6 @@
 #pragma once
-// Normal-volume mapping (paper section 5, Eq. 19; DESIGN.md 2.5): a point p is expressed as
-// p = pc(a, b) + d nc(a, b) over the control mesh. For one face, p lies in the face's plane
+// Normal-volume mapping (paper section 5, Eq. 19; docs/pipeline.md, "map"): a point p is expressed
+// as p = pc(a, b) + d nc(a, b) over the control mesh. For one face, p lies in the face's plane
 // displaced by d, i.e. det[v_r + d n_r - p, v_s + d n_s - p, v_t + d n_t - p] = 0, a cubic in d
 // (the paper linearises it; we solve it exactly), and then (a, b) follow from p in that plane.
 //

@@ -1,6 +1,7 @@
 #pragma once
 // Pelt UV layout: cut a closed genus-0 mesh to a disk along a tree of seams and flatten it into
-// one chart (DESIGN.md 1, layer 3: the displacement map lives in this chart; paper section 5).
+// one chart (docs/pipeline.md, "The three layers", layer 3: the displacement map lives in this
+// chart; paper section 5).
 //
 // Three steps, each usable on its own:
 //   1. seam_tree():        shortest paths on the edge graph (Dijkstra) joined into one tree,

@@ -1,5 +1,6 @@
 #pragma once
-// Metro-style surface-to-surface distances (paper section 6.1, Eq. 22-23; DESIGN.md 2.6):
+// Metro-style surface-to-surface distances (paper section 6.1, Eq. 22-23; docs/pipeline.md,
+// "evaluate"):
 //   mean(S1, S2) = (1/|S1|) Int_S1 d(x, S2) dx,   RMS(S1, S2) = sqrt((1/|S1|) Int_S1 d(x, S2)^2 dx)
 // estimated from area-uniform samples on S1 with the exact point-to-triangle distance to S2,
 // in both directions, plus the maximum (Hausdorff) and a per-vertex error for a heat map.

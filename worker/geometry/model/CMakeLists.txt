@@ -1,4 +1,4 @@
-# Module model: see DESIGN.md section 2.
+# Module model: templates, skeleton, landmarks (TEMPLATE_FORMAT.md, LANDMARKS.md, docs/pipeline.md).
 scanrig_library(scanrig_model
   SOURCES skeleton.cpp kinematics.cpp landmarks.cpp anatomical_dofs.cpp
           mannequin.cpp

@@ -1,5 +1,5 @@
 #pragma once
-// The `makehuman` template: imported from the CC0 MakeHuman files (DESIGN.md 3), read where
+// The `makehuman` template: imported from the CC0 MakeHuman files (TEMPLATE_FORMAT.md), read where
 // they are (never copied into the repository). Files, in `directory`:
 //   base.obj            the hm08 base mesh (decimetres), incl. the joint-* helper cubes
 //   PROXY.obj/.proxy    the low-poly proxy (default proxy741) and its binding to base.obj

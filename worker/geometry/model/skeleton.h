@@ -1,5 +1,5 @@
 #pragma once
-// The articulated control skeleton (DESIGN.md 2.1, paper Eq. 1-3) as plain data.
+// The articulated control skeleton (paper Eq. 1-3; docs/pipeline.md, "register") as plain data.
 //
 // 16 articulated joints plus the root, with H-Anim names. Joint j drives one bone (segment), so
 // joints and bones share indices: joint kLElbow drives the left forearm. Local frames coincide

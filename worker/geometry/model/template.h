@@ -1,5 +1,5 @@
 #pragma once
-// A template is data: the generic control model the pipeline fits to every scan (DESIGN.md 3).
+// A template is data: the generic control model the pipeline fits to every scan (docs/pipeline.md).
 //
 // On disk (docs in worker/geometry/model/TEMPLATE_FORMAT.md): NAME.glb, a glTF 2.0 binary with
 // the skinned control mesh (positions, normals, TEXCOORD_0 = the pelt UV, JOINTS_0/WEIGHTS_0)
@@ -45,13 +45,13 @@ struct Template {
 /// defined and in range. The message names the first problem.
 Status validate_template(const Template& tmpl);
 
-/// Pelt seams for a humanoid in the rest pose (DESIGN.md 1): one tree of shortest paths on the
-/// mesh graph, as a texture artist would cut a body -- from the head top down the back of the
-/// head and spine to the crotch, from each toe tip along the sole and the inside of the leg, and
-/// from each hand tip along the inside of the arm to the armpit and across the back. Edge costs
-/// prefer vertices whose normal faces the hidden side of their bone (back of the trunk and head,
-/// medial side of the legs, underside of the arms, soles), blended by the skin weights. Needs
-/// the skeleton's sites head_top, l/r_hand_tip, l/r_toe_tip and skin weights.
+/// Pelt seams for a humanoid in the rest pose (docs/pipeline.md, "The three layers"): one tree of
+/// shortest paths on the mesh graph, as a texture artist would cut a body -- from the head top down
+/// the back of the head and spine to the crotch, from each toe tip along the sole and the inside of
+/// the leg, and from each hand tip along the inside of the arm to the armpit and across the back.
+/// Edge costs prefer vertices whose normal faces the hidden side of their bone (back of the trunk
+/// and head, medial side of the legs, underside of the arms, soles), blended by the skin weights.
+/// Needs the skeleton's sites head_top, l/r_hand_tip, l/r_toe_tip and skin weights.
 StatusOr<std::vector<Edge>> humanoid_seams(const Template& tmpl);
 
 /// humanoid_seams() then pelt_uv(): replaces tmpl->mesh.uvs / uv_faces with one chart.

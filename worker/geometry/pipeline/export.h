@@ -1,6 +1,6 @@
 #pragma once
-// The pipeline's last stage, "export" (issue 6): what a web portal or game engine loads and what
-// a person looks at first, beside report.json:
+// The pipeline's last stage, "export" (docs/pipeline.md): what a web portal or game engine loads
+// and what a person looks at first, beside report.json:
 //   avatar.glb                the fitted control mesh in the skeleton's rest pose, skinned, with
 //                             the pelt UVs and the displacement image (animate/export_glb.h,
 //                             extension SCANRIG_displacement)

@@ -406,7 +406,7 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
   const bool exporting = request.last_stage.empty() || stops_after(request, "export");
   std::optional<ExportStage> export_stage;
   if (exporting) export_stage.emplace(settings.export_settings, tmpl, registered.pose, fitted.mesh);
-  // ---- export (issue 6): avatar.glb and the preview pictures -------------------------------
+  // ---- export: avatar.glb and the preview pictures ------------------------------------------
   auto run_export = [&](DisplacementImage* displacement, const std::vector<uint8_t>* covered,
                         const std::string& displacement_png) -> Status {
     control.report("export", 0);

@@ -1,5 +1,5 @@
 #pragma once
-// The stages chained (DESIGN.md 2): decode -> register -> fit -> map -> reconstruct ->
+// The stages chained (docs/pipeline.md): decode -> register -> fit -> map -> reconstruct ->
 // evaluate -> export. This is what `scanrig run` executes, in the CLI's process or as the
 // worker's child process. Every stage's report goes into report.json unchanged, and the file
 // is rewritten after each stage so that a failure late in the pipeline keeps what was done.

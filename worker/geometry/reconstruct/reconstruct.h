@@ -1,8 +1,8 @@
 #pragma once
 // Reconstruction from the control mesh and the displacement image (paper section 5 end and
-// section 6.3; DESIGN.md 2.5): the control mesh is subdivided and every vertex is placed at
-// pc + d(u) nc, with pc and nc interpolated over the CONTROL triangle (Eq. 20), u its chart
-// position (Eq. 21) and d sampled bilinearly from the image.
+// section 6.3; docs/pipeline.md, "reconstruct"): the control mesh is subdivided and every vertex is
+// placed at pc + d(u) nc, with pc and nc interpolated over the CONTROL triangle (Eq. 20), u its
+// chart position (Eq. 21) and d sampled bilinearly from the image.
 //
 //   SCANRIG_ASSIGN_OR_RETURN(ReconstructedMesh l3, reconstruct_level(control, image, 3));
 //   SCANRIG_ASSIGN_OR_RETURN(ReconstructedMesh ad, reconstruct_adaptive(control, image, {}));

@@ -1,4 +1,4 @@
-# Module register: see DESIGN.md section 2.
+# Module register: landmarks to pose, lengths and face (docs/pipeline.md, "register").
 scanrig_library(scanrig_register
   SOURCES register.cpp face_warp.cpp medial_surface.cpp
   DEPS scanrig_model scanrig_mesh scanrig_core

@@ -1,5 +1,6 @@
 #pragma once
-// Registration of the control model to a scan's landmarks (paper section 3, DESIGN.md 2.2).
+// Registration of the control model to a scan's landmarks (paper section 3; docs/pipeline.md,
+// "register").
 //
 //   SCANRIG_ASSIGN_OR_RETURN(auto landmarks, read_landmarks_file(path));
 //   SCANRIG_ASSIGN_OR_RETURN(RegisterResult r,

@@ -1,5 +1,5 @@
 # Module render: a headless software rasteriser (z-buffer, flat / Lambert / unlit shading,
-# orthographic and perspective cameras) writing PNGs for the report pictures (issue 6).
+# orthographic and perspective cameras) writing PNGs for the export stage's preview pictures.
 # PNG files go through the imageio plug-in (png_io.cpp).
 scanrig_library(scanrig_render
   SOURCES render.cpp png_io.cpp

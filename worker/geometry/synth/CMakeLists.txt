@@ -1,4 +1,4 @@
-# Module synth: synthetic subjects with ground truth (issue 2; DESIGN.md 2).
+# Module synth: synthetic subjects with ground truth (synth.h).
 scanrig_library(scanrig_synth
   SOURCES synth.cpp garment.cpp
   DEPS scanrig_model scanrig_mesh scanrig_core

@@ -1,5 +1,5 @@
 #pragma once
-// Synthetic subjects with ground truth (issue 2): a template in a random plausible pose, with
+// Synthetic subjects with ground truth: a template in a random plausible pose, with
 // random segment lengths and body shape, densified to scan resolution with surface detail, then
 // degraded the way a body scanner degrades a capture (noise, holes, outliers). Everything the
 // pipeline should recover is known exactly: the pose, the lengths, the clean surface and the
