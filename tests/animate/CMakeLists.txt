@@ -1,5 +1,6 @@
 # Tests of animate.
-scanrig_test(animate_test SOURCES bvh_test.cpp retarget_test.cpp animate_detail_test.cpp test_pelt.cpp
+scanrig_test(animate_test SOURCES bvh_test.cpp retarget_test.cpp animate_detail_test.cpp foot_contact_test.cpp
+                          test_pelt.cpp
              LIBS scanrig_animate scanrig_model Eigen3::Eigen)
 
 # The rigged export, checked by the Khronos glTF-Validator (deploy/gltf-validator.sh installs it

@@ -173,7 +173,11 @@ StatusOr<AnimateFilesReport> animate_to_files(const AnimatableResult& result, co
   const auto start = std::chrono::steady_clock::now();
   RetargetSettings rs = settings.retarget;
   rs.lengths_m = result.lengths_m;
-  SCANRIG_ASSIGN_OR_RETURN(const RetargetResult motion, retarget(clip, result.skeleton, rs));
+  SCANRIG_ASSIGN_OR_RETURN(RetargetResult motion, retarget(clip, result.skeleton, rs));
+  FootContactReport feet;
+  if (settings.plant_feet) {
+    SCANRIG_ASSIGN_OR_RETURN(feet, plant_feet(result.skeleton, result.rest_control, &motion.poses));
+  }
   SCANRIG_ASSIGN_OR_RETURN(const DetailAnimator animator,
                            DetailAnimator::create(result.rest_control, result.skeleton,
                                                   result.displacement, settings.level));
@@ -184,6 +188,7 @@ StatusOr<AnimateFilesReport> animate_to_files(const AnimatableResult& result, co
   }
   AnimateFilesReport report;
   report.retarget = motion.report;
+  report.foot_contact = feet;
   report.frames = static_cast<int>(motion.poses.size());
   report.detail_vertices = animator.rest().mesh.vertex_count();
 

@@ -7,6 +7,7 @@
 #include <vector>
 
 #include "animate/bvh.h"
+#include "animate/foot_contact.h"
 #include "animate/retarget.h"
 #include "core/status.h"
 #include "map/displacement_image.h"
@@ -57,12 +58,16 @@ struct AnimateFilesSettings {
   bool write_glb = true;           ///< DIR/animated.glb: rigged control + displacement + clip
   int pictures = 4;                ///< rendered frames (DIR/frame_NNNN.png), evenly spaced
   int picture_size = 384;          ///< pixels (height; width is 3/4 of it)
+  /// Move the root up or down per frame so the standing foot's lowest vertex is on the floor
+  /// (animate/foot_contact.h); off: the retargeted height as is.
+  bool plant_feet = true;
 
   Status validate() const;
 };
 
 struct AnimateFilesReport {
   RetargetReport retarget;
+  FootContactReport foot_contact;  ///< zeros without plant_feet
   int frames = 0;
   int64_t detail_vertices = 0;
   std::vector<std::string> files;  ///< written, relative to the output folder

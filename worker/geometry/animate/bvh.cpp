@@ -1,5 +1,6 @@
 #include "animate/bvh.h"
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <filesystem>
@@ -319,6 +320,29 @@ BvhFramePose bvh_frame_pose(const BvhClip& clip, int frame) {
     }
   }
   return pose;
+}
+
+double bvh_frame_change_rad(const BvhClip& clip, int a, int b) {
+  const BvhFramePose pa = bvh_frame_pose(clip, a), pb = bvh_frame_pose(clip, b);
+  double worst = 0;
+  for (size_t j = 0; j < clip.joints.size(); ++j) {
+    if (clip.joints[j].end_site) continue;
+    const Mat3 r = pa.rotation[j].transposed() * pb.rotation[j];
+    const double c = std::clamp(0.5 * (r(0, 0) + r(1, 1) + r(2, 2) - 1.0), -1.0, 1.0);
+    worst = std::max(worst, std::acos(c));
+  }
+  return worst;
+}
+
+bool starts_with_reference_frame(const BvhClip& clip, double factor, double min_jump_rad) {
+  if (clip.frame_count < 3) return false;
+  const double first = bvh_frame_change_rad(clip, 0, 1);
+  if (first <= min_jump_rad) return false;
+  double rest = 0;
+  for (int f = 1; f + 1 < clip.frame_count; ++f) {
+    rest = std::max(rest, bvh_frame_change_rad(clip, f, f + 1));
+  }
+  return first > factor * rest;
 }
 
 }  // namespace scanrig

@@ -23,6 +23,7 @@
 #include <unordered_map>
 
 #include "absl/strings/str_cat.h"
+#include "animate/humanoid_names.h"
 #include "imageio/image_file.h"
 #include "map/image_io.h"
 #include "mesh/measure.h"
@@ -472,6 +473,21 @@ Status compress_primitive(tinygltf::Model& model, const PrimitiveArrays& arrays,
   return absl::OkStatus();
 }
 
+// Each joint node's names in Mixamo, Unity Humanoid and VRM 1.0 as node extras
+// ("humanoid": {"mixamo", "unity", "vrm"}), so importers and scripts need no hand-made map.
+void add_humanoid_names(tinygltf::Model& model) {
+  for (int j = 0; j < kJointCount && j < static_cast<int>(model.nodes.size()); ++j) {
+    const HumanoidBoneNames names = humanoid_bone_names(j);
+    tinygltf::Value::Object humanoid;
+    humanoid["mixamo"] = tinygltf::Value(std::string(names.mixamo));
+    humanoid["unity"] = tinygltf::Value(std::string(names.unity));
+    humanoid["vrm"] = tinygltf::Value(std::string(names.vrm));
+    tinygltf::Value::Object extras;
+    extras["humanoid"] = tinygltf::Value(humanoid);
+    model.nodes[j].extras = tinygltf::Value(extras);
+  }
+}
+
 // TANGENT (float, unit xyz, w = +-1) on primitive 0 of mesh 0.
 void add_tangents(tinygltf::Model& model, const PrimitiveArrays& arrays) {
   model.meshes.at(0).primitives.at(0).attributes["TANGENT"] =
@@ -740,6 +756,7 @@ Status export_level_glb(const TriangleMesh& control, const Skeleton& skeleton,
                            write_rigged_glb(glb_level.mesh, skeleton, scratch, options));
   SCANRIG_ASSIGN_OR_RETURN(tinygltf::Model model, read_glb_model(scratch));
   add_material(model);
+  add_humanoid_names(model);
   if (settings.normal_map) {
     SCANRIG_RETURN_IF_ERROR(add_normal_texture(model, control, displacement, scratch, settings));
   }
@@ -778,6 +795,7 @@ Status export_rigged_glb(const TriangleMesh& control, const Skeleton& skeleton,
   SCANRIG_ASSIGN_OR_RETURN(const GlbVertexMap map, write_rigged_glb(mesh, skeleton, path, options));
   SCANRIG_ASSIGN_OR_RETURN(tinygltf::Model model, read_glb_model(path));
   add_material(model);
+  add_humanoid_names(model);
   if (displacement) {
     SCANRIG_RETURN_IF_ERROR(
         add_displacement(model, *displacement, path, settings.displacement_png_path));
