@@ -31,7 +31,8 @@ scanrig_warnings(scanrig_cli_pipeline)
 # and out of the pipeline.
 add_library(scanrig_service_client STATIC service_client.cpp)
 target_include_directories(scanrig_service_client PUBLIC ${CMAKE_SOURCE_DIR})
-target_link_libraries(scanrig_service_client PRIVATE scanrig_proto scanrig_service_core scanrig_io)
+target_link_libraries(scanrig_service_client PUBLIC scanrig_contract
+                                             PRIVATE scanrig_proto scanrig_io)
 scanrig_warnings(scanrig_service_client)
 
 # scanrig submit / status / watch / list / cancel / fetch.

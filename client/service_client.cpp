@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -12,10 +13,11 @@
 #include "client/command.h"
 #include "io/draco_io.h"
 #include "io/mesh_file.h"
+#include "proto/contract/ids.h"
+#include "proto/contract/level_report_proto.h"
+#include "proto/contract/sha256.h"
 #include "proto/rpc_util.h"
 #include "scanrig/v1/job_service.grpc.pb.h"
-#include "server/ids.h"
-#include "server/sha256.h"
 
 namespace scanrig::cli {
 namespace {
@@ -24,8 +26,6 @@ namespace fs = std::filesystem;
 namespace v1 = scanrig::v1;
 using std::chrono::milliseconds;
 using std::chrono::seconds;
-
-constexpr size_t kChunkBytes = 1 << 20;
 
 int print_error(const char* command, const std::string& message, int code) {
   std::fprintf(stderr, "scanrig %s: %s\n", command, message.c_str());
@@ -103,24 +103,20 @@ void print_job(const v1::Job& j) {
                 "fwd rms (mm)", "bwd rms (mm)", "hausdorff (mm)", "cover 1mm", "cover 5mm");
   }
   for (const auto& l : j.levels()) {
-    auto get = [&](const char* key) {
-      auto it = l.metrics().find(key);
-      return it == l.metrics().end() ? -1.0 : it->second;
-    };
-    std::string name = l.name();
-    if (name.empty()) name.append("L").append(std::to_string(l.level()));
+    const service::LevelReportRow row = service::from_proto(l);
+    std::string name = row.name;
+    if (name.empty()) name.append("L").append(std::to_string(row.level));
     // Coverage: share of the scan's area within 1 / 5 mm of the level (absent: an older worker).
-    auto percent = [&](const char* key) {
-      const double f = get(key);
-      if (f < 0) return std::string("-");
+    auto percent = [](double f) {
+      if (std::isnan(f)) return std::string("-");
       char buf[32];
       std::snprintf(buf, sizeof buf, "%.2f %%", 100 * f);
       return std::string(buf);
     };
     std::printf("  %-9s %10.0f %10.0f %14.3f %14.3f %14.3f %12s %12s\n", name.c_str(),
-                get("vertices"), get("triangles"), 1e3 * get("forward.rms_m"),
-                1e3 * get("backward.rms_m"), 1e3 * get("hausdorff_m"),
-                percent("coverage_1mm").c_str(), percent("coverage_5mm").c_str());
+                row.vertices(), row.triangles(), 1e3 * row.forward_rms_m(),
+                1e3 * row.backward_rms_m(), 1e3 * row.hausdorff_m(),
+                percent(row.coverage_1mm()).c_str(), percent(row.coverage_5mm()).c_str());
   }
 }
 
@@ -257,7 +253,7 @@ int submit_job(const ServiceEndpoint& ep, const SubmitArgs& original_args, bool 
         auto writer = stub->SubmitJob(&ctx, &response);
         bool ok = writer->Write(header);
         std::ifstream in(args.scan_path, std::ios::binary);
-        std::string buffer(kChunkBytes, '\0');
+        std::string buffer(service::kChunkBytes, '\0');
         v1::SubmitJobRequest chunk;
         while (ok && in) {
           in.read(buffer.data(), static_cast<std::streamsize>(buffer.size()));

@@ -8,6 +8,8 @@
 //   int code = submit_job(ep, {.scan_path = "scan.drc", .landmarks_path = "lm.json"}, true);
 #include <string>
 
+#include "proto/contract/job_contract.h"
+
 namespace scanrig::cli {
 
 struct ServiceEndpoint {
@@ -20,7 +22,7 @@ struct ServiceEndpoint {
 struct SubmitArgs {
   std::string scan_path;       ///< .drc sent as is; .ply / .obj are Draco-encoded first
   std::string landmarks_path;  ///< landmark JSON
-  std::string template_name = "mannequin";
+  std::string template_name = std::string(service::kDefaultTemplate);
   std::string settings_path;    ///< optional settings JSON
   std::string idempotency_key;  ///< "" = a fresh random key (so retries are deduplicated)
 };

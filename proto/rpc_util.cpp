@@ -7,19 +7,31 @@
 
 namespace scanrig::rpc {
 
+namespace {
+std::string read_pem(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream pem;
+  pem << in.rdbuf();
+  return pem.str();
+}
+}  // namespace
+
 std::shared_ptr<grpc::Channel> make_channel(const std::string& address,
-                                            const std::string& tls_ca_file) {
+                                            const std::string& tls_ca_file,
+                                            const std::string& tls_cert_file,
+                                            const std::string& tls_key_file) {
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(4 << 20);
   args.SetMaxSendMessageSize(4 << 20);
   if (tls_ca_file.empty()) {
     return grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args);
   }
-  std::ifstream in(tls_ca_file);
-  std::stringstream pem;
-  pem << in.rdbuf();
   grpc::SslCredentialsOptions ssl;
-  ssl.pem_root_certs = pem.str();
+  ssl.pem_root_certs = read_pem(tls_ca_file);
+  if (!tls_cert_file.empty()) {
+    ssl.pem_cert_chain = read_pem(tls_cert_file);
+    ssl.pem_private_key = read_pem(tls_key_file);
+  }
   return grpc::CreateCustomChannel(address, grpc::SslCredentials(ssl), args);
 }
 

@@ -19,9 +19,12 @@
 
 namespace scanrig::rpc {
 
-/// A channel to `address` ("host:port"); TLS when `tls_ca_file` names a PEM root certificate.
+/// A channel to `address` ("host:port"); TLS when `tls_ca_file` names a PEM root certificate,
+/// presenting the client certificate `tls_cert_file` / `tls_key_file` when given (mTLS).
 std::shared_ptr<grpc::Channel> make_channel(const std::string& address,
-                                            const std::string& tls_ca_file = "");
+                                            const std::string& tls_ca_file = "",
+                                            const std::string& tls_cert_file = "",
+                                            const std::string& tls_key_file = "");
 
 struct CallOptions {
   std::string token;                               ///< bearer token; "" sends none

@@ -5,7 +5,6 @@
 # SHA-256 helper.
 add_library(scanrig_service_core STATIC
   job_record.cpp
-  sha256.cpp
   sqlite_job_store.cpp
   blob_store.cpp
   job_queue.cpp
@@ -14,8 +13,8 @@ add_library(scanrig_service_core STATIC
   config.cpp)
 target_include_directories(scanrig_service_core PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(scanrig_service_core
-  PUBLIC scanrig_core
-  PRIVATE SQLite::SQLite3 OpenSSL::Crypto nlohmann_json::nlohmann_json spdlog::spdlog)
+  PUBLIC scanrig_core scanrig_contract
+  PRIVATE scanrig_settings SQLite::SQLite3 nlohmann_json::nlohmann_json spdlog::spdlog)
 scanrig_warnings(scanrig_service_core)
 
 # The gRPC front end as a library (tests and the benchmark start it in-process) ...

@@ -8,7 +8,7 @@
 #include <filesystem>
 #include <system_error>
 
-#include "server/sha256.h"
+#include "proto/contract/sha256.h"
 
 namespace scanrig::service {
 namespace fs = std::filesystem;

@@ -19,7 +19,7 @@
 #include <string_view>
 
 #include "core/status.h"
-#include "server/ids.h"
+#include "proto/contract/ids.h"
 
 namespace scanrig::service {
 

@@ -8,7 +8,7 @@
 #include <nlohmann/json.hpp>
 #include <sstream>
 
-#include "server/sha256.h"
+#include "proto/contract/sha256.h"
 
 namespace scanrig::service {
 namespace fs = std::filesystem;

@@ -47,7 +47,8 @@ struct ServerConfig {
   std::string data_dir;
   std::string tls_cert_file;  ///< PEM; TLS is on when this and tls_key_file are set
   std::string tls_key_file;
-  std::string tls_client_ca_file;  ///< PEM; when set, clients must present a certificate
+  /// PEM; when set, workers must present a certificate it signed (mTLS on worker_listen).
+  std::string tls_client_ca_file;
   std::vector<TokenEntry> tokens;
   std::vector<TemplateEntry> templates = {
       {"mannequin", "generated humanoid control model (skeleton + ~1000-vertex skinned mesh)"},

@@ -29,13 +29,16 @@ StatusOr<std::string> read_file(const std::string& path) {
   return s.str();
 }
 
-StatusOr<std::shared_ptr<grpc::ServerCredentials>> credentials(const ServerConfig& c) {
+// TLS when the config names a certificate. Client certificates (mTLS) are asked of workers
+// only, when the config names a client CA: clients authenticate with their bearer token.
+StatusOr<std::shared_ptr<grpc::ServerCredentials>> credentials(const ServerConfig& c,
+                                                               bool for_workers) {
   if (c.tls_cert_file.empty()) return grpc::InsecureServerCredentials();
   grpc::SslServerCredentialsOptions options;
   SCANRIG_ASSIGN_OR_RETURN(std::string cert, read_file(c.tls_cert_file));
   SCANRIG_ASSIGN_OR_RETURN(std::string key, read_file(c.tls_key_file));
   options.pem_key_cert_pairs.push_back({key, cert});
-  if (!c.tls_client_ca_file.empty()) {
+  if (for_workers && !c.tls_client_ca_file.empty()) {
     SCANRIG_ASSIGN_OR_RETURN(options.pem_root_certs, read_file(c.tls_client_ca_file));
     options.client_certificate_request = GRPC_SSL_REQUEST_AND_REQUIRE_CLIENT_CERTIFICATE_AND_VERIFY;
   }
@@ -151,12 +154,13 @@ StatusOr<std::unique_ptr<FrontEnd>> FrontEnd::start(const ServerConfig& config) 
   m.job_service = make_job_service(deps);
   m.worker_service = make_worker_service(deps);
 
-  SCANRIG_ASSIGN_OR_RETURN(auto creds, credentials(config));
+  SCANRIG_ASSIGN_OR_RETURN(auto creds, credentials(config, /*for_workers=*/false));
+  SCANRIG_ASSIGN_OR_RETURN(auto worker_creds, credentials(config, /*for_workers=*/true));
   grpc::EnableDefaultHealthCheckService(true);
   SCANRIG_ASSIGN_OR_RETURN(m.server, build_server(config.listen, creds, m.job_service.get(),
                                                   "scanrig-clients", &m.address));
   SCANRIG_ASSIGN_OR_RETURN(m.worker_server,
-                           build_server(config.worker_listen, creds, m.worker_service.get(),
+                           build_server(config.worker_listen, worker_creds, m.worker_service.get(),
                                         "scanrig-workers", &m.worker_address));
   m.server->GetHealthCheckService()->SetServingStatus(true);
   m.worker_server->GetHealthCheckService()->SetServingStatus(true);

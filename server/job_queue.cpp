@@ -1,11 +1,13 @@
 #include "server/job_queue.h"
 
+#include "proto/contract/job_contract.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <random>
 
-#include "server/sha256.h"
+#include "proto/contract/sha256.h"
 
 namespace scanrig::service {
 namespace {
@@ -32,11 +34,6 @@ Status check_current(const JobRecord& job, const LeaseToken& token, int64_t now_
 std::string clip(const std::string& s, size_t n) { return s.size() <= n ? s : s.substr(0, n); }
 
 }  // namespace
-
-bool is_retryable_code(const std::string& code) {
-  return !(code == "INVALID_ARGUMENT" || code == "FAILED_PRECONDITION" || code == "NOT_FOUND" ||
-           code == "RESOURCE_EXHAUSTED" || code == "CANCELLED");
-}
 
 Status QueueSettings::validate() const {
   if (lease_ttl_ms <= 0) return absl::InvalidArgumentError("lease_ttl_ms must be positive");

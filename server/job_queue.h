@@ -165,7 +165,4 @@ class JobQueue {
   bool shutdown_ = false;
 };
 
-/// Maps a retryable failure's absl code name: codes that mean "bad input" are not retried.
-bool is_retryable_code(const std::string& code);
-
 }  // namespace scanrig::service

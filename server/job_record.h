@@ -7,7 +7,8 @@
 #include <string_view>
 #include <vector>
 
-#include "server/ids.h"
+#include "proto/contract/ids.h"
+#include "proto/contract/level_report.h"
 
 namespace scanrig::service {
 
@@ -32,11 +33,8 @@ struct ArtifactRecord {
   BlobDigest digest;
 };
 
-struct LevelRecord {
-  int level = 0;
-  std::string name;  ///< "L0".."L4", "adaptive"
-  std::map<std::string, double> metrics;
-};
+/// One row of the job's per-level table, as the worker reported it.
+using LevelRecord = LevelReportRow;
 
 struct JobRecord {
   JobId id;

@@ -226,7 +226,8 @@ class SubmitStream final : public grpc::ServerReadReactor<v1::SubmitJobRequest> 
     }
     header_seen_ = true;
     const v1::SubmitJobHeader& h = msg_.header();
-    spec_.template_name = h.template_name().empty() ? "mannequin" : h.template_name();
+    spec_.template_name =
+        h.template_name().empty() ? std::string(kDefaultTemplate) : h.template_name();
     spec_.settings_json = h.settings_json();
     spec_.landmarks_json = h.landmarks_json();
     spec_.scan_size = h.scan_size();

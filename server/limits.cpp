@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <nlohmann/json.hpp>
 
+#include "pipeline/settings.h"
+
 namespace scanrig::service {
 
 Status ServiceLimits::validate() const {
@@ -52,9 +54,11 @@ Status check_submit(const SubmitSpec& spec, const ServiceLimits& limits,
                                         std::to_string(limits.max_settings_bytes) + " bytes");
   }
   if (!spec.settings_json.empty()) {
-    const auto settings = nlohmann::json::parse(spec.settings_json, nullptr, false);
-    if (settings.is_discarded() || !settings.is_object()) {
-      return absl::InvalidArgumentError("settings_json is not a JSON object");
+    // The pipeline's own parser and validation, so a typo is refused here, before the upload
+    // and the lease, with the message `scanrig run --settings` gives for the same file.
+    PipelineSettings settings;
+    if (Status s = apply_settings_json(spec.settings_json, &settings); !s.ok()) {
+      return absl::InvalidArgumentError(s.message());
     }
   }
   if (static_cast<int64_t>(spec.landmarks_json.size()) > limits.max_landmarks_bytes) {

@@ -12,7 +12,7 @@
 #include <vector>
 
 #include "core/status.h"
-#include "server/ids.h"
+#include "proto/contract/ids.h"
 #include "server/job_queue.h"
 
 namespace scanrig::service {
@@ -44,7 +44,8 @@ struct ServiceLimits {
 };
 
 /// Checks a submit header before any byte is stored: template known, sizes and counts under
-/// the caps, landmarks and settings parse as JSON objects, digest well formed. The message
+/// the caps, landmarks parse as a JSON object, the settings as the pipeline parses and
+/// validates them (every stage's), digest well formed. The message
 /// names the field and the limit.
 Status check_submit(const SubmitSpec& spec, const ServiceLimits& limits,
                     const std::vector<std::string>& templates);

@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <chrono>
 
+#include "proto/contract/level_report_proto.h"
 #include "server/job_streams.h"
 
 namespace scanrig::service {
@@ -13,9 +14,7 @@ namespace {
 
 namespace v1 = scanrig::v1;
 
-constexpr int64_t kMaxArtifactBytes = 2ll << 30;
-
-JobState from_proto(v1::JobState s) { return static_cast<JobState>(static_cast<int>(s)); }
+JobState state_from_proto(v1::JobState s) { return static_cast<JobState>(static_cast<int>(s)); }
 
 v1::JobState state_to_proto(JobState s) { return static_cast<v1::JobState>(static_cast<int>(s)); }
 
@@ -60,7 +59,7 @@ class JobServiceImpl final : public JobServiceBase {
     auto who = authorize(ctx, d_.auth, {Role::kClient, Role::kOperator});
     if (!who.ok()) return to_grpc(who.status());
     std::optional<JobState> state;
-    if (req->state() != v1::JOB_STATE_UNSPECIFIED) state = from_proto(req->state());
+    if (req->state() != v1::JOB_STATE_UNSPECIFIED) state = state_from_proto(req->state());
     std::string next;
     auto jobs = d_.queue.list(*who, state, req->page_size(), req->page_token(), &next);
     if (!jobs.ok()) return to_grpc(jobs.status());
@@ -229,13 +228,7 @@ class WorkerServiceImpl final : public v1::WorkerService::Service {
     if (!who.ok()) return to_grpc(who.status());
     std::vector<std::string> names(req->artifact_names().begin(), req->artifact_names().end());
     std::vector<LevelRecord> levels;
-    for (const auto& l : req->levels()) {
-      LevelRecord r;
-      r.level = l.level();
-      r.name = l.name().substr(0, 64);
-      for (const auto& [k, v] : l.metrics()) r.metrics[k] = v;
-      levels.push_back(std::move(r));
-    }
+    for (const auto& l : req->levels()) levels.push_back(from_proto(l));
     auto job =
         d_.queue.complete(JobId(req->job_id()), LeaseToken(req->lease_token()), names, levels);
     if (!job.ok()) {
@@ -314,12 +307,7 @@ void to_proto(const JobRecord& j, v1::Job* out) {
     pa->set_size(a.size);
     pa->set_sha256(a.digest.value());
   }
-  for (const auto& l : j.levels) {
-    auto* pl = out->add_levels();
-    pl->set_level(l.level);
-    pl->set_name(l.name);
-    for (const auto& [k, v] : l.metrics) (*pl->mutable_metrics())[k] = v;
-  }
+  for (const auto& l : j.levels) to_proto(l, out->add_levels());
   out->set_created_ms(j.created_ms);
   out->set_updated_ms(j.updated_ms);
   out->set_finished_ms(j.finished_ms);

@@ -8,6 +8,7 @@
 #include <initializer_list>
 #include <memory>
 
+#include "proto/contract/job_contract.h"
 #include "scanrig/v1/job_service.grpc.pb.h"
 #include "scanrig/v1/worker_service.grpc.pb.h"
 #include "server/blob_store.h"
@@ -33,9 +34,6 @@ struct ServiceDeps {
   WatchHub& watch_hub;
   std::atomic<bool>& draining;
 };
-
-/// Bytes per streamed chunk of a scan or an artifact (the protocol's 1 MiB).
-inline constexpr size_t kChunkBytes = 1 << 20;
 
 std::unique_ptr<scanrig::v1::JobService::Service> make_job_service(ServiceDeps deps);
 std::unique_ptr<scanrig::v1::WorkerService::Service> make_worker_service(ServiceDeps deps);

@@ -15,12 +15,12 @@
 #include <thread>
 #include <vector>
 
+#include "proto/contract/sha256.h"
 #include "proto/rpc_util.h"
 #include "scanrig/v1/job_service.grpc.pb.h"
 #include "scanrig/v1/worker_service.grpc.pb.h"
 #include "server/config.h"
 #include "server/front_end.h"
-#include "server/sha256.h"
 
 namespace {
 

@@ -17,9 +17,9 @@
 #include <sstream>
 #include <thread>
 
+#include "proto/contract/ids.h"
 #include "proto/rpc_util.h"
 #include "server/blob_store.h"
-#include "server/ids.h"
 
 namespace scanrig::testing {
 namespace fs = std::filesystem;
@@ -105,15 +105,55 @@ const Subject& small_subject() {
   return subject;
 }
 
+int run_shell(const std::string& command) {
+  const int status = std::system(command.c_str());
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+namespace {
+
+// A CA, a server certificate for 127.0.0.1 and a worker's client certificate, all signed by
+// the CA, with openssl's command line.
+void make_certificates(const std::string& dir) {
+  fs::create_directories(dir);
+  std::ofstream(dir + "/san.ext") << "subjectAltName=IP:127.0.0.1,DNS:localhost\n";
+  const std::string q = " >>" + dir + "/openssl.log 2>&1";
+  const std::string cd = "cd '" + dir + "' && ";
+  const std::vector<std::string> steps = {
+      "openssl req -x509 -newkey rsa:2048 -nodes -keyout ca.key -out ca.pem -days 2 "
+      "-subj /CN=scanrig-test-ca",
+      "openssl req -newkey rsa:2048 -nodes -keyout server.key -out server.csr "
+      "-subj /CN=127.0.0.1",
+      "openssl x509 -req -in server.csr -CA ca.pem -CAkey ca.key -CAcreateserial -days 2 "
+      "-extfile san.ext -out server.pem",
+      "openssl req -newkey rsa:2048 -nodes -keyout worker.key -out worker.csr "
+      "-subj /CN=scanrig-worker",
+      "openssl x509 -req -in worker.csr -CA ca.pem -CAkey ca.key -CAcreateserial -days 2 "
+      "-out worker.pem"};
+  for (const auto& step : steps) {
+    ASSERT_EQ(run_shell(cd + step + q), 0) << step << ": " << slurp(dir + "/openssl.log");
+  }
+}
+
+}  // namespace
+
 Cluster::Cluster(ClusterOptions options) : options_(options) {
   dir_ = (fs::temp_directory_path() / ("scanrig-cluster-" + service::random_hex(6))).string();
   fs::create_directories(dir_ + "/data");
+  std::string tls;
+  if (options_.tls || options_.mtls) {
+    make_certificates(tls_dir());
+    tls = R"( "tls": {"cert_file": ")" + tls_dir() + R"(/server.pem", "key_file": ")" + tls_dir() +
+          R"(/server.key")" +
+          (options_.mtls ? R"(, "client_ca_file": ")" + tls_dir() + R"(/ca.pem")" : "") + "},\n";
+  }
   address_ = "127.0.0.1:" + std::to_string(free_port());
   worker_address_ = "127.0.0.1:" + std::to_string(free_port());
   std::ofstream(dir_ + "/config.json")
       << R"({"listen": ")" << address_ << R"(", "worker_listen": ")" << worker_address_
       << R"(", "data_dir": ")" << dir_ << R"(/data",
- "drain_grace_ms": 5000,
+)" << tls
+      << R"( "drain_grace_ms": 5000,
  "tokens": [
   {"token": "client-token-tenant-a", "tenant": "tenant-a", "role": "client"},
   {"token": "client-token-tenant-b", "tenant": "tenant-b", "role": "client"},
@@ -194,6 +234,11 @@ pid_t Cluster::start_worker(int index, const std::vector<std::string>& extra,
       "2000",
       "--max-memory-mb",
       "8192"};
+  if (options_.tls || options_.mtls) argv.insert(argv.end(), {"--tls-ca", tls_dir() + "/ca.pem"});
+  if (options_.mtls) {
+    argv.insert(argv.end(),
+                {"--tls-cert", tls_dir() + "/worker.pem", "--tls-key", tls_dir() + "/worker.key"});
+  }
   if (!options_.pipeline_until.empty()) {
     argv.push_back("--pipeline-until");
     argv.push_back(options_.pipeline_until);
@@ -261,11 +306,16 @@ CliResult Cluster::cli(const std::vector<std::string>& args, const std::string& 
 }
 
 std::unique_ptr<v1::JobService::Stub> Cluster::job_stub() const {
-  return v1::JobService::NewStub(rpc::make_channel(address_));
+  const bool tls = options_.tls || options_.mtls;
+  return v1::JobService::NewStub(rpc::make_channel(address_, tls ? tls_dir() + "/ca.pem" : ""));
 }
 
 std::unique_ptr<v1::WorkerService::Stub> Cluster::worker_stub() const {
-  return v1::WorkerService::NewStub(rpc::make_channel(worker_address_));
+  const bool tls = options_.tls || options_.mtls;
+  return v1::WorkerService::NewStub(
+      rpc::make_channel(worker_address_, tls ? tls_dir() + "/ca.pem" : "",
+                        options_.mtls ? tls_dir() + "/worker.pem" : "",
+                        options_.mtls ? tls_dir() + "/worker.key" : ""));
 }
 
 v1::Job Cluster::get_job(const std::string& id) const {

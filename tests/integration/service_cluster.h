@@ -34,6 +34,10 @@ struct ClusterOptions {
   std::string pipeline_until;
   /// start_server() runs the front end with `--workers N`: workers it starts and supervises.
   int embedded_workers = 0;
+  /// TLS on both ports with a CA and certificates made by `openssl` in the cluster's folder
+  /// (tls_dir()/ca.pem, server.pem, worker.pem); `mtls` also asks workers for a certificate.
+  bool tls = false;
+  bool mtls = false;
 };
 
 struct CliResult {
@@ -74,6 +78,7 @@ class Cluster {
   const std::string& worker_address() const { return worker_address_; }
   pid_t server_pid() const { return server_; }
   const std::string& dir() const { return dir_; }
+  std::string tls_dir() const { return dir_ + "/tls"; }
   std::string client_token() const { return "client-token-tenant-a"; }
   std::string other_tenant_token() const { return "client-token-tenant-b"; }
   std::string operator_token() const { return "operator-token-0001"; }
@@ -101,6 +106,9 @@ class Cluster {
   pid_t server_ = -1;
   std::vector<pid_t> workers_;
 };
+
+/// Runs a shell command line; its exit code.
+int run_shell(const std::string& command);
 
 /// A whole file's bytes ("" if it cannot be read).
 std::string slurp(const std::string& path);

@@ -12,8 +12,8 @@
 #include <thread>
 
 #include "integration/service_cluster.h"
+#include "proto/contract/sha256.h"
 #include "proto/rpc_util.h"
-#include "server/sha256.h"
 
 namespace scanrig::testing {
 namespace {
@@ -311,6 +311,90 @@ TEST(ServiceHardening, StalledPipelineIsStoppedAndRetried) {
   EXPECT_EQ(done[0].attempt(), 2) << "the stalled attempt was ended and the job retried";
   EXPECT_TRUE(process_gone(child)) << "the stalled child was killed";
   EXPECT_NE(slurp(c.dir() + "/worker0.log").find("no progress"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace scanrig::testing
+
+namespace scanrig::testing {
+namespace {
+
+// A settings typo is refused at submit, before the upload and the lease, with the message the
+// local `scanrig run` gives for the same file; nothing is stored.
+TEST(ServiceHardening, SettingsTypoIsRefusedAtSubmitAsScanrigRunRefusesIt) {
+  const Subject& subject = small_subject();
+  Cluster c;
+  c.start_server();
+  const std::string settings = c.dir() + "/typo.json";
+  std::ofstream(settings) << R"({"fit": {"lamda": 0.5}})";
+  const CliResult submit =
+      c.cli({"submit", subject.scan, "--landmarks", subject.landmarks, "--settings", settings});
+  EXPECT_EQ(submit.exit_code, 1) << submit.out << submit.err;
+  EXPECT_NE(submit.err.find("INVALID_ARGUMENT"), std::string::npos) << submit.err;
+  EXPECT_NE(submit.err.find("lamda"), std::string::npos) << "names the key: " << submit.err;
+  EXPECT_EQ(c.blob_count(), 0) << "nothing was uploaded";
+  const CliResult run = c.cli({"run", subject.scan, "--landmarks", subject.landmarks, "--settings",
+                               settings, "--out", c.dir() + "/local"});
+  EXPECT_EQ(run.exit_code, 1) << run.err;
+  // "scanrig run: <message>"; the service's refusal carries the same message.
+  const std::string prefix = "scanrig run: ";
+  const size_t at = run.err.find(prefix);
+  ASSERT_NE(at, std::string::npos) << run.err;
+  const std::string message =
+      run.err.substr(at + prefix.size(), run.err.find('\n', at) - at - prefix.size());
+  EXPECT_NE(message.find("lamda"), std::string::npos) << message;
+  EXPECT_NE(submit.err.find(message), std::string::npos)
+      << "submit: " << submit.err << "\nrun: " << message;
+  // A bad value (not a key) is refused the same way, for the metrics too.
+  std::ofstream(settings, std::ios::trunc) << R"({"metrics": {"samples": -5}})";
+  const CliResult bad_value =
+      c.cli({"submit", subject.scan, "--landmarks", subject.landmarks, "--settings", settings});
+  EXPECT_EQ(bad_value.exit_code, 1);
+  EXPECT_NE(bad_value.err.find("samples"), std::string::npos) << bad_value.err;
+}
+
+}  // namespace
+}  // namespace scanrig::testing
+
+namespace scanrig::testing {
+namespace {
+
+// TLS end to end with certificates made by openssl: the CLI and a worker connect with
+// --tls-ca, a plaintext client is refused, and with a client CA configured a worker must show
+// a certificate it signed (mTLS) while clients still need only the server's CA.
+TEST(ServiceHardening, TlsAndWorkerClientCertificates) {
+  const Subject& subject = small_subject();
+  ClusterOptions o;
+  o.mtls = true;
+  o.pipeline_until = "decode";
+  Cluster c(o);
+  c.start_server();
+  const std::string ca = c.tls_dir() + "/ca.pem";
+  const CliResult plain = c.cli({"list"});
+  EXPECT_NE(plain.exit_code, 0) << "a plaintext client against a TLS front end: " << plain.out;
+  const CliResult wrong_ca = c.cli({"list", "--tls-ca", c.tls_dir() + "/worker.pem"});
+  EXPECT_NE(wrong_ca.exit_code, 0) << "a client that does not trust the server's CA";
+
+  // A worker without a client certificate is not served; one with it runs the job.
+  const CliResult submit =
+      c.cli({"submit", subject.scan, "--landmarks", subject.landmarks, "--tls-ca", ca});
+  ASSERT_EQ(submit.exit_code, 0) << submit.err;
+  const std::string id = submit.out.substr(0, submit.out.find('\n'));
+  {
+    auto stub = v1::WorkerService::NewStub(rpc::make_channel(c.worker_address(), ca));
+    grpc::ClientContext ctx;
+    prepare_call(ctx, c.worker_token());
+    v1::LeaseRequest req;
+    req.set_worker_id("no-certificate");
+    v1::LeaseResponse lease;
+    const grpc::Status st = stub->Lease(&ctx, req, &lease);
+    EXPECT_FALSE(st.ok()) << "a worker without a client certificate leased " << lease.job_id();
+    EXPECT_TRUE(lease.job_id().empty());
+  }
+  c.start_worker(1);
+  const CliResult wait = c.cli({"watch", id, "--tls-ca", ca});
+  EXPECT_EQ(wait.exit_code, 0) << wait.out << wait.err;
+  EXPECT_EQ(c.get_job(id).state(), v1::JOB_STATE_SUCCEEDED);
 }
 
 }  // namespace

@@ -14,7 +14,7 @@
 #include <thread>
 
 #include "integration/service_cluster.h"
-#include "server/sha256.h"
+#include "proto/contract/sha256.h"
 
 namespace scanrig::testing {
 namespace {

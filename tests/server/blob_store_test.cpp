@@ -4,8 +4,8 @@
 #include <filesystem>
 #include <string>
 
+#include "proto/contract/sha256.h"
 #include "server/blob_store.h"
-#include "server/sha256.h"
 
 namespace scanrig::service {
 namespace {

@@ -3,9 +3,9 @@
 
 #include <filesystem>
 
+#include "proto/contract/sha256.h"
 #include "server/job_queue.h"
 #include "server/limits.h"
-#include "server/sha256.h"
 #include "server/sqlite_job_store.h"
 
 namespace scanrig::service {

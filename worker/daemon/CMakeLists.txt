@@ -4,7 +4,7 @@ add_library(scanrig_worker_daemon STATIC child_runner.cpp scan_precheck.cpp work
 target_include_directories(scanrig_worker_daemon PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(scanrig_worker_daemon
   PUBLIC scanrig_core
-  PRIVATE scanrig_proto scanrig_service_core gRPC::grpc++ nlohmann_json::nlohmann_json
+  PRIVATE scanrig_proto scanrig_contract gRPC::grpc++ nlohmann_json::nlohmann_json
           spdlog::spdlog)
 scanrig_warnings(scanrig_worker_daemon)
 

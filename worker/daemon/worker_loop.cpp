@@ -20,10 +20,11 @@
 #include <vector>
 
 #include "core/log.h"
+#include "proto/contract/job_contract.h"
+#include "proto/contract/level_report_proto.h"
+#include "proto/contract/sha256.h"
 #include "proto/rpc_util.h"
 #include "scanrig/v1/worker_service.grpc.pb.h"
-#include "server/job_queue.h"
-#include "server/sha256.h"
 #include "worker/daemon/scan_precheck.h"
 
 namespace scanrig::worker {
@@ -33,8 +34,6 @@ using std::chrono::milliseconds;
 using std::chrono::steady_clock;
 
 namespace {
-
-constexpr size_t kChunkBytes = 1 << 20;
 
 std::string read_text(const fs::path& path, size_t max_bytes = 1 << 20) {
   std::ifstream in(path, std::ios::binary);
@@ -63,44 +62,6 @@ bool parse_progress(const std::string& line, v1::JobProgress* out) {
     out->set_message(j["message"].get<std::string>());
   }
   return true;
-}
-
-// Numeric leaves of `v` as metrics, nested keys joined with '.'.
-void flatten(const nlohmann::json& v, const std::string& prefix,
-             google::protobuf::Map<std::string, double>* out) {
-  if (v.is_number()) {
-    (*out)[prefix] = v.get<double>();
-  } else if (v.is_object()) {
-    for (const auto& [k, x] : v.items()) flatten(x, prefix.empty() ? k : prefix + "." + k, out);
-  }
-}
-
-// report.json's per-level table: {"levels": [{"level": "L0", "vertices": ..., "metrics":
-// {"hausdorff_m": ..., "forward": {"rms_m": ...}}}, ..., {"level": "adaptive", ...}]}.
-void parse_levels(const fs::path& report, v1::CompleteRequest* out) {
-  const auto j = nlohmann::json::parse(read_text(report, 64 << 20), nullptr, false);
-  if (!j.is_object() || !j.contains("levels") || !j["levels"].is_array()) return;
-  int index = 0;
-  for (const auto& row : j["levels"]) {
-    if (!row.is_object()) continue;
-    auto* l = out->add_levels();
-    int level = index;
-    if (row.contains("level") && row["level"].is_number_integer()) {
-      level = row["level"].get<int>();
-    } else if (row.contains("level") && row["level"].is_string()) {
-      const std::string name = row["level"].get<std::string>();
-      l->set_name(name);
-      level = name.size() > 1 && name[0] == 'L' && std::isdigit(static_cast<unsigned char>(name[1]))
-                  ? std::atoi(name.c_str() + 1)
-                  : -1;
-    }
-    l->set_level(level);
-    for (const auto& [k, v] : row.items()) {
-      if (k == "level") continue;
-      flatten(v, k == "metrics" ? "" : k, l->mutable_metrics());
-    }
-    ++index;
-  }
 }
 
 // Heartbeats one attempt's lease from a thread of its own, from the moment the pipeline starts
@@ -215,7 +176,8 @@ Worker::Worker(WorkerSettings settings) : impl_(std::make_unique<Impl>()) {
   gethostname(host, sizeof host - 1);
   const std::string instance = std::string(host) + ":" + std::to_string(getpid());
   impl_->s.worker_id = impl_->s.worker_id.empty() ? instance : impl_->s.worker_id + "@" + instance;
-  impl_->channel = rpc::make_channel(impl_->s.server, impl_->s.tls_ca_file);
+  impl_->channel = rpc::make_channel(impl_->s.server, impl_->s.tls_ca_file, impl_->s.tls_cert_file,
+                                     impl_->s.tls_key_file);
   impl_->stub = v1::WorkerService::NewStub(impl_->channel);
 }
 
@@ -385,7 +347,7 @@ Status Worker::Impl::upload(const v1::LeaseResponse& lease, const fs::path& file
         h->mutable_artifact()->set_sha256(digest.value());
         bool ok = writer->Write(msg);
         std::ifstream in(file, std::ios::binary);
-        std::string buffer(kChunkBytes, '\0');
+        std::string buffer(service::kChunkBytes, '\0');
         while (ok && in) {
           in.read(buffer.data(), static_cast<std::streamsize>(buffer.size()));
           const auto n = static_cast<size_t>(in.gcount());
@@ -540,7 +502,12 @@ void Worker::Impl::run_job(const v1::LeaseResponse& lease, const std::atomic<boo
     done.set_job_id(lease.job_id());
     done.set_lease_token(lease.lease_token());
     for (const auto& n : names) done.add_artifact_names(n);
-    if (fs::exists(out / "report.json")) parse_levels(out / "report.json", &done);
+    if (fs::exists(out / "report.json")) {
+      for (const auto& row :
+           service::level_rows_from_report_json(read_text(out / "report.json", 64 << 20))) {
+        service::to_proto(row, done.add_levels());
+      }
+    }
     v1::CompleteResponse response;
     const grpc::Status st = rpc::with_retry(
         [&](grpc::ClientContext& ctx) { return stub->Complete(&ctx, done, &response); }, options());

@@ -27,6 +27,8 @@ struct WorkerSettings {
   std::string server = "127.0.0.1:7443";  ///< front end, host:port
   std::string token;                      ///< worker-role bearer token
   std::string tls_ca_file;                ///< PEM root for TLS; "" = plaintext
+  std::string tls_cert_file;              ///< PEM client certificate (mTLS); "" = none
+  std::string tls_key_file;               ///< its private key
   std::string scanrig_exe = "scanrig";    ///< the CLI whose `run` executes a job (a path)
   std::string work_dir = "scanrig-work";  ///< per-job folders are made and removed here
   std::string worker_id;                  ///< "" = host:pid

@@ -37,6 +37,9 @@ int main(int argc, char** argv) {
   app.add_option("--server", s.server, "front end address, host:port")->capture_default_str();
   app.add_option("--token", s.token, "worker bearer token (default: $SCANRIG_TOKEN)");
   app.add_option("--tls-ca", s.tls_ca_file, "PEM root certificate: connect with TLS");
+  app.add_option("--tls-cert", s.tls_cert_file,
+                 "PEM client certificate, for a front end that asks workers for one (mTLS)");
+  app.add_option("--tls-key", s.tls_key_file, "the client certificate's PEM private key");
   app.add_option("--scanrig", s.scanrig_exe, "the scanrig CLI that runs a job")
       ->capture_default_str();
   app.add_option("--work-dir", s.work_dir, "folder for per-job files")->capture_default_str();

@@ -2,5 +2,5 @@
 # face-based frames and robust point matching with deterministic annealing.
 scanrig_library(scanrig_fit
   SOURCES fit.cpp shape_model.cpp mesh_quality.cpp
-  DEPS scanrig_mesh scanrig_core
+  DEPS scanrig_mesh scanrig_core scanrig_settings
   PRIVATE_DEPS Eigen3::Eigen nanoflann::nanoflann spdlog::spdlog Threads::Threads)

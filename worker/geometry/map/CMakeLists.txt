@@ -2,7 +2,7 @@
 scanrig_library(scanrig_map
   SOURCES control_surface.cpp normal_volume.cpp displacement_image.cpp map_scan.cpp
           residual_layer.cpp
-  DEPS scanrig_mesh
+  DEPS scanrig_mesh scanrig_settings
   PRIVATE_DEPS spdlog::spdlog Threads::Threads)
 
 # Displacement images as files (16-bit PNG, float EXR) through the imageio plug-in.

@@ -147,21 +147,6 @@ bool uv_connected(const TriangleMesh& control, int32_t f, int32_t g) {
 
 }  // namespace
 
-Status MapSettings::validate() const {
-  if (resolution < 2 || resolution > 16384) {
-    return absl::InvalidArgumentError("map settings: resolution must be in [2, 16384], got " +
-                                      std::to_string(resolution));
-  }
-  if (!(max_distance_m > 0) || !std::isfinite(max_distance_m)) {
-    return absl::InvalidArgumentError("map settings: max_distance_m must be > 0");
-  }
-  if (!(fold_tolerance_m >= 0) || !std::isfinite(fold_tolerance_m)) {
-    return absl::InvalidArgumentError("map settings: fold_tolerance_m must be >= 0");
-  }
-  if (threads < 0) return absl::InvalidArgumentError("map settings: threads must be >= 0");
-  return absl::OkStatus();
-}
-
 StatusOr<MapResult> map_scan(const TriangleMesh& control, const TriangleMesh& scan,
                              const MapSettings& settings, const StageControl& control_flow) {
   const auto t_total = Clock::now();

@@ -113,14 +113,6 @@ std::vector<ResidualPatch> find_patches(const TriangleMesh& m, double scan_area)
 
 }  // namespace
 
-Status ResidualSettings::validate() const {
-  if (max_triangles < 100) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("residual settings: max_triangles must be >= 100, got ", max_triangles));
-  }
-  return absl::OkStatus();
-}
-
 StatusOr<ResidualLayer> extract_residual_layer(
     const TriangleMesh& scan, const std::vector<NormalVolumeCoordinates>& scan_coordinates,
     const TriangleMesh& control, const ResidualSettings& settings) {

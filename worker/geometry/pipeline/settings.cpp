@@ -217,10 +217,12 @@ std::map<std::string, FieldTable> sections(PipelineSettings& p) {
 }  // namespace
 
 Status PipelineSettings::validate() const {
-  SCANRIG_RETURN_IF_ERROR(annotate(registration.validate(), "register settings"));
-  SCANRIG_RETURN_IF_ERROR(annotate(fit.validate(), "fit settings"));
-  SCANRIG_RETURN_IF_ERROR(annotate(map.validate(), "map settings"));
-  SCANRIG_RETURN_IF_ERROR(annotate(adaptive.validate(), "adaptive settings"));
+  // Each stage's message names its section already ("fit settings: ...").
+  SCANRIG_RETURN_IF_ERROR(registration.validate());
+  SCANRIG_RETURN_IF_ERROR(fit.validate());
+  SCANRIG_RETURN_IF_ERROR(map.validate());
+  SCANRIG_RETURN_IF_ERROR(adaptive.validate());
+  SCANRIG_RETURN_IF_ERROR(metrics.validate());
   SCANRIG_RETURN_IF_ERROR(export_settings.validate());
   SCANRIG_RETURN_IF_ERROR(verdict.validate());
   SCANRIG_RETURN_IF_ERROR(residual.validate());

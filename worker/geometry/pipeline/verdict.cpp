@@ -11,22 +11,6 @@
 namespace scanrig {
 namespace {
 
-Status check_fraction(const char* name, double v) {
-  if (!(v >= 0 && v <= 1)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("verdict settings: ", name, " must be in [0, 1], got ", v));
-  }
-  return absl::OkStatus();
-}
-
-Status check_distance(const char* name, double v) {
-  if (!(v >= 0) || !std::isfinite(v)) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("verdict settings: ", name, " must be >= 0 m (0: not checked), got ", v));
-  }
-  return absl::OkStatus();
-}
-
 std::string percent(double f) {
   char buf[32];
   std::snprintf(buf, sizeof buf, "%.1f %%", 100 * f);
@@ -40,19 +24,6 @@ std::string millimetres(double m) {
 }
 
 }  // namespace
-
-Status VerdictSettings::validate() const {
-  if (level < 0) {
-    return absl::InvalidArgumentError(
-        absl::StrCat("verdict settings: level must be >= 0, got ", level));
-  }
-  SCANRIG_RETURN_IF_ERROR(check_fraction("min_coverage_5mm", min_coverage_5mm));
-  SCANRIG_RETURN_IF_ERROR(check_fraction("min_coverage_1mm", min_coverage_1mm));
-  SCANRIG_RETURN_IF_ERROR(check_fraction("max_unmapped_area_fraction", max_unmapped_area_fraction));
-  SCANRIG_RETURN_IF_ERROR(check_distance("max_mean_error_m", max_mean_error_m));
-  SCANRIG_RETURN_IF_ERROR(check_distance("max_rms_error_m", max_rms_error_m));
-  return absl::OkStatus();
-}
 
 FitVerdict judge_fit(const VerdictSettings& s, const FitReport& fit, const MapReport* map,
                      const MetricReport* level, int level_index) {

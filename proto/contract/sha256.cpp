@@ -1,4 +1,4 @@
-#include "server/sha256.h"
+#include "proto/contract/sha256.h"
 
 #include <openssl/evp.h>
 #include <sys/random.h>
