@@ -65,9 +65,18 @@ Status check_submit(const SubmitSpec& spec, const ServiceLimits& limits,
     return absl::ResourceExhaustedError("landmarks_json exceeds " +
                                         std::to_string(limits.max_landmarks_bytes) + " bytes");
   }
-  const auto landmarks = nlohmann::json::parse(spec.landmarks_json, nullptr, false);
-  if (landmarks.is_discarded() || !landmarks.is_object()) {
-    return absl::InvalidArgumentError("landmarks_json is not a JSON object");
+  nlohmann::json landmarks;
+  try {
+    landmarks = nlohmann::json::parse(spec.landmarks_json);
+  } catch (const nlohmann::json::parse_error& e) {
+    // NaN and Infinity are the usual culprits: they are not JSON numbers.
+    return absl::InvalidArgumentError("landmarks_json is not valid JSON (at byte " +
+                                      std::to_string(e.byte) +
+                                      "; NaN and Infinity are not JSON numbers)");
+  }
+  if (!landmarks.is_object()) {
+    return absl::InvalidArgumentError("landmarks_json must be a JSON object, not " +
+                                      std::string(landmarks.type_name()));
   }
   size_t count = 0;
   for (const char* group : {"points", "rays"}) {

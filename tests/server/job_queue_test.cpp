@@ -216,6 +216,21 @@ TEST(SubmitChecks, CapsAndMessages) {
       << "unknown template";
 }
 
+TEST(CheckSubmit, InvalidLandmarkJsonSaysWhere) {
+  SubmitSpec s;
+  s.template_name = "mannequin";
+  s.scan_size = 10;
+  s.scan_digest = sha256_of("x");
+  s.landmarks_json = R"({"units": "m", "points": {"left_knee": [NaN, 0, 0]}})";
+  const Status bad = check_submit(s, ServiceLimits{}, {"mannequin"});
+  EXPECT_EQ(bad.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(bad.message().find("not valid JSON (at byte "), std::string_view::npos)
+      << bad.message();
+  s.landmarks_json = "[1, 2]";
+  EXPECT_NE(check_submit(s, ServiceLimits{}, {"mannequin"}).message().find("not array"),
+            std::string_view::npos);
+}
+
 TEST(StreamSlotsTest, PerTenantCap) {
   StreamSlots slots("uploads", 2);
   auto a = slots.acquire(TenantId("t"));
