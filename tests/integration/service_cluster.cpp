@@ -14,6 +14,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -249,23 +250,42 @@ pid_t Cluster::start_worker(int index, const std::vector<std::string>& extra,
   return workers_[static_cast<size_t>(index)];
 }
 
+namespace {
+
+struct ProcStat {
+  char state = 0;  ///< 'R', 'S', ...; 'Z' and 'X' are dead
+  pid_t ppid = 0;
+  bool alive() const { return state != 'Z' && state != 'X'; }
+};
+
+// /proc/PID/stat: "pid (comm) state ppid ..."; comm may hold spaces, so parse after ')'.
+std::optional<ProcStat> read_proc_stat(const std::string& pid) {
+  const std::string stat = slurp("/proc/" + pid + "/stat");
+  const size_t close = stat.rfind(')');
+  if (close == std::string::npos) return std::nullopt;
+  std::istringstream rest(stat.substr(close + 1));
+  ProcStat out;
+  if (!(rest >> out.state >> out.ppid)) return std::nullopt;
+  return out;
+}
+
+}  // namespace
+
 std::vector<pid_t> Cluster::children_of(pid_t parent) {
   std::vector<pid_t> out;
   std::error_code ec;
   for (const auto& entry : fs::directory_iterator("/proc", ec)) {
     const std::string name = entry.path().filename().string();
     if (name.empty() || name.find_first_not_of("0123456789") != std::string::npos) continue;
-    // /proc/PID/stat: "pid (comm) state ppid ..."; comm may hold spaces, so parse after ')'.
-    const std::string stat = slurp(entry.path().string() + "/stat");
-    const size_t close = stat.rfind(')');
-    if (close == std::string::npos) continue;
-    std::istringstream rest(stat.substr(close + 1));
-    char state = 0;
-    pid_t ppid = 0;
-    rest >> state >> ppid;
-    if (ppid == parent && state != 'Z' && state != 'X') out.push_back(std::stoi(name));
+    const auto stat = read_proc_stat(name);
+    if (stat && stat->ppid == parent && stat->alive()) out.push_back(std::stoi(name));
   }
   return out;
+}
+
+bool Cluster::process_alive(pid_t pid) {
+  const auto stat = read_proc_stat(std::to_string(pid));
+  return stat && stat->alive();
 }
 
 void Cluster::signal_worker(int index, int sig) { kill(worker_pid(index), sig); }

@@ -95,6 +95,8 @@ class Cluster {
   std::unique_ptr<service::SqliteJobStore> open_store() const;
   /// Live processes (not zombies) whose parent is `parent`.
   static std::vector<pid_t> children_of(pid_t parent);
+  /// Whether `pid` is a live process (neither gone nor a zombie).
+  static bool process_alive(pid_t pid);
   int64_t blob_count() const;
   int64_t temp_blob_count() const;
 

@@ -31,12 +31,16 @@ int thread_count(pid_t pid) {
   return -1;
 }
 
-bool process_gone(pid_t pid) {
-  const std::string stat = slurp("/proc/" + std::to_string(pid) + "/stat");
-  if (stat.empty()) return true;
-  const size_t close = stat.rfind(')');
-  return close != std::string::npos && close + 2 < stat.size() &&
-         (stat[close + 2] == 'Z' || stat[close + 2] == 'X');
+bool process_gone(pid_t pid) { return !Cluster::process_alive(pid); }
+
+// Polls until `parent` has at least `count` live children, or about 10 s pass.
+std::vector<pid_t> wait_for_children(pid_t parent, size_t count) {
+  std::vector<pid_t> kids = Cluster::children_of(parent);
+  for (int i = 0; i < 1000 && kids.size() < count; ++i) {
+    std::this_thread::sleep_for(milliseconds(10));
+    kids = Cluster::children_of(parent);
+  }
+  return kids;
 }
 
 // `scanrig submit` prints the job id on its first line.
@@ -207,11 +211,7 @@ TEST(ServiceHardening, SupervisedWorkersDieWithTheirFrontEnd) {
   o.embedded_workers = 2;
   Cluster c(o);
   c.start_server();
-  std::vector<pid_t> first;
-  for (int i = 0; i < 200 && first.size() < 2; ++i) {
-    std::this_thread::sleep_for(milliseconds(50));
-    first = Cluster::children_of(c.server_pid());
-  }
+  const std::vector<pid_t> first = wait_for_children(c.server_pid(), 2);
   ASSERT_EQ(first.size(), 2u) << slurp(c.dir() + "/server.log");
   c.stop_server(SIGKILL);
   for (pid_t pid : first) {
@@ -224,11 +224,7 @@ TEST(ServiceHardening, SupervisedWorkersDieWithTheirFrontEnd) {
     if (!gone) kill(pid, SIGKILL);
   }
   c.start_server();  // same port, same data folder
-  std::vector<pid_t> second;
-  for (int i = 0; i < 200 && second.size() < 2; ++i) {
-    std::this_thread::sleep_for(milliseconds(50));
-    second = Cluster::children_of(c.server_pid());
-  }
+  const std::vector<pid_t> second = wait_for_children(c.server_pid(), 2);
   EXPECT_EQ(second.size(), 2u) << "the restarted front end runs its own two workers";
   const Subject& subject = small_subject();
   const CliResult r = c.cli({"submit", subject.scan, "--landmarks", subject.landmarks, "--wait"});
@@ -277,12 +273,6 @@ TEST(ServiceHardening, FailureMessagesHaveNoInternalPaths) {
   EXPECT_EQ(message.find("/work"), std::string::npos) << message;
 }
 
-}  // namespace
-}  // namespace scanrig::testing
-
-namespace scanrig::testing {
-namespace {
-
 // A pipeline that stops reporting progress (SIGSTOPped here, as a hung one would be) is
 // stopped after the worker's --max-silent-seconds, and the job is retried and succeeds.
 TEST(ServiceHardening, StalledPipelineIsStoppedAndRetried) {
@@ -295,14 +285,8 @@ TEST(ServiceHardening, StalledPipelineIsStoppedAndRetried) {
   const CliResult r = c.cli({"submit", subject.scan, "--landmarks", subject.landmarks});
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const std::string id = submit_id(r);
-  pid_t child = -1;
-  for (int i = 0; i < 400 && child < 0; ++i) {
-    const auto kids = Cluster::children_of(worker);
-    if (!kids.empty())
-      child = kids.front();
-    else
-      std::this_thread::sleep_for(milliseconds(10));
-  }
+  const std::vector<pid_t> kids = wait_for_children(worker, 1);
+  const pid_t child = kids.empty() ? -1 : kids.front();
   ASSERT_GT(child, 0) << "the worker started a pipeline child";
   kill(child, SIGSTOP);
   const auto done = c.wait_terminal({id}, 120);
@@ -312,12 +296,6 @@ TEST(ServiceHardening, StalledPipelineIsStoppedAndRetried) {
   EXPECT_TRUE(process_gone(child)) << "the stalled child was killed";
   EXPECT_NE(slurp(c.dir() + "/worker0.log").find("no progress"), std::string::npos);
 }
-
-}  // namespace
-}  // namespace scanrig::testing
-
-namespace scanrig::testing {
-namespace {
 
 // A settings typo is refused at submit, before the upload and the lease, with the message the
 // local `scanrig run` gives for the same file; nothing is stored.
@@ -352,12 +330,6 @@ TEST(ServiceHardening, SettingsTypoIsRefusedAtSubmitAsScanrigRunRefusesIt) {
   EXPECT_EQ(bad_value.exit_code, 1);
   EXPECT_NE(bad_value.err.find("samples"), std::string::npos) << bad_value.err;
 }
-
-}  // namespace
-}  // namespace scanrig::testing
-
-namespace scanrig::testing {
-namespace {
 
 // TLS end to end with certificates made by openssl: the CLI and a worker connect with
 // --tls-ca, a plaintext client is refused, and with a client CA configured a worker must show
