@@ -116,17 +116,25 @@ TEST(ServiceIntegration, WorkerKilledMidJobTenTimesEveryJobSucceedsOnce) {
   c.start_worker(0);
   c.start_worker(1);
   std::vector<std::string> ids;
-  for (int i = 0; i < 20; ++i) {
-    const CliResult r = c.cli({"submit", subject.scan, "--landmarks", subject.landmarks});
-    ASSERT_EQ(r.exit_code, 0) << r.err;
-    ids.push_back(first_line(r.out));
-  }
+  const auto submit = [&](int n) {
+    for (int i = 0; i < n; ++i) {
+      const CliResult r = c.cli({"submit", subject.scan, "--landmarks", subject.landmarks});
+      ASSERT_EQ(r.exit_code, 0) << r.err;
+      ids.push_back(first_line(r.out));
+    }
+  };
+  submit(20);
   std::mt19937 rng(42);
   int kills = 0;
   const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(150);
   while (kills < 10 && std::chrono::steady_clock::now() < give_up) {
     std::this_thread::sleep_for(std::chrono::milliseconds(300 + rng() % 700));
-    if (list_all(c, v1::JOB_STATE_RUNNING).empty()) continue;
+    if (list_all(c, v1::JOB_STATE_RUNNING).empty()) {
+      // On a fast machine the workers can drain the queue before ten kills have landed: keep
+      // work queued so that every kill can hit a running job.
+      if (list_all(c, v1::JOB_STATE_QUEUED).empty() && ids.size() < 60) submit(4);
+      continue;
+    }
     const int victim = static_cast<int>(rng() % 2);
     c.kill_worker(victim);
     ++kills;
