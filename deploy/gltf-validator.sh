@@ -17,26 +17,9 @@ dir=${SCANRIG_GLTF_VALIDATOR_DIR:-$here/build/tools/gltf-validator}
 install_only=0
 if [ "${1:-}" = "--install-only" ]; then install_only=1; shift; fi
 
-if ! command -v node >/dev/null 2>&1 || ! command -v npm >/dev/null 2>&1; then
-  echo "gltf-validator.sh: node and npm are required (deploy/install-deps.sh installs them)" >&2
-  exit 2
-fi
-pkg=$dir/node_modules/gltf-validator/package.json
-if [ ! -f "$pkg" ] || ! grep -q "\"version\": \"$version\"" "$pkg"; then
-  mkdir -p "$dir"
-  # A lock keeps parallel test processes from installing into the same folder at once.
-  (
-    flock 9
-    if [ ! -f "$pkg" ] || ! grep -q "\"version\": \"$version\"" "$pkg"; then
-      echo "gltf-validator.sh: installing gltf-validator@$version into $dir" >&2
-      npm install --prefix "$dir" --no-audit --no-fund --no-save --loglevel=error \
-        "gltf-validator@$version" >&2 || {
-        echo "gltf-validator.sh: npm install gltf-validator@$version failed" >&2
-        exit 2
-      }
-    fi
-  ) 9>"$dir/.install.lock"
-fi
+# shellcheck source=deploy/npm-tool.sh
+source "$here/deploy/npm-tool.sh"
+npm_tool_install "$dir" "gltf-validator@$version" || exit 2
 [ "$install_only" = 1 ] && exit 0
 if [ "$#" -eq 0 ]; then
   echo "usage: deploy/gltf-validator.sh [--install-only] FILE..." >&2

@@ -1,5 +1,7 @@
 #!/usr/bin/env bash
-# Installs every build, test and runtime dependency of scanrig from Debian 12 packages.
+# Installs every build, test and runtime dependency of scanrig from Debian 12 packages, then the
+# pinned npm tools the tests run (glTF-Validator; three.js and puppeteer-core, which drive the
+# Debian chromium that loads the exported files) into the build dir's tools/.
 # Idempotent and non-interactive; run as root on a fresh machine (apt skips what is there).
 set -euo pipefail
 export DEBIAN_FRONTEND=noninteractive
@@ -11,6 +13,7 @@ packages=(
   libceres-dev libnanoflann-dev libembree-dev libtinygltf-dev libsqlite3-dev
   libpq-dev libcli11-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
+  chromium assimp-utils
 )
 
 # Node.js runs the Khronos glTF-Validator in the tests. The machine image ships Node.js with
@@ -31,3 +34,12 @@ if [ "${#missing[@]}" -gt 0 ]; then
 else
   echo "install-deps: all ${#packages[@]} packages present"
 fi
+
+# The npm tools, from the npm registry only (the browser is Debian's chromium above). Into the
+# build dir the tests use (deploy/check.sh's SCANRIG_BUILD_DIR, default build/).
+here=$(cd "$(dirname "$0")/.." && pwd)
+tools=$here/${SCANRIG_BUILD_DIR:-build}/tools
+case "${SCANRIG_BUILD_DIR:-}" in /*) tools=$SCANRIG_BUILD_DIR/tools ;; esac
+SCANRIG_GLTF_VALIDATOR_DIR=$tools/gltf-validator bash "$here/deploy/gltf-validator.sh" --install-only
+SCANRIG_THREEJS_DIR=$tools/threejs bash "$here/deploy/threejs-load.sh" --install-only
+echo "install-deps: npm tools in $tools"

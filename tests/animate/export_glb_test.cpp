@@ -12,6 +12,7 @@
 #include <sstream>
 
 #include "animate/export_fixtures.h"
+#include "animate/gltf_clients.h"
 #include "animate/gltf_validator.h"
 #include "animate/retarget.h"
 #include "animate/standard_gltf.h"
@@ -89,6 +90,7 @@ TEST(ExportGlb, RetargetedWalkOnBothTemplatesIsValidGltf) {
   auto mh = load_template("makehuman", (data / "base_model").string());
   ASSERT_TRUE(mh.ok()) << mh.status();
   templates.push_back(*mh);
+  std::vector<fs::path> walks;
   for (const Template& t : templates) {
     const auto motion = retarget(*clip, t.skeleton);
     ASSERT_TRUE(motion.ok()) << t.name << ": " << motion.status();
@@ -98,7 +100,36 @@ TEST(ExportGlb, RetargetedWalkOnBothTemplatesIsValidGltf) {
     const Status s = export_rigged_glb(t.mesh, t.skeleton, &map, &anim, out.string());
     ASSERT_TRUE(s.ok()) << t.name << ": " << s;
     EXPECT_TRUE(passes_gltf_validator_without_warnings(out)) << t.name;
+    walks.push_back(out);
   }
+  // The walk plays in three.js with every track bound to a bone; assimp reads its channels.
+  const std::string missing = testing::expect_clients_load(walks);
+  if (!missing.empty()) GTEST_SKIP() << "glTF clients not run: " << missing;
+}
+
+TEST(GltfClients, RefuseATruncatedFile) {
+  // The client checks can fail: the first 20 kB of a valid glb is read by neither.
+  const Template t = mannequin_with_chart();
+  const fs::path dir = fs::path(::testing::TempDir());
+  const fs::path whole = dir / "clients_whole.glb", cut = dir / "clients_truncated.glb";
+  ASSERT_TRUE(export_rigged_glb(t.mesh, t.skeleton, nullptr, nullptr, whole.string()).ok());
+  std::ifstream in(whole, std::ios::binary);
+  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  ASSERT_GT(bytes.size(), 20000u);
+  std::ofstream(cut, std::ios::binary) << bytes.substr(0, 20000);
+  const std::string no_assimp = testing::assimp_missing();
+  if (no_assimp.empty()) {
+    testing::AssimpInfo info;
+    EXPECT_TRUE(testing::assimp_reads_as_written(whole));
+    EXPECT_FALSE(testing::read_by_assimp(cut, &info)) << "assimp reads a truncated file";
+  }
+  const std::string no_threejs = testing::threejs_missing();
+  if (no_threejs.empty()) {
+    EXPECT_TRUE(testing::loads_in_threejs({whole}));
+    EXPECT_FALSE(testing::loads_in_threejs({whole, cut})) << "three.js loads a truncated file";
+  }
+  if (!no_assimp.empty() || !no_threejs.empty())
+    GTEST_SKIP() << "glTF clients not run: " << no_assimp << " " << no_threejs;
 }
 
 TEST(ExportGlb, EmbedsAnExistingDisplacementPngAndChecksItsSize) {

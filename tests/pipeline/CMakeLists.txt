@@ -2,17 +2,18 @@
 scanrig_test(pipeline_report_json_test SOURCES report_json_test.cpp
   LIBS scanrig_pipeline scanrig_register scanrig_model nlohmann_json::nlohmann_json)
 
-# The whole run_pipeline on a small synthetic subject and its export stage (avatar.glb checked by
-# the Khronos glTF-Validator, installed by deploy/gltf-validator.sh into this build dir).
+# The whole run_pipeline on a small synthetic subject and its export stage (every glb checked by
+# the Khronos glTF-Validator, installed by deploy/gltf-validator.sh into this build dir, read by
+# assimp and loaded by three.js in headless Chromium, deploy/threejs-load.sh).
 scanrig_test(pipeline_run_test
-  SOURCES run_pipeline_test.cpp ../animate/gltf_validator.cpp
+  SOURCES run_pipeline_test.cpp ../animate/gltf_validator.cpp ../animate/gltf_clients.cpp
   LIBS scanrig_pipeline scanrig_animate_export scanrig_synth scanrig_model scanrig_render
        scanrig_mesh nlohmann_json::nlohmann_json)
 target_compile_definitions(pipeline_run_test PRIVATE SCANRIG_BINARY_DIR="${CMAKE_BINARY_DIR}")
 
 # `scanrig run` then `scanrig animate` through the CLI binary, for both templates.
 scanrig_test(pipeline_cli_test
-  SOURCES cli_run_animate_test.cpp ../animate/gltf_validator.cpp
+  SOURCES cli_run_animate_test.cpp ../animate/gltf_validator.cpp ../animate/gltf_clients.cpp
   LIBS scanrig_synth scanrig_model scanrig_io scanrig_mesh scanrig_render
        nlohmann_json::nlohmann_json)
 target_compile_definitions(pipeline_cli_test PRIVATE SCANRIG_BINARY_DIR="${CMAKE_BINARY_DIR}"

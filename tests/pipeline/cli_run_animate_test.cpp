@@ -1,6 +1,7 @@
 // End to end through the CLI: `scanrig run` on a synthetic subject into a folder, then
 // `scanrig animate FOLDER --bvh cmu_12_03.bvh --level 2 --out DIR --frames 5`, for both
-// templates: exit codes, the frame meshes closed and manifold, both .glb files valid glTF.
+// templates: exit codes, the frame meshes closed and manifold, both .glb files valid glTF, the
+// animated one loaded by assimp and three.js.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
@@ -11,6 +12,7 @@
 #include <sstream>
 #include <string>
 
+#include "animate/gltf_clients.h"
 #include "animate/gltf_validator.h"
 #include "io/mesh_file.h"
 #include "mesh/topology.h"
@@ -97,6 +99,10 @@ void run_then_animate(const Template& tmpl, const std::string& makehuman_dir, co
   }
   EXPECT_FALSE(fs::exists(frames / "frame_0005.ply")) << "--frames 5 writes five frames";
   EXPECT_TRUE(testing::passes_gltf_validator(frames / "animated.glb")) << tmpl.name;
+  // The animated level in the clients: the clip binds to the bones in three.js (no
+  // PropertyBinding warnings) and assimp reads each joint's channel.
+  const std::string missing = testing::expect_clients_load({frames / "animated.glb"});
+  if (!missing.empty()) GTEST_SKIP() << "glTF clients not run: " << missing;
 }
 
 TEST(CliRunAnimate, MannequinSubject) {

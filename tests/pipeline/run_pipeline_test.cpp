@@ -15,6 +15,7 @@
 
 #include "animate/animate_result.h"
 #include "animate/export_glb.h"
+#include "animate/gltf_clients.h"
 #include "animate/gltf_validator.h"
 #include "fit/mesh_quality.h"
 #include "mesh/measure.h"
@@ -225,6 +226,16 @@ TEST(RunPipeline, MannequinSubjectGivesAValidAvatarAndPreviewPictures) {
   const double mean = sum / n, sd = std::sqrt(std::max(0.0, sum2 / n - mean * mean));
   EXPECT_NEAR(mean, 128, 30) << "d = 0 is mid grey and the detail is about zero-mean";
   EXPECT_GT(sd, 10) << "the map shows detail, not a flat grey";
+
+  // The clients a user has read every glb: assimp as written, three.js (with Draco) without a
+  // console error. Last, so that a machine without them skips only this.
+  std::vector<fs::path> glbs;
+  for (const std::string& name : exported)
+    if (name.size() > 4 && name.compare(name.size() - 4, 4, ".glb") == 0)
+      glbs.push_back(out / name);
+  ASSERT_EQ(glbs.size(), 7u) << "avatar.glb and three levels, plain and Draco";
+  const std::string missing = testing::expect_clients_load(glbs);
+  if (!missing.empty()) GTEST_SKIP() << "glTF clients not run: " << missing;
 }
 
 // The stage on its own, as for a point-cloud scan (no map): the rest-pose avatar without the
