@@ -2,6 +2,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <chrono>
 #include <condition_variable>
 #include <cstdio>
@@ -9,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <future>
 #include <memory>
 #include <mutex>
 #include <nlohmann/json.hpp>
@@ -253,6 +255,14 @@ bool stops_after(const PipelineRequest& request, const std::string& stage) {
   return request.last_stage == stage;
 }
 
+// Whether the run gets as far as `stage` (it stops after request.last_stage, if one is set).
+bool reaches(const PipelineRequest& request, const std::string& stage) {
+  if (request.last_stage.empty()) return true;
+  const std::vector<std::string>& stages = pipeline_stages();
+  return std::find(stages.begin(), stages.end(), stage) <=
+         std::find(stages.begin(), stages.end(), request.last_stage);
+}
+
 }  // namespace
 
 const std::vector<std::string>& pipeline_stages() {
@@ -347,6 +357,15 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
   control.report("decode", 1);
   if (stops_after(request, "decode")) return finish();
   if (control.cancelled()) return cancelled();
+  // The scan's side of the evaluation (its acceleration structure, area table and labels) needs
+  // nothing but the scan: it is built on a thread of its own while register, fit and map run,
+  // whose serial parts leave a core idle. The scan is not modified after decode.
+  const bool evaluate_levels = scan.is_mesh() && reaches(request, "evaluate");
+  std::future<StatusOr<SurfaceDistanceEvaluator>> to_scan_later;
+  if (evaluate_levels) {
+    to_scan_later = std::async(
+        std::launch::async, [&mesh = scan.mesh] { return SurfaceDistanceEvaluator::create(mesh); });
+  }
 
   // ---- register (section 3) ----------------------------------------------------------------
   control.report("register", 0);
@@ -473,11 +492,18 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
   // ---- reconstruct and evaluate (sections 5 end, 6.1) --------------------------------------
   std::vector<LevelRow> rows;
   json levels = json::array();
-  const bool evaluate_levels = !stops_after(request, "reconstruct");
+  // The adaptive mesh's serial refinement runs beside the uniform levels' evaluation.
+  std::future<StatusOr<ReconstructedMesh>> adaptive_later;
+  AdaptiveReport adaptive_report;
+  if (settings.adaptive_enabled) {
+    adaptive_later = std::async(std::launch::async, [&] {
+      return reconstruct_adaptive(fitted.mesh, mapped.image, settings.adaptive, &adaptive_report);
+    });
+  }
   // The scan's acceleration structure, area table and labels, built once for every level.
   std::optional<SurfaceDistanceEvaluator> to_scan;
   if (evaluate_levels) {
-    SCANRIG_ASSIGN_OR_RETURN(to_scan, SurfaceDistanceEvaluator::create(scan.mesh));
+    SCANRIG_ASSIGN_OR_RETURN(to_scan, to_scan_later.get());
   }
   auto evaluate_level = [&](const std::string& name, TriangleMesh& level_mesh,
                             bool heat_map) -> Status {
@@ -524,10 +550,7 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
     if (control.cancelled()) return cancelled();
   }
   if (settings.adaptive_enabled) {
-    AdaptiveReport adaptive_report;
-    SCANRIG_ASSIGN_OR_RETURN(
-        ReconstructedMesh rec,
-        reconstruct_adaptive(fitted.mesh, mapped.image, settings.adaptive, &adaptive_report));
+    SCANRIG_ASSIGN_OR_RETURN(ReconstructedMesh rec, adaptive_later.get());
     report["stages"]["reconstruct"] = {{"adaptive", to_json(adaptive_report)}};
     SCANRIG_RETURN_IF_ERROR(evaluate_level("adaptive", rec.mesh, false));
     out.write_mesh_later(writes, "adaptive.ply", std::move(rec.mesh));
