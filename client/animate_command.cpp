@@ -2,6 +2,7 @@
 // BVH motion-capture clip (paper 6.2) and writes the reconstructed detail surface per frame
 // (frame_NNNN.ply), a few rendered frames (frame_NNNN.png) and the rigged animated.glb.
 #include <CLI/CLI.hpp>
+#include <cmath>
 #include <cstdio>
 #include <memory>
 #include <string>
@@ -26,6 +27,9 @@ struct AnimateOptions {
   int pictures = 4;
   bool no_meshes = false;
   bool in_place = false;
+  bool loop = false;
+  double loop_blend_s = 0.5;
+  bool root_bone = false;
 };
 
 int fail(const Status& s) {
@@ -47,6 +51,9 @@ int run_animate(const AnimateOptions& o) {
   settings.retarget.frame_count = o.frames;
   settings.retarget.frame_step = o.step;
   settings.retarget.in_place = o.in_place;
+  settings.loop = o.loop;
+  settings.loop_settings.blend_s = o.loop_blend_s;
+  settings.root_bone = o.root_bone;
   StatusOr<AnimateFilesReport> report = animate_to_files(*result, *clip, o.out, settings);
   if (!report.ok()) return fail(report.status());
   std::printf(
@@ -55,6 +62,14 @@ int run_animate(const AnimateOptions& o) {
       result->template_name.c_str(), report->retarget.rig.c_str(), report->frames,
       1.0 / report->retarget.frame_time_s, o.level, static_cast<long long>(report->detail_vertices),
       report->retarget.leg_scale, report->files.size(), o.out.c_str(), report->seconds);
+  if (o.loop) {
+    const LoopReport& l = report->loop;
+    std::printf(
+        "loop: %d of %d frames, %d blended; the seam's largest joint step %.1f -> %.1f deg "
+        "(the clip's largest %.1f deg)\n",
+        l.frames, l.frames_before, l.blend_frames, l.seam_step_before_rad * 180 / M_PI,
+        l.seam_step_after_rad * 180 / M_PI, l.max_step_rad * 180 / M_PI);
+  }
   return kExitOk;
 }
 
@@ -86,6 +101,15 @@ void add_animate_command(CLI::App& app, CommandResult& result) {
   cmd->add_option("--pictures", opts->pictures, "rendered frames (PNG)")->capture_default_str();
   cmd->add_flag("--no-meshes", opts->no_meshes, "skip the per-frame PLY meshes");
   cmd->add_flag("--in-place", opts->in_place, "keep the root's horizontal position fixed");
+  cmd->add_flag("--loop", opts->loop,
+                "end the clip where it is most like its first frame and blend the rest, so that "
+                "it loops without a jump");
+  cmd->add_option("--loop-blend-s", opts->loop_blend_s, "seconds blended before the loop's seam")
+      ->capture_default_str()
+      ->check(CLI::PositiveNumber);
+  cmd->add_flag("--root-bone", opts->root_bone,
+                "animated.glb gets a root bone on the floor under the hips carrying the root "
+                "motion");
   cmd->add_option("--makehuman-dir", opts->makehuman_dir,
                   "MakeHuman files for results of the makehuman template");
   cmd->callback([opts, &result] { result.exit_code = run_animate(*opts); });

@@ -82,6 +82,94 @@ TEST(ExportGlb, MannequinWithDisplacementAndAnimationIsValidGltf) {
   // tinygltf file read is not used here (see the report: "FS callback not set" in this binary).
 }
 
+// The float values of accessor `index` of a glb (tightly packed, as the export writes them).
+std::vector<float> accessor_floats(const nlohmann::json& g, const std::string& bin, int index) {
+  const nlohmann::json& a = g["accessors"][index];
+  const nlohmann::json& view = g["bufferViews"][a["bufferView"].get<int>()];
+  const std::string type = a["type"];
+  const int n = type == "SCALAR" ? 1 : type == "VEC3" ? 3 : type == "VEC4" ? 4 : 16;
+  std::vector<float> out(size_t(n) * a["count"].get<size_t>());
+  std::memcpy(out.data(), bin.data() + view.value("byteOffset", 0) + a.value("byteOffset", 0),
+              out.size() * sizeof(float));
+  return out;
+}
+
+// The translation keys of `node` in animation 0.
+std::vector<float> translation_keys(const nlohmann::json& g, const std::string& bin, int node) {
+  const nlohmann::json& anim = g["animations"][0];
+  for (const auto& c : anim["channels"]) {
+    if (c["target"]["node"] != node || c["target"]["path"] != "translation") continue;
+    return accessor_floats(g, bin, anim["samplers"][c["sampler"].get<int>()]["output"]);
+  }
+  return {};
+}
+
+TEST(ExportGlb, RootBoneStandsOnTheFloorUnderTheHipsInEveryFrame) {
+  const Template t = mannequin_with_chart();
+  GlbAnimation anim;
+  anim.poses = some_poses(t.skeleton);
+  for (size_t f = 0; f < anim.poses.size(); ++f) {  // travel in x and z, bob up and down
+    anim.poses[f].root_translation = {0.03 * f, 0.01 * std::sin(double(f)), 0.05 * f};
+  }
+  const fs::path dir = fs::path(::testing::TempDir());
+  GlbExportSettings gs;
+  gs.normal_map = false;
+  const fs::path plain = dir / "no_root_bone.glb", rooted = dir / "root_bone.glb";
+  ASSERT_TRUE(export_rigged_glb(t.mesh, t.skeleton, nullptr, &anim, plain.string(), gs).ok());
+  gs.root_bone = true;
+  const Status s = export_rigged_glb(t.mesh, t.skeleton, nullptr, &anim, rooted.string(), gs);
+  ASSERT_TRUE(s.ok()) << s;
+  EXPECT_TRUE(passes_gltf_validator_without_warnings(rooted));
+
+  const nlohmann::json g = testing::glb_json_chunk(rooted);
+  const std::string bin = testing::glb_binary_chunk(rooted);
+  ASSERT_FALSE(g.is_discarded());
+  int root = -1;
+  for (size_t n = 0; n < g["nodes"].size(); ++n)
+    if (g["nodes"][n]["name"] == kRootBoneName) root = int(n);
+  ASSERT_GE(root, 0) << "a node named root";
+  EXPECT_EQ(g["nodes"][root]["children"], nlohmann::json::array({kRoot})) << "above the hips";
+  EXPECT_EQ(g["scenes"][0]["nodes"][0], root) << "the scene's root";
+  EXPECT_EQ(g["skins"][0]["joints"].back(), root) << "a joint of the skin";
+  EXPECT_EQ(g["skins"][0]["skeleton"], root);
+  EXPECT_EQ(g["skins"][0]["joints"].size(), size_t(kJointCount) + 1);
+
+  double floor = 1e9;
+  for (const Vec3& p : t.mesh.positions) floor = std::min(floor, p.y);
+  const std::vector<float> on_floor = translation_keys(g, bin, root);
+  const std::vector<float> hips_local = translation_keys(g, bin, kRoot);
+  const nlohmann::json g0 = testing::glb_json_chunk(plain);
+  const std::vector<float> hips_without =
+      translation_keys(g0, testing::glb_binary_chunk(plain), kRoot);
+  ASSERT_EQ(on_floor.size(), 3 * anim.poses.size());
+  ASSERT_EQ(hips_local.size(), on_floor.size());
+  ASSERT_EQ(hips_without.size(), on_floor.size());
+  double worst_floor = 0, worst_under = 0, worst_same = 0;
+  for (size_t f = 0; f < anim.poses.size(); ++f) {
+    const float* r = &on_floor[3 * f];
+    const float* h = &hips_local[3 * f];
+    const float* w = &hips_without[3 * f];
+    worst_floor = std::max(worst_floor, std::abs(r[1] - floor));
+    // The hips' world position is the root's plus their local translation (the root does not
+    // rotate): straight above it, and where the file without a root bone puts them.
+    worst_under = std::max({worst_under, std::abs(double(h[0])), std::abs(double(h[2]))});
+    for (int k = 0; k < 3; ++k)
+      worst_same = std::max(worst_same, std::abs(double(r[k] + h[k] - w[k])));
+  }
+  std::printf(
+      "root bone over %zu frames: |y - floor| <= %.2g m, hips off the vertical <= %.2g m, "
+      "hips moved <= %.2g m\n",
+      anim.poses.size(), worst_floor, worst_under, worst_same);
+  EXPECT_LT(worst_floor, 1e-6) << "the root bone is on the floor in every frame";
+  EXPECT_LT(worst_under, 1e-6) << "the root bone is under the hips in every frame";
+  EXPECT_LT(worst_same, 1e-5) << "the hips move as without the root bone";
+  EXPECT_GT(on_floor[3 * (anim.poses.size() - 1) + 2] - on_floor[2], 0.4)
+      << "the root bone carries the travel";
+
+  const std::string missing = testing::expect_clients_load({rooted});
+  if (!missing.empty()) GTEST_SKIP() << "glTF clients not run: " << missing;
+}
+
 TEST(ExportGlb, RetargetedWalkOnBothTemplatesIsValidGltf) {
   SCANRIG_SHARED_DATA_OR_SKIP(data);
   const auto clip = read_bvh((data / "mocap" / "makehuman_walk1.bvh").string());

@@ -10,6 +10,7 @@
 
 #include "animate/bvh.h"
 #include "animate/retarget.h"
+#include "animate/walk_clips.h"
 #include "model/kinematics.h"
 #include "model/mannequin.h"
 #include "support/test_data.h"
@@ -48,13 +49,11 @@ TEST(FootContact, WalkClipsKeepTheStandingFootOnTheFloorWithoutJumps) {
   const Skeleton& s = tmpl.skeleton;
   std::printf("%-22s %6s %5s %9s %9s %9s %9s %9s\n", "clip", "frames", "ref", "float_cm", "sink_cm",
               "after_cm", "jump_deg", "clip_deg");
-  for (const char* file : {"cmu_02_02.bvh", "cmu_12_03.bvh", "makehuman_walk1.bvh"}) {
-    const auto clip = read_bvh((data / "mocap" / file).string());
-    ASSERT_TRUE(clip.ok()) << clip.status();
-    RetargetSettings rs;
-    rs.frame_step = clip->frame_time_s < 0.02 ? 4 : 1;  // 120 Hz clips at 30 Hz
-    auto motion = retarget(*clip, s, rs);
-    ASSERT_TRUE(motion.ok()) << file << ": " << motion.status();
+  for (testing::WalkClip& walk : testing::retargeted_walks(data, s)) {
+    const char* file = walk.file.c_str();
+    const BvhClip* clip = &walk.clip;
+    const RetargetSettings& rs = walk.settings;
+    RetargetResult* motion = &walk.motion;
     const auto planted = plant_feet(s, tmpl.mesh, &motion->poses);
     ASSERT_TRUE(planted.ok()) << planted.status();
 

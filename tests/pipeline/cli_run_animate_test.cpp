@@ -49,7 +49,9 @@ std::string in_quotes(const fs::path& p) {
   return out;
 }
 
-void run_then_animate(const Template& tmpl, const std::string& makehuman_dir, const fs::path& bvh) {
+// `animate_flags` are added to scanrig animate's command line.
+void run_then_animate(const Template& tmpl, const std::string& makehuman_dir, const fs::path& bvh,
+                      const std::string& animate_flags = "") {
   const fs::path dir = fs::path(::testing::TempDir()) / ("cli_run_animate_" + tmpl.name);
   fs::remove_all(dir);
   testing::write_small_subject(tmpl, dir / "subject", 5);
@@ -78,12 +80,24 @@ void run_then_animate(const Template& tmpl, const std::string& makehuman_dir, co
   EXPECT_TRUE(testing::passes_gltf_validator(result / "avatar.glb")) << tmpl.name;
 
   const fs::path frames = dir / "frames";
-  const int animate_rc = run_cli("animate " + in_quotes(result) + " --bvh " + in_quotes(bvh) +
-                                     " --level 2 --out " + in_quotes(frames) + " --frames 5" + mh,
-                                 dir / "animate.log");
+  const int animate_rc =
+      run_cli("animate " + in_quotes(result) + " --bvh " + in_quotes(bvh) + " --level 2 --out " +
+                  in_quotes(frames) + " --frames 5" + mh + animate_flags,
+              dir / "animate.log");
   ASSERT_EQ(animate_rc, 0) << "scanrig animate failed:\n" << text_of(dir / "animate.log");
+  int written = 0;
+  for (const auto& e : fs::directory_iterator(frames)) written += e.path().extension() == ".ply";
+  if (animate_flags.find("--loop") == std::string::npos) {
+    EXPECT_EQ(written, 5) << "--frames 5 writes five frames";
+  } else {
+    EXPECT_NE(text_of(dir / "animate.log").find("loop: "), std::string::npos)
+        << "the loop's line:\n"
+        << text_of(dir / "animate.log");
+    EXPECT_GE(written, 3) << "a loop keeps at least the first half";
+    EXPECT_LE(written, 5);
+  }
   int64_t vertices = -1;
-  for (int f = 0; f < 5; ++f) {
+  for (int f = 0; f < written; ++f) {
     char name[32];
     std::snprintf(name, sizeof name, "frame_%04d.ply", f);
     const StatusOr<TriangleMesh> frame = read_mesh(frames / name);
@@ -97,7 +111,6 @@ void run_then_animate(const Template& tmpl, const std::string& makehuman_dir, co
     }
     vertices = frame->vertex_count();
   }
-  EXPECT_FALSE(fs::exists(frames / "frame_0005.ply")) << "--frames 5 writes five frames";
   EXPECT_TRUE(testing::passes_gltf_validator(frames / "animated.glb")) << tmpl.name;
   // The animated level in the clients: the clip binds to the bones in three.js (no
   // PropertyBinding warnings) and assimp reads each joint's channel.
@@ -109,7 +122,7 @@ TEST(CliRunAnimate, MannequinSubject) {
   SCANRIG_SHARED_DATA_OR_SKIP(data);  // for the motion-capture clip
   const StatusOr<Template> tmpl = load_template("mannequin");
   ASSERT_TRUE(tmpl.ok()) << tmpl.status();
-  run_then_animate(*tmpl, "", data / "mocap" / "cmu_12_03.bvh");
+  run_then_animate(*tmpl, "", data / "mocap" / "cmu_12_03.bvh", " --loop --root-bone");
 }
 
 TEST(CliRunAnimate, MakehumanSubject) {

@@ -163,6 +163,7 @@ Status AnimateFilesSettings::validate() const {
   if (picture_size < 16 || picture_size > 4096) {
     return absl::InvalidArgumentError("picture_size must be in [16, 4096]");
   }
+  SCANRIG_RETURN_IF_ERROR(loop_settings.validate());
   return retarget.validate();
 }
 
@@ -174,6 +175,11 @@ StatusOr<AnimateFilesReport> animate_to_files(const AnimatableResult& result, co
   RetargetSettings rs = settings.retarget;
   rs.lengths_m = result.lengths_m;
   SCANRIG_ASSIGN_OR_RETURN(RetargetResult motion, retarget(clip, result.skeleton, rs));
+  LoopReport loop;
+  if (settings.loop) {
+    SCANRIG_ASSIGN_OR_RETURN(loop, make_loop(result.skeleton, motion.report.frame_time_s,
+                                             &motion.poses, settings.loop_settings));
+  }
   FootContactReport feet;
   if (settings.plant_feet) {
     SCANRIG_ASSIGN_OR_RETURN(feet, plant_feet(result.skeleton, result.rest_control, &motion.poses));
@@ -189,6 +195,7 @@ StatusOr<AnimateFilesReport> animate_to_files(const AnimatableResult& result, co
   AnimateFilesReport report;
   report.retarget = motion.report;
   report.foot_contact = feet;
+  report.loop = loop;
   report.frames = static_cast<int>(motion.poses.size());
   report.detail_vertices = animator.rest().mesh.vertex_count();
 
@@ -232,9 +239,11 @@ StatusOr<AnimateFilesReport> animate_to_files(const AnimatableResult& result, co
   }
   if (settings.write_glb) {
     GlbAnimation anim{"mocap", motion.report.frame_time_s, motion.poses};
+    GlbExportSettings gs;
+    gs.root_bone = settings.root_bone;
     SCANRIG_RETURN_IF_ERROR(export_rigged_glb(result.rest_control, result.skeleton,
                                               &result.displacement, &anim,
-                                              (fs::path(out_dir) / "animated.glb").string()));
+                                              (fs::path(out_dir) / "animated.glb").string(), gs));
     report.files.push_back("animated.glb");
   }
   report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -8,6 +8,7 @@
 
 #include "animate/bvh.h"
 #include "animate/foot_contact.h"
+#include "animate/loop_clip.h"
 #include "animate/retarget.h"
 #include "core/status.h"
 #include "map/displacement_image.h"
@@ -61,6 +62,12 @@ struct AnimateFilesSettings {
   /// Move the root up or down per frame so the standing foot's lowest vertex is on the floor
   /// (animate/foot_contact.h); off: the retargeted height as is.
   bool plant_feet = true;
+  /// Make the clip loop without a jump at the seam (animate/loop_clip.h), before the feet are
+  /// planted.
+  bool loop = false;
+  LoopSettings loop_settings;
+  /// animated.glb with a root bone on the floor carrying the root motion (export_glb.h).
+  bool root_bone = false;
 
   Status validate() const;
 };
@@ -68,6 +75,7 @@ struct AnimateFilesSettings {
 struct AnimateFilesReport {
   RetargetReport retarget;
   FootContactReport foot_contact;  ///< zeros without plant_feet
+  LoopReport loop;                 ///< zeros without loop
   int frames = 0;
   int64_t detail_vertices = 0;
   std::vector<std::string> files;  ///< written, relative to the output folder

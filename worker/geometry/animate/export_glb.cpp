@@ -17,6 +17,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <limits>
 #include <map>
 #include <sstream>
 #include <tuple>
@@ -165,8 +166,51 @@ Status add_displacement(tinygltf::Model& model, const DisplacementImage& image,
   return absl::OkStatus();
 }
 
+// GlbExportSettings::floor_y_m, or the control mesh's lowest vertex.
+double floor_height(const TriangleMesh& control, const GlbExportSettings& settings) {
+  if (!std::isnan(settings.floor_y_m)) return settings.floor_y_m;
+  double lowest = std::numeric_limits<double>::infinity();
+  for (const Vec3& p : control.positions) lowest = std::min(lowest, p.y);
+  return std::isfinite(lowest) ? lowest : 0.0;
+}
+
+// The root bone node (see export_glb.h) at (hips x, floor_y, hips z); returns its node index.
+// Node 0 (humanoid_root) becomes its child, at its height above the floor.
+StatusOr<int> add_root_bone(tinygltf::Model& model, const Skeleton& skeleton, double floor_y) {
+  if (model.skins.size() != 1 || model.scenes.size() != 1) {
+    return absl::InternalError("the rigged glb has not one skin and one scene");
+  }
+  if (!std::isfinite(floor_y)) return absl::InvalidArgumentError("the floor height must be finite");
+  const Vec3 hips = skeleton.joints[kRoot].rest_position;
+  tinygltf::Node root;
+  root.name = kRootBoneName;
+  root.translation = {hips.x, floor_y, hips.z};
+  root.children = {kRoot};
+  model.nodes[kRoot].translation = {0, hips.y - floor_y, 0};
+  model.nodes.push_back(root);
+  const int node = static_cast<int>(model.nodes.size()) - 1;
+  for (int& n : model.scenes[0].nodes)
+    if (n == kRoot) n = node;
+  tinygltf::Skin& skin = model.skins[0];
+  // The inverse bind matrices, with the root's (the inverse of its rest translation) appended.
+  const tinygltf::Accessor& old = model.accessors.at(skin.inverseBindMatrices);
+  const tinygltf::BufferView& view = model.bufferViews.at(old.bufferView);
+  std::vector<float> matrices(16 * (old.count + 1));
+  std::memcpy(matrices.data(), model.buffers[0].data.data() + view.byteOffset + old.byteOffset,
+              16 * sizeof(float) * old.count);
+  float* m = &matrices[16 * old.count];
+  m[0] = m[5] = m[10] = m[15] = 1;
+  m[12] = float(-hips.x), m[13] = float(-floor_y), m[14] = float(-hips.z);
+  skin.inverseBindMatrices = append_accessor(model, matrices, TINYGLTF_TYPE_MAT4, 16, false);
+  skin.joints.push_back(node);
+  skin.skeleton = node;
+  return node;
+}
+
+// The animation; with a root bone (`root_node` >= 0, on the floor at `floor_y`) the travel goes
+// to it and the hips keep their height.
 Status add_animation(tinygltf::Model& model, const Skeleton& skeleton,
-                     const GlbAnimation& animation) {
+                     const GlbAnimation& animation, int root_node, double floor_y) {
   if (animation.poses.empty()) return absl::InvalidArgumentError("the animation has no frames");
   if (!(animation.frame_time_s > 0) || !std::isfinite(animation.frame_time_s)) {
     return absl::InvalidArgumentError("the animation's frame time must be positive");
@@ -175,7 +219,7 @@ Status add_animation(tinygltf::Model& model, const Skeleton& skeleton,
   std::vector<float> times(frames);
   for (size_t f = 0; f < frames; ++f) times[f] = static_cast<float>(f * animation.frame_time_s);
   std::vector<std::vector<float>> rotations(kJointCount, std::vector<float>(4 * frames));
-  std::vector<float> root_translation(3 * frames);
+  std::vector<float> root_translation(3 * frames), floor_translation(3 * frames);
   const int dofs = skeleton.dof_count();
   for (size_t f = 0; f < frames; ++f) {
     const Pose& pose = animation.poses[f];
@@ -201,9 +245,13 @@ Status add_animation(tinygltf::Model& model, const Skeleton& skeleton,
     }
     const Vec3 t = skeleton.joints[kRoot].rest_position + pose.root_translation;
     if (!is_finite(t)) return absl::InvalidArgumentError("a root translation is not finite");
-    root_translation[3 * f] = float(t.x);
-    root_translation[3 * f + 1] = float(t.y);
-    root_translation[3 * f + 2] = float(t.z);
+    const Vec3 hips = root_node >= 0 ? Vec3{0, t.y - floor_y, 0} : t;
+    root_translation[3 * f] = float(hips.x);
+    root_translation[3 * f + 1] = float(hips.y);
+    root_translation[3 * f + 2] = float(hips.z);
+    floor_translation[3 * f] = float(t.x);
+    floor_translation[3 * f + 1] = float(floor_y);
+    floor_translation[3 * f + 2] = float(t.z);
   }
   tinygltf::Animation anim;
   anim.name = animation.name;
@@ -230,6 +278,10 @@ Status add_animation(tinygltf::Model& model, const Skeleton& skeleton,
   }
   add_channel(kRoot, "translation",
               append_accessor(model, root_translation, TINYGLTF_TYPE_VEC3, 3, false));
+  if (root_node >= 0) {
+    add_channel(root_node, "translation",
+                append_accessor(model, floor_translation, TINYGLTF_TYPE_VEC3, 3, false));
+  }
   model.animations.push_back(anim);
   return absl::OkStatus();
 }
@@ -757,6 +809,10 @@ Status export_level_glb(const TriangleMesh& control, const Skeleton& skeleton,
   SCANRIG_ASSIGN_OR_RETURN(tinygltf::Model model, read_glb_model(scratch));
   add_material(model);
   add_humanoid_names(model);
+  if (settings.root_bone) {
+    SCANRIG_RETURN_IF_ERROR(
+        add_root_bone(model, skeleton, floor_height(control, settings)).status());
+  }
   if (settings.normal_map) {
     SCANRIG_RETURN_IF_ERROR(add_normal_texture(model, control, displacement, scratch, settings));
   }
@@ -805,7 +861,14 @@ Status export_rigged_glb(const TriangleMesh& control, const Skeleton& skeleton,
     SCANRIG_ASSIGN_OR_RETURN(const CornerTangents tangents, corner_tangents(mesh, mesh.normals));
     add_tangents(model, primitive_arrays(mesh, tangents.tangents, map));
   }
-  if (animation) SCANRIG_RETURN_IF_ERROR(add_animation(model, skeleton, *animation));
+  int root_node = -1;
+  const double floor_y = floor_height(control, settings);
+  if (settings.root_bone) {
+    SCANRIG_ASSIGN_OR_RETURN(root_node, add_root_bone(model, skeleton, floor_y));
+  }
+  if (animation) {
+    SCANRIG_RETURN_IF_ERROR(add_animation(model, skeleton, *animation, root_node, floor_y));
+  }
   narrow_indices(model);
   compact_buffer(model);
   return write_glb_model(model, path);

@@ -15,6 +15,7 @@
 //    normalTexture with TANGENT attributes (animate/normal_map.h), which every client shows.
 // export_level_glb writes one reconstruction level with the same rig and material, plain or
 // Draco-compressed.
+#include <cmath>
 #include <string>
 #include <vector>
 
@@ -53,7 +54,20 @@ struct GlbExportSettings {
   /// If set, embedded as the normal map instead of baking one (every file of an avatar shares
   /// it): bake_control_normal_map of the same control mesh and displacement image.
   const BakedNormalMap* baked_normal_map = nullptr;
+  /// Add a root bone for engines that take root motion from one (add_root_bone below).
+  bool root_bone = false;
+  /// The floor the root bone stands on (world y, m); NaN: the control mesh's lowest vertex.
+  double floor_y_m = std::nan("");
 };
+
+inline constexpr const char* kRootBoneName = "root";
+
+/// The root bone (GlbExportSettings::root_bone): a joint node "root" on the floor under the
+/// hips, parent of humanoid_root, appended to the skin's joints (no vertex is weighted to it,
+/// so JOINTS_0 keeps its indices) and the scene's root. In an animation it carries the hips'
+/// travel over the floor, (x, floor, z) of the hips in every frame, without rotation; the hips'
+/// own translation then keeps only their height above the floor, and their rotations are
+/// unchanged, so the posed mesh is the same with and without it.
 
 /// Writes `control` (rest pose, with skin and UVs) rigged to `skeleton`, with the displacement
 /// image (and its baked normal map, settings.normal_map) if given and the animation if given.
