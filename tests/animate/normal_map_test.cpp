@@ -121,20 +121,6 @@ TEST(NormalMap, ZeroDisplacementBakesFlat) {
   EXPECT_LT(worst, 0.03) << "largest angle to a face normal, rad (8-bit texels: ~0.008)";
 }
 
-// Mean |grey difference| over the pixels all three images cover (alpha 255: the background
-// is transparent).
-double mean_difference(const Image& a, const Image& b, const Image& c, int* pixels) {
-  double sum = 0;
-  int n = 0;
-  for (size_t i = 0; i < a.pixels.size(); ++i) {
-    if (a.pixels[i].a != 255 || b.pixels[i].a != 255 || c.pixels[i].a != 255) continue;
-    sum += std::abs(int(a.pixels[i].g) - int(b.pixels[i].g));
-    ++n;
-  }
-  *pixels = n;
-  return n ? sum / n : 0;
-}
-
 TEST(NormalMap, StandardGltfRenderOfTheControlMeshIsCloserToTheScanWithTheMap) {
   const Template tmpl = testing::mannequin_with_chart();
   const DisplacementImage detail = testing::ripple_map(256);
@@ -166,8 +152,8 @@ TEST(NormalMap, StandardGltfRenderOfTheControlMeshIsCloserToTheScanWithTheMap) {
   const auto mapped = render_mesh(glb->mesh, mapping, camera, rs);
   ASSERT_TRUE(truth.ok() && plain.ok() && mapped.ok());
   int pixels = 0;
-  const double without = mean_difference(*plain, *truth, *mapped, &pixels);
-  const double with = mean_difference(*mapped, *truth, *plain, &pixels);
+  const double without = testing::shading_difference(*plain, *truth, *mapped, &pixels);
+  const double with = testing::shading_difference(*mapped, *truth, *plain, &pixels);
   std::printf(
       "shading difference to the scan over %d pixels (grey levels): %.2f without the "
       "normal map, %.2f with it\n",

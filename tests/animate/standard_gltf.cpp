@@ -2,12 +2,16 @@
 // tinygltf is built without an image decoder and refuses a glb with embedded images.
 #include "animate/standard_gltf.h"
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
 #include "animate/gltf_validator.h"
+#include "model/kinematics.h"
+#include "model/skeleton.h"
 
 namespace scanrig::testing {
 namespace {
@@ -113,6 +117,24 @@ StatusOr<StandardPrimitive> read_standard_primitive(const std::filesystem::path&
   if (tan.size() == 4 * n)
     for (size_t i = 0; i < n; ++i)
       out.tangents.push_back({{tan[4 * i], tan[4 * i + 1], tan[4 * i + 2]}, tan[4 * i + 3]});
+  SCANRIG_ASSIGN_OR_RETURN(const auto joints, attribute("JOINTS_0", 4));
+  SCANRIG_ASSIGN_OR_RETURN(const auto weights, attribute("WEIGHTS_0", 4));
+  if (joints.size() == 4 * n && weights.size() == 4 * n && g.contains("skins")) {
+    // JOINTS_0 indexes the skin's joint list; its nodes are named after our joints.
+    const json& skin_joints = g["skins"][0]["joints"];
+    mesh.skin.resize(n);
+    for (size_t i = 0; i < 4 * n; ++i) {
+      const size_t k = size_t(joints[i]);
+      if (k >= skin_joints.size()) return absl::InvalidArgumentError("a joint outside the skin");
+      const std::string node = g["nodes"][skin_joints[k].get<int>()].value("name", "");
+      const int joint = joint_by_name(node);
+      if (weights[i] > 0 && joint < 0) {
+        return absl::InvalidArgumentError("a weight on node '" + node + "', not one of our joints");
+      }
+      mesh.skin[i / 4].bone[i % 4] = std::max(joint, 0);  // a zero weight's joint is moot
+      mesh.skin[i / 4].weight[i % 4] = weights[i];
+    }
+  }
   int one = 0;
   SCANRIG_ASSIGN_OR_RETURN(const auto idx, read_accessor(g, bin, prim["indices"].get<int>(), &one));
   for (size_t f = 0; 3 * f + 2 < idx.size(); ++f) {
@@ -142,6 +164,40 @@ StatusOr<StandardPrimitive> read_standard_primitive(const std::filesystem::path&
       std::filesystem::remove(tmp, ec);
       if (!decoded.ok()) return decoded.status();
       out.normal_map = std::move(*decoded);
+    }
+  }
+  return out;
+}
+
+double shading_difference(const Image& a, const Image& b, const Image& c, int* pixels) {
+  double sum = 0;
+  int n = 0;
+  for (size_t i = 0; i < a.pixels.size(); ++i) {
+    if (a.pixels[i].a != 255 || b.pixels[i].a != 255 || c.pixels[i].a != 255) continue;
+    sum += std::abs(int(a.pixels[i].g) - int(b.pixels[i].g));
+    ++n;
+  }
+  *pixels = n;
+  return n ? sum / n : 0;
+}
+
+StandardPrimitive pose_primitive(const StandardPrimitive& rest, const Skeleton& skeleton,
+                                 const Pose& pose) {
+  StandardPrimitive out = rest;
+  const SkeletonState state = forward_kinematics(skeleton, pose);
+  for (size_t i = 0; i < rest.mesh.positions.size(); ++i) {
+    const SkinInfluences& skin = rest.mesh.skin[i];
+    out.mesh.positions[i] = skinned_point(skeleton, state, skin, rest.mesh.positions[i]);
+    Mat3 blend = Mat3::zero();
+    for (int k = 0; k < SkinInfluences::kMaxInfluences; ++k) {
+      const Mat3& r = state.joint_world[skin.bone[k]].linear;
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) blend(a, b) += skin.weight[k] * r(a, b);
+    }
+    if (i < rest.mesh.normals.size())
+      out.mesh.normals[i] = normalized(blend * rest.mesh.normals[i]);
+    if (i < rest.tangents.size()) {
+      out.tangents[i].direction = normalized(blend * rest.tangents[i].direction);
     }
   }
   return out;
