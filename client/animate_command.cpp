@@ -30,6 +30,7 @@ struct AnimateOptions {
   bool loop = false;
   double loop_blend_s = 0.5;
   bool root_bone = false;
+  bool t_pose = false;
 };
 
 int fail(const Status& s) {
@@ -54,6 +55,7 @@ int run_animate(const AnimateOptions& o) {
   settings.loop = o.loop;
   settings.loop_settings.blend_s = o.loop_blend_s;
   settings.root_bone = o.root_bone;
+  settings.t_pose = o.t_pose;
   StatusOr<AnimateFilesReport> report = animate_to_files(*result, *clip, o.out, settings);
   if (!report.ok()) return fail(report.status());
   std::printf(
@@ -110,6 +112,9 @@ void add_animate_command(CLI::App& app, CommandResult& result) {
   cmd->add_flag("--root-bone", opts->root_bone,
                 "animated.glb gets a root bone on the floor under the hips carrying the root "
                 "motion");
+  cmd->add_flag("--t-pose", opts->t_pose,
+                "animated.glb bound in a T-pose (arms along the sides' horizontal) for engines "
+                "that expect one");
   cmd->add_option("--makehuman-dir", opts->makehuman_dir,
                   "MakeHuman files for results of the makehuman template");
   cmd->callback([opts, &result] { result.exit_code = run_animate(*opts); });

@@ -10,16 +10,19 @@
 #include <fstream>
 #include <iterator>
 #include <sstream>
+#include <tuple>
 
 #include "animate/export_fixtures.h"
 #include "animate/gltf_clients.h"
 #include "animate/gltf_validator.h"
 #include "animate/retarget.h"
 #include "animate/standard_gltf.h"
+#include "animate/t_pose.h"
 #include "animate/test_pelt.h"
 #include "map/image_io.h"
 #include "mesh/measure.h"
 #include "mesh/normals.h"
+#include "model/kinematics.h"
 #include "model/mannequin.h"
 #include "model/template_io.h"
 #include "reconstruct/reconstruct.h"
@@ -94,11 +97,12 @@ std::vector<float> accessor_floats(const nlohmann::json& g, const std::string& b
   return out;
 }
 
-// The translation keys of `node` in animation 0.
-std::vector<float> translation_keys(const nlohmann::json& g, const std::string& bin, int node) {
+// The keys of `path` ("rotation", "translation") of `node` in animation 0, empty if none.
+std::vector<float> channel_keys(const nlohmann::json& g, const std::string& bin, int node,
+                                const char* path) {
   const nlohmann::json& anim = g["animations"][0];
   for (const auto& c : anim["channels"]) {
-    if (c["target"]["node"] != node || c["target"]["path"] != "translation") continue;
+    if (c["target"]["node"] != node || c["target"]["path"] != path) continue;
     return accessor_floats(g, bin, anim["samplers"][c["sampler"].get<int>()]["output"]);
   }
   return {};
@@ -136,11 +140,11 @@ TEST(ExportGlb, RootBoneStandsOnTheFloorUnderTheHipsInEveryFrame) {
 
   double floor = 1e9;
   for (const Vec3& p : t.mesh.positions) floor = std::min(floor, p.y);
-  const std::vector<float> on_floor = translation_keys(g, bin, root);
-  const std::vector<float> hips_local = translation_keys(g, bin, kRoot);
+  const std::vector<float> on_floor = channel_keys(g, bin, root, "translation");
+  const std::vector<float> hips_local = channel_keys(g, bin, kRoot, "translation");
   const nlohmann::json g0 = testing::glb_json_chunk(plain);
   const std::vector<float> hips_without =
-      translation_keys(g0, testing::glb_binary_chunk(plain), kRoot);
+      channel_keys(g0, testing::glb_binary_chunk(plain), kRoot, "translation");
   ASSERT_EQ(on_floor.size(), 3 * anim.poses.size());
   ASSERT_EQ(hips_local.size(), on_floor.size());
   ASSERT_EQ(hips_without.size(), on_floor.size());
@@ -167,6 +171,88 @@ TEST(ExportGlb, RootBoneStandsOnTheFloorUnderTheHipsInEveryFrame) {
       << "the root bone carries the travel";
 
   const std::string missing = testing::expect_clients_load({rooted});
+  if (!missing.empty()) GTEST_SKIP() << "glTF clients not run: " << missing;
+}
+
+Mat3 quaternion_matrix(double x, double y, double z, double w) {
+  Mat3 m;
+  m(0, 0) = 1 - 2 * (y * y + z * z), m(0, 1) = 2 * (x * y - z * w), m(0, 2) = 2 * (x * z + y * w);
+  m(1, 0) = 2 * (x * y + z * w), m(1, 1) = 1 - 2 * (x * x + z * z), m(1, 2) = 2 * (y * z - x * w);
+  m(2, 0) = 2 * (x * z - y * w), m(2, 1) = 2 * (y * z + x * w), m(2, 2) = 1 - 2 * (x * x + y * y);
+  return m;
+}
+
+// World positions of the 17 joint nodes at animation frame `f` (nodes 0..16, parents first),
+// from the nodes' rest TRS and the animation's keys, as a glTF client evaluates them.
+std::array<Vec3, kJointCount> joint_positions(const nlohmann::json& g, const std::string& bin,
+                                              int f) {
+  std::array<Transform, kJointCount> world;
+  std::array<Vec3, kJointCount> out;
+  for (int j = 0; j < kJointCount; ++j) {
+    const nlohmann::json& node = g["nodes"][j];
+    Vec3 t{0, 0, 0};
+    if (node.contains("translation"))
+      t = {node["translation"][0], node["translation"][1], node["translation"][2]};
+    Mat3 r;
+    const std::vector<float> tk = channel_keys(g, bin, j, "translation");
+    if (!tk.empty()) t = {tk[3 * f], tk[3 * f + 1], tk[3 * f + 2]};
+    const std::vector<float> rk = channel_keys(g, bin, j, "rotation");
+    if (!rk.empty()) r = quaternion_matrix(rk[4 * f], rk[4 * f + 1], rk[4 * f + 2], rk[4 * f + 3]);
+    const Transform local{r, t};
+    const int parent = humanoid_parent(j);
+    world[j] = parent < 0 ? local : world[parent] * local;
+    out[j] = world[j].translation;
+  }
+  return out;
+}
+
+TEST(ExportGlb, TPoseRestPosesEveryJointWhereTheAPoseRestDoes) {
+  const Template t = mannequin_with_chart();
+  const auto tp = t_pose_rest(t.mesh, t.skeleton);
+  ASSERT_TRUE(tp.ok()) << tp.status();
+  for (const auto& [shoulder, elbow, side] :
+       {std::tuple{kLShoulder, kLElbow, 1.0}, std::tuple{kRShoulder, kRElbow, -1.0}}) {
+    const Vec3 arm =
+        tp->skeleton.joints[elbow].rest_position - tp->skeleton.joints[shoulder].rest_position;
+    EXPECT_LT(std::abs(arm.y), 1e-9) << "the upper arm is horizontal";
+    EXPECT_LT(std::abs(arm.z), 1e-9) << "and along the side";
+    EXPECT_GT(side * arm.x, 0.2) << "pointing outwards";
+  }
+  std::printf("T-pose rest: forearms at most %.1f deg off the horizontal\n",
+              tp->max_forearm_tilt_rad * 180 / M_PI);
+  EXPECT_EQ(tp->control.vertex_count(), t.mesh.vertex_count());
+
+  GlbAnimation anim;
+  anim.poses = some_poses(t.skeleton);
+  const fs::path dir = fs::path(::testing::TempDir());
+  const fs::path a_file = dir / "a_pose_rest.glb", t_file = dir / "t_pose_rest.glb";
+  GlbExportSettings gs;
+  gs.normal_map = false;
+  ASSERT_TRUE(export_rigged_glb(t.mesh, t.skeleton, nullptr, &anim, a_file.string(), gs).ok());
+  gs.rest_rotations = &tp->rotation;
+  const Status s =
+      export_rigged_glb(tp->control, tp->skeleton, nullptr, &anim, t_file.string(), gs);
+  ASSERT_TRUE(s.ok()) << s;
+  EXPECT_TRUE(passes_gltf_validator_without_warnings(t_file));
+  const nlohmann::json ga = testing::glb_json_chunk(a_file), gt = testing::glb_json_chunk(t_file);
+  const std::string ba = testing::glb_binary_chunk(a_file), bt = testing::glb_binary_chunk(t_file);
+  double worst = 0, worst_fk = 0;
+  for (size_t f = 0; f < anim.poses.size(); ++f) {
+    const auto pa = joint_positions(ga, ba, int(f)), pt = joint_positions(gt, bt, int(f));
+    const SkeletonState fk = forward_kinematics(t.skeleton, anim.poses[f]);
+    for (int j = 0; j < kJointCount; ++j) {
+      worst = std::max(worst, distance(pa[j], pt[j]));
+      worst_fk = std::max(worst_fk, distance(pa[j], fk.joint_world[j].translation));
+    }
+  }
+  std::printf(
+      "joints of the T-pose file vs the A-pose file over %zu frames: <= %.2g m "
+      "(A-pose file vs the skeleton's kinematics: <= %.2g m)\n",
+      anim.poses.size(), worst, worst_fk);
+  EXPECT_LT(worst_fk, 1e-5) << "the evaluator reads the A-pose file as the skeleton poses it";
+  EXPECT_LT(worst, 1e-5) << "the T-pose file poses every joint where the A-pose file does";
+
+  const std::string missing = testing::expect_clients_load({t_file});
   if (!missing.empty()) GTEST_SKIP() << "glTF clients not run: " << missing;
 }
 

@@ -130,7 +130,7 @@ TEST(CliRunAnimate, MakehumanSubject) {
   const std::string mh_dir = (data / "base_model").string();
   const StatusOr<Template> tmpl = load_template("makehuman", mh_dir);
   ASSERT_TRUE(tmpl.ok()) << tmpl.status();
-  run_then_animate(*tmpl, mh_dir, data / "mocap" / "cmu_12_03.bvh");
+  run_then_animate(*tmpl, mh_dir, data / "mocap" / "cmu_12_03.bvh", " --t-pose");
 }
 
 }  // namespace

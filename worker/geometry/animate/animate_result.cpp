@@ -12,6 +12,7 @@
 #include "absl/strings/str_cat.h"
 #include "animate/animate_detail.h"
 #include "animate/export_glb.h"
+#include "animate/t_pose.h"
 #include "io/mesh_file.h"
 #include "map/image_io.h"
 #include "mesh/measure.h"
@@ -241,9 +242,17 @@ StatusOr<AnimateFilesReport> animate_to_files(const AnimatableResult& result, co
     GlbAnimation anim{"mocap", motion.report.frame_time_s, motion.poses};
     GlbExportSettings gs;
     gs.root_bone = settings.root_bone;
-    SCANRIG_RETURN_IF_ERROR(export_rigged_glb(result.rest_control, result.skeleton,
-                                              &result.displacement, &anim,
-                                              (fs::path(out_dir) / "animated.glb").string(), gs));
+    const fs::path glb = fs::path(out_dir) / "animated.glb";
+    if (settings.t_pose) {
+      SCANRIG_ASSIGN_OR_RETURN(const TPoseRest t,
+                               t_pose_rest(result.rest_control, result.skeleton));
+      gs.rest_rotations = &t.rotation;
+      SCANRIG_RETURN_IF_ERROR(
+          export_rigged_glb(t.control, t.skeleton, &result.displacement, &anim, glb.string(), gs));
+    } else {
+      SCANRIG_RETURN_IF_ERROR(export_rigged_glb(result.rest_control, result.skeleton,
+                                                &result.displacement, &anim, glb.string(), gs));
+    }
     report.files.push_back("animated.glb");
   }
   report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -68,6 +68,8 @@ struct AnimateFilesSettings {
   LoopSettings loop_settings;
   /// animated.glb with a root bone on the floor carrying the root motion (export_glb.h).
   bool root_bone = false;
+  /// animated.glb bound in a T-pose (animate/t_pose.h) rather than the template's A-pose.
+  bool t_pose = false;
 
   Status validate() const;
 };

@@ -209,8 +209,21 @@ StatusOr<int> add_root_bone(tinygltf::Model& model, const Skeleton& skeleton, do
 
 // The animation; with a root bone (`root_node` >= 0, on the floor at `floor_y`) the travel goes
 // to it and the hips keep their height.
+Eigen::Quaterniond to_quaternion(const Mat3& m) {
+  Eigen::Matrix3d e;
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) e(r, c) = m(r, c);
+  return Eigen::Quaterniond(e).normalized();
+}
+
 Status add_animation(tinygltf::Model& model, const Skeleton& skeleton,
-                     const GlbAnimation& animation, int root_node, double floor_y) {
+                     const GlbAnimation& animation, int root_node, double floor_y,
+                     const std::array<Mat3, kJointCount>* rest_rotations) {
+  // With another rest: r'_j = G_parent r_j G_j^-1 (animate/t_pose.h).
+  std::array<Eigen::Quaterniond, kJointCount> rest_q;
+  for (int j = 0; j < kJointCount; ++j)
+    rest_q[j] =
+        rest_rotations ? to_quaternion((*rest_rotations)[j]) : Eigen::Quaterniond::Identity();
   if (animation.poses.empty()) return absl::InvalidArgumentError("the animation has no frames");
   if (!(animation.frame_time_s > 0) || !std::isfinite(animation.frame_time_s)) {
     return absl::InvalidArgumentError("the animation's frame time must be positive");
@@ -237,9 +250,15 @@ Status add_animation(tinygltf::Model& model, const Skeleton& skeleton,
         return absl::InvalidArgumentError(absl::StrCat("animation frame ", f, " is not finite"));
       }
       const double angle = omega.norm();
-      const Eigen::Quaterniond q =
-          angle < 1e-14 ? Eigen::Quaterniond::Identity()
-                        : Eigen::Quaterniond(Eigen::AngleAxisd(angle, omega / angle));
+      Eigen::Quaterniond q = angle < 1e-14
+                                 ? Eigen::Quaterniond::Identity()
+                                 : Eigen::Quaterniond(Eigen::AngleAxisd(angle, omega / angle));
+      if (rest_rotations) {
+        const int parent = skeleton.joints[j].parent;
+        q = ((parent >= 0 ? rest_q[parent] : Eigen::Quaterniond::Identity()) * q *
+             rest_q[j].conjugate())
+                .normalized();
+      }
       float* out = &rotations[j][4 * f];
       out[0] = float(q.x()), out[1] = float(q.y()), out[2] = float(q.z()), out[3] = float(q.w());
     }
@@ -867,7 +886,8 @@ Status export_rigged_glb(const TriangleMesh& control, const Skeleton& skeleton,
     SCANRIG_ASSIGN_OR_RETURN(root_node, add_root_bone(model, skeleton, floor_y));
   }
   if (animation) {
-    SCANRIG_RETURN_IF_ERROR(add_animation(model, skeleton, *animation, root_node, floor_y));
+    SCANRIG_RETURN_IF_ERROR(
+        add_animation(model, skeleton, *animation, root_node, floor_y, settings.rest_rotations));
   }
   narrow_indices(model);
   compact_buffer(model);

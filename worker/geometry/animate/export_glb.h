@@ -15,6 +15,7 @@
 //    normalTexture with TANGENT attributes (animate/normal_map.h), which every client shows.
 // export_level_glb writes one reconstruction level with the same rig and material, plain or
 // Draco-compressed.
+#include <array>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -58,6 +59,10 @@ struct GlbExportSettings {
   bool root_bone = false;
   /// The floor the root bone stands on (world y, m); NaN: the control mesh's lowest vertex.
   double floor_y_m = std::nan("");
+  /// For a rest other than the skeleton's DOF frame (a T-pose rest, animate/t_pose.h: the mesh
+  /// and the skeleton's rest positions in that pose, this its joints' global rotations from
+  /// the DOF frame): the animation's joint rotations are re-expressed against it.
+  const std::array<Mat3, kJointCount>* rest_rotations = nullptr;
 };
 
 inline constexpr const char* kRootBoneName = "root";
