@@ -285,6 +285,48 @@ TEST(ExportStage, WithoutAMapWritesTheRiggedAvatarAndThePosedPicture) {
       << "a mesh of another topology";
 }
 
+// export.root_bone and export.t_pose: avatar.glb and the level files share one rig with the
+// root bone, bound with the upper arms horizontal, valid without warnings.
+TEST(ExportStage, RootBoneAndTPoseRestInEveryFile) {
+  const StatusOr<Template> tmpl = load_template("mannequin");
+  ASSERT_TRUE(tmpl.ok()) << tmpl.status();
+  ASSERT_TRUE(tmpl->mesh.has_uvs()) << "the built-in template carries its chart";
+  const Pose pose = Pose::rest(tmpl->skeleton);
+  ExportSettings settings;
+  settings.pictures = false;
+  settings.draco_max_level = 1;
+  settings.normal_map_size = 64;
+  settings.root_bone = true;
+  settings.t_pose = true;
+  ExportStage stage(settings, *tmpl, pose, tmpl->mesh);
+  const fs::path out = fs::path(::testing::TempDir()) / "export_stage_t_pose";
+  fs::remove_all(out);
+  fs::create_directories(out);
+  DisplacementImage map;
+  map.width = map.height = 64;
+  map.d_m.assign(64 * 64, 0.002f);
+  const StatusOr<ExportReport> report = stage.finish(out.string(), &map, nullptr);
+  ASSERT_TRUE(report.ok()) << report.status();
+  for (const char* name : {"avatar.glb", "avatar_L1.glb", "avatar_L1.draco.glb"}) {
+    EXPECT_TRUE(testing::passes_gltf_validator_without_warnings(out / name)) << name;
+    const json g = testing::glb_json_chunk(out / name);
+    ASSERT_FALSE(g.is_discarded()) << name;
+    EXPECT_EQ(g["nodes"][g["scenes"][0]["nodes"][0].get<int>()]["name"], kRootBoneName)
+        << name << ": the root bone is the scene's root";
+    EXPECT_EQ(g["skins"][0]["joints"].size(), size_t(kJointCount) + 1) << name;
+    for (const int elbow : {kLElbow, kRElbow}) {
+      // Rest rotations are identity: the elbow's translation is the upper arm in world axes.
+      const json& arm = g["nodes"][elbow]["translation"];
+      EXPECT_LT(std::abs(arm[1].get<double>()), 1e-6) << name << ": a horizontal upper arm";
+      EXPECT_GT(std::abs(arm[0].get<double>()), 0.2) << name << ": along the side";
+    }
+  }
+  PipelineSettings parsed;
+  EXPECT_TRUE(
+      apply_settings_json(R"({"export": {"root_bone": true, "t_pose": true}})", &parsed).ok());
+  EXPECT_TRUE(parsed.export_settings.root_bone && parsed.export_settings.t_pose);
+}
+
 TEST(ExportStage, DisplacementPictureIsBoxFilteredWithZeroMidGrey) {
   DisplacementImage image;
   image.width = 1000;

@@ -12,6 +12,7 @@
 #include "animate/animate_result.h"
 #include "animate/export_glb.h"
 #include "animate/normal_map.h"
+#include "animate/t_pose.h"
 #include "model/kinematics.h"
 #include "model/template.h"
 #include "reconstruct/reconstruct.h"
@@ -197,20 +198,30 @@ StatusOr<ExportReport> ExportStage::finish(const std::string& out_dir,
         make_animatable_result(tmpl_, fitted_, pose_,
                                displacement ? std::move(*displacement) : DisplacementImage{}));
     report_.unpose_residual_m = rest.unpose_residual_m;
+    // The rest every file is bound in: the template's A-pose, or the T-pose.
+    const TriangleMesh* control = &rest.rest_control;
+    const Skeleton* skeleton = &rest.skeleton;
+    TPoseRest t_pose;
+    if (settings_.t_pose) {
+      SCANRIG_ASSIGN_OR_RETURN(t_pose, t_pose_rest(rest.rest_control, rest.skeleton));
+      control = &t_pose.control;
+      skeleton = &t_pose.skeleton;
+    }
     report_.seconds_unpose = seconds_since(t);
     t = std::chrono::steady_clock::now();
     std::error_code ec;
     GlbExportSettings gs;
     gs.mesh_name = "avatar";
+    gs.root_bone = settings_.root_bone;
+    if (settings_.t_pose) gs.rest_rotations = &t_pose.rotation;
     if (displacement) gs.displacement_png_path = displacement_png;
     BakedNormalMap baked;
     gs.normal_map = displacement && settings_.normal_map_size > 0;
     if (gs.normal_map) {
       gs.normal_map_settings.size = settings_.normal_map_size;
       SCANRIG_ASSIGN_OR_RETURN(
-          baked,
-          bake_control_normal_map(rest.rest_control, rest.displacement, gs.normal_map_settings,
-                                  (dir / "normal_map.tmp.png").string()));
+          baked, bake_control_normal_map(*control, rest.displacement, gs.normal_map_settings,
+                                         (dir / "normal_map.tmp.png").string()));
       std::ofstream png(dir / "normal_map.png", std::ios::binary | std::ios::trunc);
       png.write(reinterpret_cast<const char*>(baked.png.data()),
                 static_cast<std::streamsize>(baked.png.size()));
@@ -220,7 +231,7 @@ StatusOr<ExportReport> ExportStage::finish(const std::string& out_dir,
       gs.baked_normal_map = &baked;
     }
     const fs::path path = dir / "avatar.glb";
-    SCANRIG_RETURN_IF_ERROR(export_rigged_glb(rest.rest_control, rest.skeleton,
+    SCANRIG_RETURN_IF_ERROR(export_rigged_glb(*control, *skeleton,
                                               displacement ? &rest.displacement : nullptr, nullptr,
                                               path.string(), gs));
     report_.glb_bytes = static_cast<int64_t>(fs::file_size(path, ec));
@@ -232,15 +243,15 @@ StatusOr<ExportReport> ExportStage::finish(const std::string& out_dir,
       const DracoLevelSettings draco;
       for (int level = 1; level <= settings_.draco_max_level; ++level) {
         SCANRIG_ASSIGN_OR_RETURN(const ReconstructedMesh rec,
-                                 reconstruct_level(rest.rest_control, rest.displacement, level));
+                                 reconstruct_level(*control, rest.displacement, level));
         report_.levels_glb_triangles += rec.mesh.face_count();
         const std::string name = absl::StrCat("avatar_L", level);
         LevelGlbPaths paths;
         paths.plain = (dir / (name + ".glb")).string();
         if (settings_.level_draco) paths.draco = (dir / (name + ".draco.glb")).string();
         gs.mesh_name = name;
-        SCANRIG_RETURN_IF_ERROR(export_level_glb(rest.rest_control, rest.skeleton, rec,
-                                                 &rest.displacement, paths, gs, draco));
+        SCANRIG_RETURN_IF_ERROR(
+            export_level_glb(*control, *skeleton, rec, &rest.displacement, paths, gs, draco));
         for (const std::string& file : {paths.plain, paths.draco}) {
           if (file.empty()) continue;
           report_.levels_glb_bytes += static_cast<int64_t>(fs::file_size(file, ec));

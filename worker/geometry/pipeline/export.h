@@ -60,6 +60,12 @@ struct ExportSettings {
   /// The displacement picture's larger side in pixels: the map is box-filtered down to at most
   /// this (a 2048^2 map as a 512^2 picture), never up.
   int displacement_picture_size = 512;
+  /// Every glb with a root bone on the floor under the hips (animate/export_glb.h), the joint
+  /// engines take root motion from.
+  bool root_bone = false;
+  /// Every glb bound in a T-pose (animate/t_pose.h) instead of the template's A-pose: the
+  /// control mesh, the levels and the joints in that pose, for engines that expect one.
+  bool t_pose = false;
 
   Status validate() const;
 };

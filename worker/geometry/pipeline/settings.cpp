@@ -160,7 +160,9 @@ FieldTable export_fields(ExportSettings& s) {
       .number("draco_max_level", &s.draco_max_level)
       .number("level_draco", &s.level_draco)
       .number("normal_map_size", &s.normal_map_size)
-      .number("displacement_picture_size", &s.displacement_picture_size);
+      .number("displacement_picture_size", &s.displacement_picture_size)
+      .number("root_bone", &s.root_bone)
+      .number("t_pose", &s.t_pose);
   return t;
 }
 
