@@ -82,7 +82,7 @@ add_subdirectory(server)
 add_subdirectory(client)
 
 # What deploy/demo.sh runs: the CLI (with its command modules), the front end and the worker.
-add_custom_target(demo DEPENDS scanrig scanrig-server scanrig-worker)
+add_custom_target(demo DEPENDS scanrig scanrig-server scanrig-worker scanrig-runner)
 
 if(SCANRIG_BUILD_TESTS)
   enable_testing()

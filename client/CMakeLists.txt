@@ -13,13 +13,12 @@ target_link_libraries(scanrig PRIVATE scanrig_core scanrig_fit scanrig_io scanri
                                       CLI11::CLI11 spdlog::spdlog)
 scanrig_warnings(scanrig)
 
-# scanrig synth / template / run / animate: the pipeline (the worker's child process is
-# `scanrig run`).
+# scanrig synth / template / run / animate: the pipeline.
 add_library(scanrig_cli_pipeline MODULE
   pipeline_commands_module.cpp
   synth_command.cpp     # scanrig synth
   template_command.cpp  # scanrig template
-  run_command.cpp       # scanrig run (the local pipeline, also the worker's child process)
+  run_command.cpp       # scanrig run (the local pipeline)
   animate_command.cpp)  # scanrig animate (BVH motion capture onto a result)
 target_include_directories(scanrig_cli_pipeline PRIVATE ${CMAKE_SOURCE_DIR})
 target_link_libraries(scanrig_cli_pipeline PRIVATE scanrig_core scanrig_pipeline scanrig_synth

@@ -1,11 +1,8 @@
-// scanrig run: the local, in-process pipeline. Also the worker's child process, which is why it
-// reports progress as JSON lines on a file descriptor and leaves error.json on failure.
-#include <unistd.h>
+// scanrig run: the local, in-process pipeline: run_pipeline, the function the worker's job
+// runner (worker/runner/) calls for a job.
 #include <CLI/CLI.hpp>
 
-#include <cerrno>
 #include <cstdio>
-#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -24,36 +21,13 @@ struct RunOptions {
   PipelineRequest request;
   std::string settings_path;
   bool precise = false;
-  int progress_fd = -1;
 };
-
-// Writes all of `line`, retrying short writes; a closed pipe (the worker died) is not our
-// problem to report, so errors are dropped.
-void write_all(int fd, const std::string& line) {
-  size_t done = 0;
-  while (done < line.size()) {
-    const ssize_t n = ::write(fd, line.data() + done, line.size() - done);
-    if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) return;
-    done += static_cast<size_t>(n);
-  }
-}
-
-void write_error_json(const std::string& out_dir, const Status& status) {
-  if (out_dir.empty()) return;
-  std::error_code ec;
-  std::filesystem::create_directories(out_dir, ec);
-  nlohmann::json j = {{"code", absl::StatusCodeToString(status.code())},
-                      {"message", std::string(status.message())}};
-  std::ofstream(std::filesystem::path(out_dir) / "error.json") << j.dump(2) << "\n";
-}
 
 int run(RunOptions& options) {
   if (!options.settings_path.empty()) {
     std::ifstream in(options.settings_path, std::ios::binary);
     if (!in) {
       const Status s = absl::NotFoundError("cannot open settings file " + options.settings_path);
-      write_error_json(options.request.out_dir, s);
       std::fprintf(stderr, "scanrig run: %s\n", std::string(s.message()).c_str());
       return kExitFailed;
     }
@@ -72,20 +46,11 @@ int run(RunOptions& options) {
     }  // else: run_pipeline reports the settings file's parse error
   }
   StageControl control;
-  if (options.progress_fd >= 0) {
-    const int fd = options.progress_fd;
-    control.on_progress = [fd](const ProgressEvent& e) {
-      nlohmann::json j = {{"stage", e.stage}, {"fraction", e.fraction}, {"message", e.message}};
-      write_all(fd, j.dump() + "\n");
-    };
-  } else {
-    control.on_progress = [](const ProgressEvent& e) {
-      spdlog::debug("{} {:.0f}% {}", e.stage, 100 * e.fraction, e.message);
-    };
-  }
+  control.on_progress = [](const ProgressEvent& e) {
+    spdlog::debug("{} {:.0f}% {}", e.stage, 100 * e.fraction, e.message);
+  };
   const StatusOr<PipelineOutcome> outcome = run_pipeline(options.request, control);
   if (!outcome.ok()) {
-    write_error_json(options.request.out_dir, outcome.status());
     std::fprintf(stderr, "scanrig run: %s: %s\n",
                  absl::StatusCodeToString(outcome.status().code()).c_str(),
                  std::string(outcome.status().message()).c_str());
@@ -119,8 +84,6 @@ void add_run_command(CLI::App& app, CommandResult& result) {
   cmd->add_flag("--precise", options->precise,
                 "Evaluate with the fixed dense sampling (about 10 samples per scan triangle) "
                 "instead of sampling until mean and RMS are within 0.5 %");
-  cmd->add_option("--progress-fd", options->progress_fd,
-                  "Write progress as JSON lines to this file descriptor");
   cmd->callback([options, &result] { result.exit_code = run(*options); });
 }
 

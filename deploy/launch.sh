@@ -12,4 +12,4 @@ data=${1:-scanrig-data}
 workers=${2:-2}
 listen=${3:-127.0.0.1:7443}
 exec "$build/server/scanrig-server" --data "$data" --workers "$workers" --listen "$listen" \
-  --worker-exe "$build/worker/scanrig-worker" --scanrig-exe "$build/client/scanrig"
+  --worker-exe "$build/worker/scanrig-worker" --runner-exe "$build/worker/scanrig-runner"

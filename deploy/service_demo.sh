@@ -17,7 +17,7 @@ cleanup() {
 trap cleanup EXIT
 
 "$build/server/scanrig-server" --data "$work/data" --workers 2 --listen 127.0.0.1:0 \
-  --worker-exe "$build/worker/scanrig-worker" --scanrig-exe "$build/client/scanrig" \
+  --worker-exe "$build/worker/scanrig-worker" --runner-exe "$build/worker/scanrig-runner" \
   --log-level warn >"$work/server.out" 2>"$work/server.log" &
 server_pid=$!
 for _ in $(seq 100); do [ -s "$work/data/server.addr" ] && break; sleep 0.1; done

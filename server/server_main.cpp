@@ -157,7 +157,7 @@ int main(int argc, char** argv) {
   CLI::App app{"scanrig-server: the scanrig front end (gRPC job and worker services)"};
   std::string config_path, data_dir = "scanrig-data", listen, worker_listen, log_level = "info";
   std::string worker_exe = self_dir() + "/../worker/scanrig-worker";
-  std::string scanrig_exe = self_dir() + "/../client/scanrig";
+  std::string runner_exe = self_dir() + "/../worker/scanrig-runner";
   int workers = 0;
   app.add_option("--config", config_path,
                  "config file (JSON); default: DATA/config.json, created with fresh tokens");
@@ -172,7 +172,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0, 64));
   app.add_option("--worker-exe", worker_exe, "the scanrig-worker executable")
       ->capture_default_str();
-  app.add_option("--scanrig-exe", scanrig_exe, "the scanrig CLI the workers run jobs with")
+  app.add_option("--runner-exe", runner_exe, "the job runner the workers run attempts in")
       ->capture_default_str();
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
       ->capture_default_str();
@@ -233,8 +233,8 @@ int main(int argc, char** argv) {
       return 1;
     }
     supervisor = std::make_unique<WorkerSupervisor>(
-        std::vector<std::string>{worker_exe, "--server", (*front_end)->worker_address(),
-                                 "--scanrig", scanrig_exe, "--log-level", log_level},
+        std::vector<std::string>{worker_exe, "--server", (*front_end)->worker_address(), "--runner",
+                                 runner_exe, "--log-level", log_level},
         token, config->data_dir + "/work", workers);
     supervisor->start(original);
   }

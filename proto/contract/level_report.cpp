@@ -30,11 +30,16 @@ double LevelReportRow::figure(std::string_view key) const {
 }
 
 std::vector<LevelReportRow> level_rows_from_report_json(std::string_view report_json) {
-  std::vector<LevelReportRow> rows;
   const json j = json::parse(report_json.begin(), report_json.end(), nullptr, false);
-  if (!j.is_object() || !j.contains("levels") || !j["levels"].is_array()) return rows;
+  if (!j.is_object() || !j.contains("levels")) return {};
+  return level_rows_from_json(j["levels"]);
+}
+
+std::vector<LevelReportRow> level_rows_from_json(const json& levels) {
+  std::vector<LevelReportRow> rows;
+  if (!levels.is_array()) return rows;
   int index = 0;
-  for (const json& r : j["levels"]) {
+  for (const json& r : levels) {
     if (!r.is_object()) continue;
     LevelReportRow row;
     row.level = index;

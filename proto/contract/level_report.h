@@ -1,14 +1,16 @@
 #pragma once
 // The job's per-level error table as a type: one row per reconstructed level (L0-L4, the
-// adaptive mesh). The pipeline writes it into report.json ("levels"); the worker reads it with
-// level_rows_from_report_json, the only parser of that table; the front end stores the rows
-// and returns them in Job.levels (proto/contract/level_report_proto.h maps them); the CLI
-// prints them through the named accessors. The figure keys are defined here and nowhere else.
+// adaptive mesh). The pipeline writes it into report.json ("levels") and returns it as rows
+// (level_rows_from_json, the one reader of that table); the job runner sends the rows to the
+// worker; the front end stores them and returns them in Job.levels (level_report_proto.h maps
+// them); the CLI prints them through the named accessors. The figure keys are defined here and
+// nowhere else.
 //
 //   std::vector<LevelReportRow> rows = level_rows_from_report_json(report_text);
 //   std::printf("%s %.3f mm\n", rows[3].name.c_str(), 1e3 * rows[3].forward_rms_m());
 #include <cmath>
 #include <map>
+#include <nlohmann/json_fwd.hpp>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -57,5 +59,9 @@ struct LevelReportRow {
 /// figures (the "metrics" object's keys without a prefix); a document without the table, or
 /// one that is not JSON, gives no rows.
 std::vector<LevelReportRow> level_rows_from_report_json(std::string_view report_json);
+
+/// The same for the table itself (report.json's "levels" array, as the pipeline builds it):
+/// how the pipeline hands its rows to the job runner without a round trip through text.
+std::vector<LevelReportRow> level_rows_from_json(const nlohmann::json& levels);
 
 }  // namespace scanrig::service

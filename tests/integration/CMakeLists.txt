@@ -6,5 +6,6 @@ scanrig_test(service_integration_test
 target_compile_definitions(service_integration_test PRIVATE
   SCANRIG_SERVER_EXE="$<TARGET_FILE:scanrig-server>"
   SCANRIG_WORKER_EXE="$<TARGET_FILE:scanrig-worker>"
+  SCANRIG_RUNNER_EXE="$<TARGET_FILE:scanrig-runner>"
   SCANRIG_CLI_EXE="$<TARGET_FILE:scanrig>")
-add_dependencies(service_integration_test scanrig-server scanrig-worker scanrig)
+add_dependencies(service_integration_test scanrig-server scanrig-worker scanrig-runner scanrig)

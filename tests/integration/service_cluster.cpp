@@ -199,7 +199,7 @@ void Cluster::start_server() {
                                    "--log-level", "info"};
   if (options_.embedded_workers > 0) {
     argv.insert(argv.end(), {"--workers", std::to_string(options_.embedded_workers), "--worker-exe",
-                             SCANRIG_WORKER_EXE, "--scanrig-exe", SCANRIG_CLI_EXE});
+                             SCANRIG_WORKER_EXE, "--runner-exe", SCANRIG_RUNNER_EXE});
   }
   server_ = spawn(argv, {}, dir_ + "/server.out", dir_ + "/server.log");
   for (int i = 0; i < 1000 && !fs::exists(dir_ + "/data/server.addr"); ++i) {
@@ -225,8 +225,8 @@ pid_t Cluster::start_worker(int index, const std::vector<std::string>& extra,
       SCANRIG_WORKER_EXE,
       "--server",
       worker_address_,
-      "--scanrig",
-      SCANRIG_CLI_EXE,
+      "--runner",
+      SCANRIG_RUNNER_EXE,
       "--work-dir",
       work_dir.empty() ? dir_ + "/work" + std::to_string(index) : work_dir,
       "--worker-id",

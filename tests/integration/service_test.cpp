@@ -129,12 +129,11 @@ TEST(ServiceIntegration, WorkerKilledMidJobTenTimesEveryJobSucceedsOnce) {
   const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(150);
   while (kills < 10 && std::chrono::steady_clock::now() < give_up) {
     std::this_thread::sleep_for(std::chrono::milliseconds(300 + rng() % 700));
-    if (list_all(c, v1::JOB_STATE_RUNNING).empty()) {
-      // On a fast machine the workers can drain the queue before ten kills have landed: keep
-      // work queued so that every kill can hit a running job.
-      if (list_all(c, v1::JOB_STATE_QUEUED).empty() && ids.size() < 60) submit(4);
-      continue;
-    }
+    // A short job finishes within about one CLI submit, so the workers drain the queue as fast
+    // as it is filled: top it up whenever it is empty, running or not, so that the next poll
+    // finds a job running for a kill to land on.
+    if (list_all(c, v1::JOB_STATE_QUEUED).empty() && ids.size() < 80) submit(4);
+    if (list_all(c, v1::JOB_STATE_RUNNING).empty()) continue;
     const int victim = static_cast<int>(rng() % 2);
     c.kill_worker(victim);
     ++kills;

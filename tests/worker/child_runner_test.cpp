@@ -1,4 +1,5 @@
-// ChildProcess: exit codes, the progress pipe, resource limits, termination of the group.
+// ChildProcess: exit codes, stdin from a file, the event pipe, resource limits, termination of
+// the group.
 #include <gtest/gtest.h>
 #include <signal.h>
 
@@ -36,16 +37,20 @@ std::string log_path() {
   return (std::filesystem::temp_directory_path() / "scanrig-child-test.log").string();
 }
 
-TEST(ChildRunner, ReportsExitCodeAndProgressLines) {
-  auto child = ChildProcess::start(
-      {"/bin/sh", "-c", "echo '{\"stage\":\"fit\",\"fraction\":0.5}' >&3; exit 3"}, {}, log_path());
+TEST(ChildRunner, ReadsStdinFromAFileAndReportsExitCodeAndEvents) {
+  const std::string request =
+      (std::filesystem::temp_directory_path() / "scanrig-child-in").string();
+  std::ofstream(request, std::ios::binary) << "request bytes";
+  auto child = ChildProcess::start({"/bin/sh", "-c", "cat >&3; exit 3"}, {}, log_path(), request);
   ASSERT_TRUE(child.ok()) << child.status();
   ASSERT_TRUE((*child)->wait_for_exit(std::chrono::seconds(10))) << "the child exits";
-  const auto lines = (*child)->read_progress_lines();
-  ASSERT_EQ(lines.size(), 1u) << "one progress line arrived on fd 3";
-  EXPECT_EQ(lines[0], R"({"stage":"fit","fraction":0.5})") << "the line is intact";
+  EXPECT_EQ((*child)->read_events(), "request bytes") << "stdin's file came back on fd 3 intact";
   EXPECT_TRUE((*child)->exit_status().exited) << "normal exit";
   EXPECT_EQ((*child)->exit_status().code, 3) << "exit code passes through";
+}
+
+TEST(ChildRunner, MissingStdinFileIsAnError) {
+  EXPECT_FALSE(ChildProcess::start({"/bin/true"}, {}, log_path(), "/nonexistent/request").ok());
 }
 
 TEST(ChildRunner, CpuLimitKillsASpinningChild) {

@@ -25,7 +25,8 @@ std::string ChildExit::describe() const {
 
 StatusOr<std::unique_ptr<ChildProcess>> ChildProcess::start(const std::vector<std::string>& argv,
                                                             const ChildLimits& limits,
-                                                            const std::string& log_path) {
+                                                            const std::string& log_path,
+                                                            const std::string& stdin_path) {
   if (argv.empty()) return absl::InvalidArgumentError("empty command line");
   // Everything the child needs is prepared before fork: only async-signal-safe calls after it.
   std::vector<std::string> args = argv;
@@ -42,14 +43,20 @@ StatusOr<std::unique_ptr<ChildProcess>> ChildProcess::start(const std::vector<st
     close(pipe_fds[1]);
     return absl::InternalError("cannot create " + log_path + ": " + strerror(errno));
   }
-  const int null_fd = ::open("/dev/null", O_RDONLY | O_CLOEXEC);
+  const int in_fd = ::open(stdin_path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (in_fd < 0) {
+    close(pipe_fds[0]);
+    close(pipe_fds[1]);
+    close(log_fd);
+    return absl::InternalError("cannot open " + stdin_path + ": " + strerror(errno));
+  }
   const pid_t pid = fork();
   if (pid < 0) {
     const int e = errno;
     close(pipe_fds[0]);
     close(pipe_fds[1]);
     close(log_fd);
-    if (null_fd >= 0) close(null_fd);
+    close(in_fd);
     return absl::ResourceExhaustedError(std::string("fork: ") + strerror(e));
   }
   if (pid == 0) {
@@ -70,46 +77,40 @@ StatusOr<std::unique_ptr<ChildProcess>> ChildProcess::start(const std::vector<st
                        static_cast<rlim_t>(limits.cpu_seconds + 1)};
       setrlimit(RLIMIT_CPU, &cpu);
     }
-    if (null_fd >= 0) dup2(null_fd, 0);
+    dup2(in_fd, 0);
     dup2(log_fd, 1);
     dup2(log_fd, 2);
-    dup2(pipe_fds[1], kChildProgressFd);  // dup2 clears O_CLOEXEC on the copy
-    syscall(SYS_close_range, kChildProgressFd + 1, ~0U, 0);
+    dup2(pipe_fds[1], kChildEventFd);  // dup2 clears O_CLOEXEC on the copy
+    syscall(SYS_close_range, kChildEventFd + 1, ~0U, 0);
     execv(cargs[0], cargs.data());
     _exit(127);
   }
   setpgid(pid, pid);  // also from the parent, so a kill right after start hits the group
   close(pipe_fds[1]);
   close(log_fd);
-  if (null_fd >= 0) close(null_fd);
+  close(in_fd);
   fcntl(pipe_fds[0], F_SETFL, O_NONBLOCK);
   return std::unique_ptr<ChildProcess>(new ChildProcess(pid, pipe_fds[0]));
 }
 
 ChildProcess::~ChildProcess() {
   if (!reaped_) terminate(std::chrono::milliseconds(0));
-  close(progress_fd_);
+  close(event_fd_);
 }
 
-std::vector<std::string> ChildProcess::read_progress_lines() {
+std::string ChildProcess::read_events() {
+  std::string bytes;
   char buffer[4096];
   while (true) {
-    const ssize_t n = ::read(progress_fd_, buffer, sizeof buffer);
+    const ssize_t n = ::read(event_fd_, buffer, sizeof buffer);
     if (n > 0) {
-      partial_.append(buffer, static_cast<size_t>(n));
-      if (partial_.size() > (1 << 20)) partial_.clear();  // a child flooding garbage
+      bytes.append(buffer, static_cast<size_t>(n));
       continue;
     }
     if (n < 0 && errno == EINTR) continue;
     break;  // EAGAIN (nothing more) or EOF
   }
-  std::vector<std::string> lines;
-  size_t start = 0;
-  for (size_t nl; (nl = partial_.find('\n', start)) != std::string::npos; start = nl + 1) {
-    lines.push_back(partial_.substr(start, nl - start));
-  }
-  partial_.erase(0, start);
-  return lines;
+  return bytes;
 }
 
 bool ChildProcess::poll_exit() {

@@ -2,14 +2,14 @@
 // Runs one program in a child process with resource limits, so that a hostile scan that makes
 // the decoder allocate without bound or spin cannot take the worker down (docs/job_protocol.md).
 // The child gets its own process group (every process it starts is stopped with it),
-// RLIMIT_AS and RLIMIT_CPU set between fork and exec, stdin from /dev/null, stdout and stderr
-// into a log file, and the write end of a progress pipe as file descriptor 3.
+// RLIMIT_AS and RLIMIT_CPU set between fork and exec, stdin from a file (the request),
+// stdout and stderr into a log file, and the write end of an event pipe as file descriptor 3.
 //
 //   ChildLimits limits{.address_space_bytes = 4ll << 30, .cpu_seconds = 600};
-//   StatusOr<std::unique_ptr<ChildProcess>> child =
-//       ChildProcess::start({"/usr/bin/scanrig", "run", ...}, limits, "job/child.log");
+//   StatusOr<std::unique_ptr<ChildProcess>> child = ChildProcess::start(
+//       {"/usr/bin/scanrig-runner"}, limits, "job/child.log", "job/request.frame");
 //   while (!(*child)->poll_exit()) {
-//     for (const std::string& line : (*child)->read_progress_lines()) handle(line);
+//     handle((*child)->read_events());
 //     if (cancelled) (*child)->terminate(std::chrono::seconds(5));  // SIGTERM, then SIGKILL
 //   }
 //   ChildExit how = (*child)->exit_status();
@@ -45,23 +45,24 @@ struct ChildExit {
   std::string describe() const;
 };
 
-/// The progress pipe's descriptor number in the child.
-inline constexpr int kChildProgressFd = 3;
+/// The event pipe's descriptor number in the child.
+inline constexpr int kChildEventFd = 3;
 
 class ChildProcess {
  public:
-  /// Forks and execs argv[0] (a path) with `argv`. The exec failing is reported as exit code
-  /// 127 of the child, like a shell.
+  /// Forks and execs argv[0] (a path) with `argv`, its stdin read from `stdin_path`. The
+  /// exec failing is reported as exit code 127 of the child, like a shell.
   static StatusOr<std::unique_ptr<ChildProcess>> start(const std::vector<std::string>& argv,
                                                        const ChildLimits& limits,
-                                                       const std::string& log_path);
+                                                       const std::string& log_path,
+                                                       const std::string& stdin_path = "/dev/null");
   ~ChildProcess();  // kills the group if still running
   ChildProcess(const ChildProcess&) = delete;
   ChildProcess& operator=(const ChildProcess&) = delete;
 
   pid_t pid() const { return pid_; }
-  /// Complete lines written to the progress pipe since the last call (without '\n').
-  std::vector<std::string> read_progress_lines();
+  /// The bytes written to the event pipe since the last call (never blocks).
+  std::string read_events();
   /// True once the child has exited (reaps it); never blocks.
   bool poll_exit();
   /// Waits up to `timeout` for the exit; true when it happened.
@@ -72,12 +73,11 @@ class ChildProcess {
   const ChildExit& exit_status() const { return exit_; }
 
  private:
-  ChildProcess(pid_t pid, int progress_fd) : pid_(pid), progress_fd_(progress_fd) {}
+  ChildProcess(pid_t pid, int event_fd) : pid_(pid), event_fd_(event_fd) {}
   pid_t pid_;
-  int progress_fd_;
+  int event_fd_;
   bool reaped_ = false;
   ChildExit exit_;
-  std::string partial_;
 };
 
 }  // namespace scanrig::worker

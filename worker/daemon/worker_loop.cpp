@@ -14,7 +14,7 @@
 #include <filesystem>
 #include <fstream>
 #include <mutex>
-#include <nlohmann/json.hpp>
+#include <optional>
 #include <sstream>
 #include <thread>
 #include <vector>
@@ -24,8 +24,10 @@
 #include "proto/contract/level_report_proto.h"
 #include "proto/contract/sha256.h"
 #include "proto/rpc_util.h"
+#include "scanrig/v1/job_runner.pb.h"
 #include "scanrig/v1/worker_service.grpc.pb.h"
 #include "worker/daemon/scan_precheck.h"
+#include "worker/runner/runner_protocol.h"
 
 namespace scanrig::worker {
 namespace fs = std::filesystem;
@@ -50,18 +52,41 @@ Status write_text(const fs::path& path, const std::string& text) {
   return out ? absl::OkStatus() : absl::InternalError("cannot write " + path.string());
 }
 
-// What the child's progress line says: {"stage":"fit","fraction":0.4,"message":"..."}.
-bool parse_progress(const std::string& line, v1::JobProgress* out) {
-  const auto j = nlohmann::json::parse(line, nullptr, false);
-  if (!j.is_object()) return false;
-  if (j.contains("stage") && j["stage"].is_string()) out->set_stage(j["stage"].get<std::string>());
-  if (j.contains("fraction") && j["fraction"].is_number()) {
-    out->set_fraction(j["fraction"].get<double>());
+static_assert(kChildEventFd == kRunnerEventFd,
+              "the runner writes its events where the child has the pipe");
+
+// What the runner said about one attempt, from its event stream (docs/job_protocol.md).
+struct RunnerReport {
+  bool hello = false;
+  std::optional<v1::RunnerOutcome> outcome;
+  Status broken;  ///< not OK once the stream broke the protocol
+};
+
+// Takes every whole event out of `reader` into `report`; progress goes to `on_progress`.
+template <typename OnProgress>
+void take_events(FrameReader& reader, RunnerReport& report, OnProgress&& on_progress) {
+  std::string frame;
+  while (report.broken.ok() && reader.next(&frame)) {
+    v1::RunnerEvent event;
+    if (!event.ParseFromString(frame)) {
+      report.broken = absl::DataLossError("a frame that is not a RunnerEvent");
+    } else if (event.has_hello()) {
+      if (event.hello().protocol_version() != kRunnerProtocolVersion) {
+        report.broken = absl::FailedPreconditionError(
+            "the runner speaks protocol version " +
+            std::to_string(event.hello().protocol_version()) + ", this worker version " +
+            std::to_string(kRunnerProtocolVersion));
+      }
+      report.hello = true;
+    } else if (!report.hello) {
+      report.broken = absl::DataLossError("an event before the hello");
+    } else if (event.has_progress()) {
+      on_progress(event.progress());
+    } else if (event.has_outcome()) {
+      report.outcome = event.outcome();
+    }
   }
-  if (j.contains("message") && j["message"].is_string()) {
-    out->set_message(j["message"].get<std::string>());
-  }
-  return true;
+  if (report.broken.ok() && !reader.status().ok()) report.broken = reader.status();
 }
 
 // Heartbeats one attempt's lease from a thread of its own, from the moment the pipeline starts
@@ -146,7 +171,7 @@ struct Worker::Impl {
   grpc::ClientContext* pending_lease = nullptr;
   int jobs_done = 0;
   int lock_fd = -1;  ///< flock on work_dir/.lock, held for the worker's life
-  /// The attempt's folder as passed to the child and as an absolute path: cut out of the
+  /// The attempt's folder as passed to the runner and as an absolute path: cut out of the
   /// messages sent to the server.
   std::vector<std::string> private_dirs;
 
@@ -166,6 +191,9 @@ struct Worker::Impl {
   Status upload(const v1::LeaseResponse& lease, const fs::path& file, const std::string& name);
   void fail(const v1::LeaseResponse& lease, const std::string& code, const std::string& message,
             bool retryable);
+  // Uploads every file of `out` and completes the job with the runner's level table.
+  void complete(const v1::LeaseResponse& lease, const fs::path& out,
+                const v1::RunnerOutcome& outcome, const LeaseKeeper& keeper);
 };
 
 Worker::Worker(WorkerSettings settings) : impl_(std::make_unique<Impl>()) {
@@ -227,8 +255,9 @@ void Worker::wake() {
 Status Worker::run(const std::atomic<bool>& stop) {
   Impl& m = *impl_;
   SCANRIG_RETURN_IF_ERROR(m.take_work_dir());
-  spdlog::info("worker {} serving {} (child limits: {} MiB address space, {} s CPU)", m.s.worker_id,
-               m.s.server, m.s.limits.address_space_bytes >> 20, m.s.limits.cpu_seconds);
+  spdlog::info("worker {} serving {} (runner limits: {} MiB address space, {} s CPU)",
+               m.s.worker_id, m.s.server, m.s.limits.address_space_bytes >> 20,
+               m.s.limits.cpu_seconds);
   int failures = 0;
   while (!stop.load()) {
     v1::LeaseRequest request;
@@ -397,49 +426,55 @@ void Worker::Impl::run_job(const v1::LeaseResponse& lease, const std::atomic<boo
       return;
     }
   }
-  std::vector<std::string> argv = {s.scanrig_exe,
-                                   "run",
-                                   scan.string(),
-                                   "--landmarks",
-                                   (dir / "landmarks.json").string(),
-                                   "--template",
-                                   lease.template_name(),
-                                   "--out",
-                                   (dir / "out").string(),
-                                   "--progress-fd",
-                                   std::to_string(kChildProgressFd)};
   (void)write_text(dir / "landmarks.json", lease.landmarks_json());
-  if (!s.pipeline_until.empty()) {
-    argv.push_back("--until");
-    argv.push_back(s.pipeline_until);
-  }
-  if (!lease.settings_json().empty()) {
-    (void)write_text(dir / "settings.json", lease.settings_json());
-    argv.push_back("--settings");
-    argv.push_back((dir / "settings.json").string());
-  }
-  auto child = ChildProcess::start(argv, s.limits, (dir / "child.log").string());
-  if (!child.ok()) {
-    fail(lease, "UNAVAILABLE",
-         "cannot start the pipeline: " + std::string(child.status().message()), true);
+  v1::RunnerRequest request;
+  request.set_protocol_version(kRunnerProtocolVersion);
+  request.set_scan_path(scan.string());
+  request.set_landmarks_path((dir / "landmarks.json").string());
+  request.set_template_name(lease.template_name());
+  request.set_out_dir((dir / "out").string());
+  request.set_settings_json(lease.settings_json());
+  request.set_last_stage(s.pipeline_until);
+  const fs::path request_file = dir / "request.frame";
+  if (Status st = write_text(request_file, encode_frame(request)); !st.ok()) {
+    fail(lease, "UNAVAILABLE", std::string(st.message()), true);
     return;
   }
-  spdlog::info("pipeline child pid {} started", (*child)->pid());
+  auto child =
+      ChildProcess::start({s.runner_exe}, s.limits, (dir / "child.log").string(), request_file);
+  if (!child.ok()) {
+    fail(lease, "UNAVAILABLE",
+         "cannot start the job runner: " + std::string(child.status().message()), true);
+    return;
+  }
+  spdlog::info("job runner pid {} started", (*child)->pid());
 
   LeaseKeeper keeper(*stub, lease, options());
   const auto wall_limit = steady_clock::now() + std::chrono::seconds(s.max_wall_seconds);
   const auto silence_limit = std::chrono::seconds(s.max_silent_seconds);
-  auto last_progress = steady_clock::now();
+  auto last_event = steady_clock::now();
   const auto grace = milliseconds(2'000);
+  FrameReader reader;
+  RunnerReport report;
+  auto read_events = [&] {
+    const std::string bytes = (*child)->read_events();
+    if (bytes.empty()) return;
+    reader.append(bytes);
+    last_event = steady_clock::now();
+    take_events(reader, report, [&](const v1::JobProgress& p) { keeper.set_progress(p); });
+  };
   while (true) {
-    for (const std::string& line : (*child)->read_progress_lines()) {
-      v1::JobProgress p;
-      if (parse_progress(line, &p)) {
-        keeper.set_progress(p);
-        last_progress = steady_clock::now();
-      }
+    read_events();
+    if ((*child)->poll_exit()) {
+      read_events();  // what it wrote between the last read and its exit
+      break;
     }
-    if ((*child)->poll_exit()) break;
+    if (!report.broken.ok()) {
+      (*child)->terminate(grace);
+      fail(lease, "INTERNAL",
+           "the job runner broke its protocol: " + std::string(report.broken.message()), true);
+      return;
+    }
     if (stop.load()) {
       (*child)->terminate(grace);
       fail(lease, "UNAVAILABLE", "worker " + s.worker_id + " shut down during the job", true);
@@ -453,7 +488,7 @@ void Worker::Impl::run_job(const v1::LeaseResponse& lease, const std::atomic<boo
            true);
       return;
     }
-    if (steady_clock::now() - last_progress > silence_limit) {
+    if (steady_clock::now() - last_event > silence_limit) {
       // A hung pipeline: the lease would be kept alive by the heartbeats forever.
       (*child)->terminate(grace);
       fail(lease, "DEADLINE_EXCEEDED",
@@ -476,64 +511,24 @@ void Worker::Impl::run_job(const v1::LeaseResponse& lease, const std::atomic<boo
   }
 
   const ChildExit how = (*child)->exit_status();
-  const fs::path out = dir / "out";
-  if (how.exited && how.code == 0) {
-    std::vector<std::string> names;
-    for (const auto& entry : fs::recursive_directory_iterator(out, ec)) {
-      if (!entry.is_regular_file()) continue;
-      names.push_back(fs::relative(entry.path(), out).generic_string());
-    }
-    std::sort(names.begin(), names.end());
-    for (const std::string& name : names) {
-      if (keeper.lost() || keeper.cancelled()) {
-        spdlog::warn("lease lost or job cancelled during the uploads: stopping");
-        return;
-      }
-      if (Status st = upload(lease, out / name, name); !st.ok()) {
-        if (st.code() == absl::StatusCode::kFailedPrecondition) {
-          spdlog::warn("upload of {} refused: {}", name, std::string(st.message()));
-          return;  // lease lost: another attempt owns the job now
-        }
-        fail(lease, "UNAVAILABLE", "uploading " + name + ": " + std::string(st.message()), true);
-        return;
-      }
-    }
-    v1::CompleteRequest done;
-    done.set_job_id(lease.job_id());
-    done.set_lease_token(lease.lease_token());
-    for (const auto& n : names) done.add_artifact_names(n);
-    if (fs::exists(out / "report.json")) {
-      for (const auto& row :
-           service::level_rows_from_report_json(read_text(out / "report.json", 64 << 20))) {
-        service::to_proto(row, done.add_levels());
-      }
-    }
-    v1::CompleteResponse response;
-    const grpc::Status st = rpc::with_retry(
-        [&](grpc::ClientContext& ctx) { return stub->Complete(&ctx, done, &response); }, options());
-    if (st.ok()) {
-      spdlog::info("completed with {} artifact(s)", names.size());
+  if (how.exited && how.code == 0 && report.broken.ok() && report.outcome) {
+    if (report.outcome->code() == "OK") {
+      complete(lease, dir / "out", *report.outcome, keeper);
     } else {
-      spdlog::warn("Complete rejected: {} ({})", st.error_message(),
-                   rpc::code_name(st.error_code()));
+      fail(lease, report.outcome->code(), report.outcome->message(),
+           service::is_retryable_code(report.outcome->code()));
     }
     return;
   }
-  if (how.exited && how.code == 1) {
-    const auto err = nlohmann::json::parse(read_text(out / "error.json"), nullptr, false);
-    std::string code = "INTERNAL", message = "scanrig run failed without error.json";
-    if (err.is_object()) {
-      if (err.contains("code") && err["code"].is_string()) code = err["code"].get<std::string>();
-      if (err.contains("message") && err["message"].is_string()) {
-        message = err["message"].get<std::string>();
-      }
-    }
-    fail(lease, code, message, service::is_retryable_code(code));
-    return;
+  // Killed by a signal (a resource limit, a crash), an exit without an outcome, or a broken
+  // stream: retryable, bounded by max_attempts, so a scan that kills the runner every time ends
+  // FAILED.
+  std::string why = "job runner " + how.describe();
+  if (!report.broken.ok()) {
+    why += " after breaking its protocol: " + std::string(report.broken.message());
+  } else if (how.exited) {
+    why += " without an outcome (see its child.log)";
   }
-  // Killed by a signal (a resource limit, a crash) or an unexpected exit: retryable, bounded by
-  // max_attempts, so a scan that kills the child every time ends FAILED.
-  std::string why = "pipeline child " + how.describe();
   if (how.signaled && (how.signal == SIGXCPU || how.signal == SIGKILL)) {
     why += " (CPU limit " + std::to_string(s.limits.cpu_seconds) + " s, or killed)";
   } else if (how.signaled && (how.signal == SIGSEGV || how.signal == SIGABRT)) {
@@ -541,6 +536,47 @@ void Worker::Impl::run_job(const v1::LeaseResponse& lease, const std::atomic<boo
            std::to_string(s.limits.address_space_bytes >> 20) + " MiB this is often memory)";
   }
   fail(lease, "INTERNAL", why, true);
+}
+
+void Worker::Impl::complete(const v1::LeaseResponse& lease, const fs::path& out,
+                            const v1::RunnerOutcome& outcome, const LeaseKeeper& keeper) {
+  std::error_code ec;
+  std::vector<std::string> names;
+  for (const auto& entry : fs::recursive_directory_iterator(out, ec)) {
+    if (!entry.is_regular_file()) continue;
+    names.push_back(fs::relative(entry.path(), out).generic_string());
+  }
+  std::sort(names.begin(), names.end());
+  for (const std::string& name : names) {
+    if (keeper.lost() || keeper.cancelled()) {
+      spdlog::warn("lease lost or job cancelled during the uploads: stopping");
+      return;
+    }
+    if (Status st = upload(lease, out / name, name); !st.ok()) {
+      if (st.code() == absl::StatusCode::kFailedPrecondition) {
+        spdlog::warn("upload of {} refused: {}", name, std::string(st.message()));
+        return;  // lease lost: another attempt owns the job now
+      }
+      fail(lease, "UNAVAILABLE", "uploading " + name + ": " + std::string(st.message()), true);
+      return;
+    }
+  }
+  v1::CompleteRequest done;
+  done.set_job_id(lease.job_id());
+  done.set_lease_token(lease.lease_token());
+  for (const auto& n : names) done.add_artifact_names(n);
+  // Through the contract's row type: the runner is another process, its strings are bounded.
+  for (const v1::LevelReport& level : outcome.levels()) {
+    service::to_proto(service::from_proto(level), done.add_levels());
+  }
+  v1::CompleteResponse response;
+  const grpc::Status st = rpc::with_retry(
+      [&](grpc::ClientContext& ctx) { return stub->Complete(&ctx, done, &response); }, options());
+  if (st.ok()) {
+    spdlog::info("completed with {} artifact(s)", names.size());
+  } else {
+    spdlog::warn("Complete rejected: {} ({})", st.error_message(), rpc::code_name(st.error_code()));
+  }
 }
 
 }  // namespace scanrig::worker

@@ -1,13 +1,14 @@
 #pragma once
-// The worker daemon's loop: lease a job (long-poll), fetch and pre-check its scan, run
-// `scanrig run` in a child process with resource limits, heartbeat with the child's progress,
-// stop the child when the job is cancelled or the lease is lost, upload the artifacts and
-// complete, or fail the attempt with the child's error (retryable or not).
+// The worker daemon's loop: lease a job (long-poll), fetch and pre-check its scan, run the
+// attempt in a job runner process (scanrig-runner, docs/job_protocol.md) with resource limits,
+// heartbeat with the runner's progress, stop the runner when the job is cancelled or the lease
+// is lost, upload the artifacts and complete with the runner's level table, or fail the attempt
+// with the runner's outcome (retryable or not).
 //
 //   WorkerSettings settings;
 //   settings.server = "127.0.0.1:7443";
 //   settings.token = getenv("SCANRIG_TOKEN");
-//   settings.scanrig_exe = "/usr/bin/scanrig";
+//   settings.runner_exe = "/usr/lib/scanrig/scanrig-runner";
 //   std::atomic<bool> stop{false};                 // set from the SIGTERM thread
 //   Worker worker(settings);
 //   worker.run(stop);                              // returns after stop, job given back
@@ -24,24 +25,24 @@
 namespace scanrig::worker {
 
 struct WorkerSettings {
-  std::string server = "127.0.0.1:7443";  ///< front end, host:port
-  std::string token;                      ///< worker-role bearer token
-  std::string tls_ca_file;                ///< PEM root for TLS; "" = plaintext
-  std::string tls_cert_file;              ///< PEM client certificate (mTLS); "" = none
-  std::string tls_key_file;               ///< its private key
-  std::string scanrig_exe = "scanrig";    ///< the CLI whose `run` executes a job (a path)
-  std::string work_dir = "scanrig-work";  ///< per-job folders are made and removed here
-  std::string worker_id;                  ///< "" = host:pid
-  ChildLimits limits;                     ///< for the pipeline child
-  /// Wall-clock cap of one job, s: a child past it is killed and the attempt fails
+  std::string server = "127.0.0.1:7443";      ///< front end, host:port
+  std::string token;                          ///< worker-role bearer token
+  std::string tls_ca_file;                    ///< PEM root for TLS; "" = plaintext
+  std::string tls_cert_file;                  ///< PEM client certificate (mTLS); "" = none
+  std::string tls_key_file;                   ///< its private key
+  std::string runner_exe = "scanrig-runner";  ///< the job runner executable (a path)
+  std::string work_dir = "scanrig-work";      ///< per-job folders are made and removed here
+  std::string worker_id;                      ///< "" = host:pid
+  ChildLimits limits;                         ///< for the job runner
+  /// Wall-clock cap of one job, s: a runner past it is killed and the attempt fails
   /// (retryable). Hung work is bounded even when CPU time is not (sleeping, blocked I/O).
   int64_t max_wall_seconds = 3600;
-  /// A child that reports no progress line for this long is stopped and the attempt fails
+  /// A runner that sends no event for this long is stopped and the attempt fails
   /// (retryable), s: heartbeats alone would keep a hung pipeline's lease forever.
   int64_t max_silent_seconds = 600;
   int64_t lease_wait_ms = 10'000;  ///< long-poll length
   bool keep_work = false;          ///< keep each job's folder (debugging)
-  /// Passed to `scanrig run --until`: stop the pipeline after this stage ("" = all stages).
+  /// The runner request's last stage: stop the pipeline after this stage ("" = all stages).
   /// A fast test mode (docs/job_protocol.md): the real lease, heartbeat, upload and complete
   /// code with a short pipeline.
   std::string pipeline_until;

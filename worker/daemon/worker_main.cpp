@@ -1,6 +1,7 @@
-// scanrig-worker: leases jobs from a front end and runs each in a `scanrig run` child process.
+// scanrig-worker: leases jobs from a front end and runs each attempt in a job runner process
+// (scanrig-runner, docs/job_protocol.md).
 //
-//   SCANRIG_TOKEN=... scanrig-worker --server 127.0.0.1:7443 --scanrig /usr/bin/scanrig
+//   SCANRIG_TOKEN=... scanrig-worker --server 127.0.0.1:7443
 //
 // SIGTERM or SIGINT: the job in progress is stopped and given back (a retryable failure), then
 // the worker exits 0.
@@ -31,7 +32,7 @@ int main(int argc, char** argv) {
   using scanrig::worker::WorkerSettings;
   CLI::App app{"scanrig-worker: runs scanrig jobs leased from a front end"};
   WorkerSettings s;
-  s.scanrig_exe = sibling("../client/scanrig");
+  s.runner_exe = sibling("scanrig-runner");
   std::string log_level = "info";
   int64_t memory_mb = s.limits.address_space_bytes >> 20;
   app.add_option("--server", s.server, "front end address, host:port")->capture_default_str();
@@ -40,13 +41,13 @@ int main(int argc, char** argv) {
   app.add_option("--tls-cert", s.tls_cert_file,
                  "PEM client certificate, for a front end that asks workers for one (mTLS)");
   app.add_option("--tls-key", s.tls_key_file, "the client certificate's PEM private key");
-  app.add_option("--scanrig", s.scanrig_exe, "the scanrig CLI that runs a job")
+  app.add_option("--runner", s.runner_exe, "the job runner executable (scanrig-runner)")
       ->capture_default_str();
   app.add_option("--work-dir", s.work_dir, "folder for per-job files")->capture_default_str();
   app.add_option("--worker-id", s.worker_id, "name in logs and lease records (default host:pid)");
-  app.add_option("--max-memory-mb", memory_mb, "address-space limit of the pipeline child, MiB")
+  app.add_option("--max-memory-mb", memory_mb, "address-space limit of the job runner, MiB")
       ->capture_default_str();
-  app.add_option("--max-cpu-seconds", s.limits.cpu_seconds, "CPU-time limit of the child, s")
+  app.add_option("--max-cpu-seconds", s.limits.cpu_seconds, "CPU-time limit of the job runner, s")
       ->capture_default_str();
   app.add_option("--max-wall-seconds", s.max_wall_seconds, "wall-clock limit of one job, s")
       ->capture_default_str();

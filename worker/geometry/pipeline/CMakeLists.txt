@@ -1,7 +1,8 @@
-# The stages chained: what `scanrig run` and the worker's child process execute.
+# The stages chained: what `scanrig run` and the worker's job runner execute. The level table
+# comes out typed as the job's contract has it (scanrig_contract: plain C++, no gRPC).
 scanrig_library(scanrig_pipeline
   SOURCES run.cpp report_json.cpp export.cpp verdict.cpp
-  DEPS scanrig_core scanrig_render scanrig_settings
+  DEPS scanrig_core scanrig_render scanrig_settings scanrig_contract
   PRIVATE_DEPS scanrig_io scanrig_model scanrig_register scanrig_fit scanrig_map
                scanrig_map_image_io scanrig_reconstruct scanrig_metrics scanrig_animate_export
                nlohmann_json::nlohmann_json spdlog::spdlog absl::strings)

@@ -127,7 +127,6 @@ class OutputDir {
       return absl::InternalError(
           absl::StrCat("cannot create output folder ", dir_.string(), ": ", ec.message()));
     }
-    fs::remove(dir_ / "error.json", ec);  // a previous failed run's; this run decides anew
     return absl::OkStatus();
   }
 
@@ -323,7 +322,10 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
                              "\n");
     }
     SCANRIG_RETURN_IF_ERROR(save_report());
-    return PipelineOutcome{out.artifacts(), summary};
+    return PipelineOutcome{out.artifacts(), summary,
+                           report.contains("levels")
+                               ? service::level_rows_from_json(report["levels"])
+                               : std::vector<service::LevelReportRow>{}};
   };
   auto cancelled = [&]() { return absl::CancelledError("the job was cancelled"); };
 

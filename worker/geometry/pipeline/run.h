@@ -1,8 +1,9 @@
 #pragma once
 // The stages chained (docs/pipeline.md): decode -> register -> fit -> map -> reconstruct ->
-// evaluate -> export. This is what `scanrig run` executes, in the CLI's process or as the
-// worker's child process. Every stage's report goes into report.json unchanged, and the file
-// is rewritten after each stage so that a failure late in the pipeline keeps what was done.
+// evaluate -> export. This is what `scanrig run` executes in the CLI's process and what the
+// worker's job runner (worker/runner/, docs/job_protocol.md) executes for a job. Every stage's
+// report goes into report.json unchanged, and the file is rewritten after each stage so that a
+// failure late in the pipeline keeps what was done.
 //
 //   PipelineRequest request{.scan_path = "scan.drc", .landmarks_path = "scan.landmarks.json",
 //                           .template_name = "mannequin", .out_dir = "out"};
@@ -12,6 +13,7 @@
 
 #include "core/progress.h"
 #include "core/status.h"
+#include "proto/contract/level_report.h"
 
 namespace scanrig {
 
@@ -32,6 +34,9 @@ struct PipelineRequest {
 struct PipelineOutcome {
   std::vector<std::string> artifacts;  ///< file names inside out_dir, report.json first
   std::string summary;                 ///< the human-readable table printed by `scanrig run`
+  /// report.json's "levels" table as the job's contract types it (one row per reconstructed
+  /// level; empty when the run stopped before reconstruct): what the job runner returns.
+  std::vector<service::LevelReportRow> levels;
 };
 
 /// Runs the pipeline. An input the stages reject gives InvalidArgument (or NotFound /
