@@ -3,8 +3,6 @@
 #include <CLI/CLI.hpp>
 
 #include <cstdio>
-#include <fstream>
-#include <sstream>
 #include <string>
 
 #include <spdlog/spdlog.h>
@@ -12,6 +10,7 @@
 
 #include "absl/status/status.h"
 #include "client/command.h"
+#include "core/file_io.h"
 #include "pipeline/run.h"
 
 namespace scanrig::cli {
@@ -25,15 +24,13 @@ struct RunOptions {
 
 int run(RunOptions& options) {
   if (!options.settings_path.empty()) {
-    std::ifstream in(options.settings_path, std::ios::binary);
-    if (!in) {
-      const Status s = absl::NotFoundError("cannot open settings file " + options.settings_path);
-      std::fprintf(stderr, "scanrig run: %s\n", std::string(s.message()).c_str());
+    const StatusOr<std::string> text = read_file(options.settings_path);
+    if (!text.ok()) {
+      std::fprintf(stderr, "scanrig run: cannot open settings file %s\n",
+                   options.settings_path.c_str());
       return kExitFailed;
     }
-    std::ostringstream text;
-    text << in.rdbuf();
-    options.request.settings_json = text.str();
+    options.request.settings_json = *text;
   }
   if (options.precise) {
     // Today's fixed sampling density for the evaluation, over whatever the settings say.

@@ -7,10 +7,10 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <thread>
 
 #include "client/command.h"
+#include "core/file_io.h"
 #include "io/draco_io.h"
 #include "io/mesh_file.h"
 #include "proto/contract/ids.h"
@@ -49,15 +49,6 @@ rpc::CallOptions call_options(const ServiceEndpoint& ep, milliseconds timeout = 
 
 std::unique_ptr<v1::JobService::Stub> stub_for(const ServiceEndpoint& ep) {
   return v1::JobService::NewStub(rpc::make_channel(ep.server, ep.tls_ca_file));
-}
-
-bool read_file(const std::string& path, std::string* out) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return false;
-  std::ostringstream s;
-  s << in.rdbuf();
-  *out = s.str();
-  return true;
 }
 
 std::string lower_state(v1::JobState s) {
@@ -228,16 +219,17 @@ int submit_job(const ServiceEndpoint& ep, const SubmitArgs& original_args, bool 
   if (!digest.ok()) return print_error(cmd, std::string(digest.status().message()), kExitFailed);
   v1::SubmitJobRequest header;
   auto* h = header.mutable_header();
-  std::string text;
-  if (!read_file(args.landmarks_path, &text)) {
+  StatusOr<std::string> text = read_file(args.landmarks_path);
+  if (!text.ok()) {
     return print_error(cmd, "cannot read landmarks " + args.landmarks_path, kExitFailed);
   }
-  h->set_landmarks_json(text);
+  h->set_landmarks_json(*text);
   if (!args.settings_path.empty()) {
-    if (!read_file(args.settings_path, &text)) {
+    text = read_file(args.settings_path);
+    if (!text.ok()) {
       return print_error(cmd, "cannot read settings " + args.settings_path, kExitFailed);
     }
-    h->set_settings_json(text);
+    h->set_settings_json(*text);
   }
   h->set_template_name(args.template_name);
   h->set_scan_size(static_cast<int64_t>(size));

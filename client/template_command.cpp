@@ -4,12 +4,12 @@
 // "mannequin", "makehuman" (files from --makehuman-dir or $SCANRIG_MAKEHUMAN_DIR) or a path to
 // a NAME.glb.
 #include <CLI/CLI.hpp>
-#include <chrono>
 #include <cstdio>
 #include <memory>
 #include <string>
 
 #include "client/command.h"
+#include "core/stopwatch.h"
 #include "model/template.h"
 
 namespace scanrig::cli {
@@ -27,11 +27,10 @@ int fail(const char* what, const Status& s) {
 }
 
 int run_info(const TemplateOptions& o) {
-  const auto start = std::chrono::steady_clock::now();
+  const Stopwatch watch;
   StatusOr<Template> t = load_template(o.name, o.makehuman_dir);
   if (!t.ok()) return fail("info", t.status());
-  const double seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double seconds = watch.seconds();
   const UvChartStats uv = uv_chart_stats(t->mesh);
   int joints = 0, sites = 0, surface = 0;
   for (const LandmarkDefinition& d : t->landmarks) {

@@ -1,19 +1,15 @@
 #include "proto/rpc_util.h"
 
-#include <fstream>
 #include <random>
-#include <sstream>
 #include <thread>
+
+#include "core/file_io.h"
 
 namespace scanrig::rpc {
 
 namespace {
-std::string read_pem(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream pem;
-  pem << in.rdbuf();
-  return pem.str();
-}
+// A PEM file, "" when it cannot be read (gRPC then refuses the credentials, naming them).
+std::string read_pem(const std::string& path) { return read_file(path).value_or(""); }
 }  // namespace
 
 std::shared_ptr<grpc::Channel> make_channel(const std::string& address,

@@ -6,8 +6,8 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
-#include <sstream>
 
+#include "core/file_io.h"
 #include "proto/contract/sha256.h"
 
 namespace scanrig::service {
@@ -96,11 +96,9 @@ std::vector<std::string> ServerConfig::template_names() const {
 }
 
 StatusOr<ServerConfig> load_config(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) return absl::NotFoundError("cannot read config file " + path);
-  std::stringstream text;
-  text << in.rdbuf();
-  const json j = json::parse(text.str(), nullptr, false);
+  const StatusOr<std::string> text = read_file(path);
+  if (!text.ok()) return absl::NotFoundError("cannot read config file " + path);
+  const json j = json::parse(*text, nullptr, false);
   if (j.is_discarded() || !j.is_object()) {
     return absl::InvalidArgumentError("config file " + path + " is not a JSON object");
   }

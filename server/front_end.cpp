@@ -8,9 +8,9 @@
 #include <condition_variable>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <thread>
 
+#include "core/file_io.h"
 #include "server/blob_store.h"
 #include "server/job_streams.h"
 #include "server/services.h"
@@ -20,14 +20,6 @@ namespace scanrig::service {
 namespace fs = std::filesystem;
 
 namespace {
-
-StatusOr<std::string> read_file(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return absl::NotFoundError("cannot read " + path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
 
 // TLS when the config names a certificate. Client certificates (mTLS) are asked of workers
 // only, when the config names a client CA: clients authenticate with their bearer token.

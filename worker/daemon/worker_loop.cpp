@@ -15,10 +15,10 @@
 #include <fstream>
 #include <mutex>
 #include <optional>
-#include <sstream>
 #include <thread>
 #include <vector>
 
+#include "core/file_io.h"
 #include "core/log.h"
 #include "proto/contract/job_contract.h"
 #include "proto/contract/level_report_proto.h"
@@ -36,14 +36,6 @@ using std::chrono::milliseconds;
 using std::chrono::steady_clock;
 
 namespace {
-
-std::string read_text(const fs::path& path, size_t max_bytes = 1 << 20) {
-  std::ifstream in(path, std::ios::binary);
-  std::string out(max_bytes, '\0');
-  in.read(out.data(), static_cast<std::streamsize>(max_bytes));
-  out.resize(static_cast<size_t>(in.gcount()));
-  return out;
-}
 
 Status write_text(const fs::path& path, const std::string& text) {
   std::ofstream out(path, std::ios::binary | std::ios::trunc);
@@ -420,7 +412,8 @@ void Worker::Impl::run_job(const v1::LeaseResponse& lease, const std::atomic<boo
     return;
   }
   {
-    const std::string bytes = read_text(scan, static_cast<size_t>(lease.scan_size()));
+    // The scan's size was checked as it arrived (fetch_input).
+    const std::string bytes = read_file(scan.string()).value_or("");
     if (Status st = precheck_draco(bytes); !st.ok()) {
       fail(lease, absl::StatusCodeToString(st.code()), std::string(st.message()), false);
       return;

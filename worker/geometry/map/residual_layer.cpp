@@ -1,13 +1,13 @@
 #include "map/residual_layer.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <limits>
 #include <numeric>
 #include <unordered_map>
 
 #include "absl/strings/str_cat.h"
+#include "core/stopwatch.h"
 
 namespace scanrig {
 namespace {
@@ -116,7 +116,7 @@ std::vector<ResidualPatch> find_patches(const TriangleMesh& m, double scan_area)
 StatusOr<ResidualLayer> extract_residual_layer(
     const TriangleMesh& scan, const std::vector<NormalVolumeCoordinates>& scan_coordinates,
     const TriangleMesh& control, const ResidualSettings& settings) {
-  const auto t0 = std::chrono::steady_clock::now();
+  const Stopwatch watch;
   SCANRIG_RETURN_IF_ERROR(settings.validate());
   if (scan_coordinates.size() != scan.positions.size()) {
     return absl::InvalidArgumentError(absl::StrCat("residual layer: ", scan_coordinates.size(),
@@ -183,7 +183,7 @@ StatusOr<ResidualLayer> extract_residual_layer(
   out.report.patches = find_patches(layer, total);
   out.report.components = static_cast<int64_t>(out.report.patches.size());
   out.mesh = std::move(layer);
-  out.report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  out.report.seconds = watch.seconds();
   return out;
 }
 

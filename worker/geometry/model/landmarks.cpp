@@ -5,12 +5,12 @@
 #include <filesystem>
 #include <fstream>
 #include <set>
-#include <sstream>
 #include <system_error>
 
 #include <nlohmann/json.hpp>
 
 #include "absl/strings/str_cat.h"
+#include "core/file_io.h"
 
 namespace scanrig {
 namespace {
@@ -254,22 +254,9 @@ StatusOr<LandmarkSet> parse_landmarks_json(std::string_view text, const Landmark
 }
 
 StatusOr<LandmarkSet> read_landmarks_file(const std::string& path, const LandmarkLimits& limits) {
-  std::error_code ec;
-  const auto size = std::filesystem::file_size(path, ec);
-  if (ec) {
-    return absl::NotFoundError(
-        absl::StrCat("cannot read landmark file ", path, ": ", ec.message()));
-  }
-  if (size > limits.max_bytes) {
-    return absl::ResourceExhaustedError(absl::StrCat("landmark file ", path, " has ", size,
-                                                     " bytes, more than the limit of ",
-                                                     limits.max_bytes));
-  }
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return absl::NotFoundError(absl::StrCat("cannot open landmark file ", path));
-  std::ostringstream buffer;
-  buffer << in.rdbuf();
-  auto parsed = parse_landmarks_json(buffer.str(), limits);
+  const StatusOr<std::string> text = read_file(path, static_cast<int64_t>(limits.max_bytes));
+  if (!text.ok()) return annotate(text.status(), "landmark file");
+  auto parsed = parse_landmarks_json(*text, limits);
   if (!parsed.ok()) return annotate(parsed.status(), path);
   return parsed;
 }

@@ -7,7 +7,6 @@
 #include <cmath>
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -17,6 +16,7 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "core/file_io.h"
 #include "mesh/normals.h"
 #include "mesh/subdivide.h"
 #include "mesh/topology.h"
@@ -36,17 +36,9 @@ constexpr double kDmToM = 0.1;
 constexpr double kReferenceHeightDm = 16.66;
 
 StatusOr<std::string> read_file(const fs::path& path, int64_t cap) {
-  std::error_code ec;
-  if (!fs::is_regular_file(path, ec))
-    return absl::NotFoundError(absl::StrCat("makehuman: '", path.string(), "' does not exist"));
-  const auto size = fs::file_size(path, ec);
-  if (ec || static_cast<int64_t>(size) > cap)
-    return absl::ResourceExhaustedError(
-        absl::StrCat("makehuman: '", path.string(), "' is larger than ", cap, " bytes"));
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
+  const StatusOr<std::string> bytes = scanrig::read_file(path.string(), cap);
+  if (!bytes.ok()) return annotate(bytes.status(), "makehuman");
+  return bytes;
 }
 
 std::vector<std::string> split_ws(const std::string& line) {

@@ -3,7 +3,6 @@
 #include <spdlog/spdlog.h>
 #include <unistd.h>
 
-#include <chrono>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -14,9 +13,10 @@
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <random>
-#include <sstream>
 
 #include "absl/strings/str_cat.h"
+#include "core/file_io.h"
+#include "core/stopwatch.h"
 
 namespace scanrig {
 namespace {
@@ -88,16 +88,8 @@ std::string hex16(uint64_t v) {
   return buf;
 }
 
-StatusOr<std::string> read_bytes(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return absl::NotFoundError(absl::StrCat("cannot read '", path.string(), "'"));
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
-
 StatusOr<uint64_t> file_hash(const fs::path& path) {
-  SCANRIG_ASSIGN_OR_RETURN(const std::string bytes, read_bytes(path));
+  SCANRIG_ASSIGN_OR_RETURN(const std::string bytes, read_file(path.string()));
   return fnv1a64(bytes);
 }
 
@@ -114,7 +106,7 @@ MemoryCache& memory_cache() {
 // Reads an entry and checks it against its manifest; any mismatch is an error (rebuild).
 StatusOr<Template> read_entry(const fs::path& dir, const std::string& name,
                               const std::string& key) {
-  SCANRIG_ASSIGN_OR_RETURN(const std::string text, read_bytes(dir / "manifest.json"));
+  SCANRIG_ASSIGN_OR_RETURN(const std::string text, read_file((dir / "manifest.json").string()));
   const json m = json::parse(text, nullptr, false);
   if (m.is_discarded() || !m.is_object() || m.value("version", 0) != kManifestVersion ||
       m.value("key", "") != key || m.value("name", "") != name || !m.contains("files") ||
@@ -133,7 +125,7 @@ StatusOr<Template> read_entry(const fs::path& dir, const std::string& name,
     }
   }
   SCANRIG_ASSIGN_OR_RETURN(Template t, read_template(dir.string(), name));  // validates it
-  SCANRIG_ASSIGN_OR_RETURN(const std::string exact, read_bytes(dir / kExactFile));
+  SCANRIG_ASSIGN_OR_RETURN(const std::string exact, read_file((dir / kExactFile).string()));
   if (!apply_exact_bytes(exact, &t)) {
     return absl::DataLossError(absl::StrCat(kExactFile, " does not fit the template"));
   }
@@ -223,14 +215,14 @@ std::string template_cache_dir() {
 StatusOr<Template> cached_template(const std::string& name, const std::string& key,
                                    const std::function<StatusOr<Template>()>& build,
                                    const std::string& cache_dir, TemplateCacheReport* report) {
-  const auto start = std::chrono::steady_clock::now();
+  const Stopwatch watch;
   TemplateCacheReport local;
   TemplateCacheReport& r = report ? *report : local;
   r = TemplateCacheReport{};
   r.key = hex16(fnv1a64(key));
   auto done = [&](std::string outcome) {
     r.outcome = std::move(outcome);
-    r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    r.seconds = watch.seconds();
     spdlog::info("template {}: {} (key {}{}{}) in {:.3f} s", name, r.outcome, r.key,
                  r.path.empty() ? "" : ", " + r.path, r.note.empty() ? "" : "; " + r.note,
                  r.seconds);

@@ -12,11 +12,11 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
-#include <sstream>
 #include <string>
 #include <utility>
 
 #include "absl/strings/str_cat.h"
+#include "core/file_io.h"
 #include "model/landmarks.h"
 #include "model/makehuman_import.h"
 #include "model/mannequin.h"
@@ -276,22 +276,6 @@ Status check_name(const std::string& name) {
   return absl::OkStatus();
 }
 
-StatusOr<std::string> read_text_file(const std::string& path, int64_t max_bytes) {
-  std::error_code ec;
-  if (!fs::is_regular_file(path, ec))
-    return absl::NotFoundError(absl::StrCat("file '", path, "' does not exist"));
-  const auto size = fs::file_size(path, ec);
-  if (ec) return absl::NotFoundError(absl::StrCat("cannot read '", path, "': ", ec.message()));
-  if (static_cast<int64_t>(size) > max_bytes)
-    return absl::ResourceExhaustedError(
-        absl::StrCat("'", path, "' is ", size, " bytes, over the cap of ", max_bytes));
-  std::ifstream in(path, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  if (!in && !in.eof()) return absl::NotFoundError(absl::StrCat("cannot read '", path, "'"));
-  return ss.str();
-}
-
 }  // namespace
 
 StatusOr<GlbVertexMap> write_rigged_glb(const TriangleMesh& mesh, const Skeleton& skeleton,
@@ -460,7 +444,7 @@ StatusOr<RiggedGlb> read_rigged_glb(const std::string& path, const GlbLimits& li
   bool loaded = false;
   // From memory: a process that also links Draco gets Draco's copy of tinygltf, built without
   // file-system callbacks, so LoadBinaryFromFile would fail there.
-  SCANRIG_ASSIGN_OR_RETURN(const std::string bytes, read_text_file(path, limits.max_bytes));
+  SCANRIG_ASSIGN_OR_RETURN(const std::string bytes, read_file(path, limits.max_bytes));
   try {
     loaded = gltf.LoadBinaryFromMemory(&m, &err, &warn,
                                        reinterpret_cast<const unsigned char*>(bytes.data()),
@@ -753,7 +737,7 @@ StatusOr<Template> read_template(const std::string& directory, const std::string
   if (!fs::is_regular_file(json_path, ec))
     return absl::NotFoundError(
         absl::StrCat("template '", name, "': the sidecar '", json_path, "' does not exist"));
-  SCANRIG_ASSIGN_OR_RETURN(std::string text, read_text_file(json_path, 64 << 20));
+  SCANRIG_ASSIGN_OR_RETURN(std::string text, read_file(json_path, 64 << 20));
   const json j = json::parse(text, nullptr, false);
   if (j.is_discarded() || !j.is_object())
     return absl::InvalidArgumentError(
@@ -912,8 +896,7 @@ StatusOr<std::string> makehuman_key(const std::string& dir, const MakeHumanImpor
     std::error_code ec;
     const auto size = fs::file_size(path, ec);
     if (ec || static_cast<int64_t>(size) > s.max_file_bytes) return std::string();  // no key
-    SCANRIG_ASSIGN_OR_RETURN(const std::string bytes,
-                             read_text_file(path.string(), s.max_file_bytes));
+    SCANRIG_ASSIGN_OR_RETURN(const std::string bytes, read_file(path.string(), s.max_file_bytes));
     key += absl::StrCat(" ", file, ":", fnv1a64(bytes));
   }
   return key;

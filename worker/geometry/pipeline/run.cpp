@@ -3,7 +3,6 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
-#include <chrono>
 #include <condition_variable>
 #include <cstdio>
 #include <deque>
@@ -19,6 +18,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "core/stopwatch.h"
 #include "fit/fit.h"
 #include "io/mesh_file.h"
 #include "map/image_io.h"
@@ -41,16 +41,6 @@ namespace {
 
 using nlohmann::json;
 namespace fs = std::filesystem;
-
-class Stopwatch {
- public:
-  double seconds() const {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-  }
-
- private:
-  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
-};
 
 // Artifacts written on a thread of their own while the next stage computes (PNG and EXR
 // compression, PLY formatting), in order of submission. Each task owns what it writes. wait()

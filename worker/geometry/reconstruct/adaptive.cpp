@@ -1,11 +1,11 @@
 // Adaptive reconstruction by newest-vertex bisection with conforming closure.
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <queue>
 #include <string>
 #include <unordered_map>
 
+#include "core/stopwatch.h"
 #include "reconstruct/reconstruct.h"
 
 namespace scanrig {
@@ -267,7 +267,7 @@ StatusOr<ReconstructedMesh> reconstruct_adaptive(const TriangleMesh& control,
                                                  const DisplacementImage& image,
                                                  const AdaptiveSettings& settings,
                                                  AdaptiveReport* report) {
-  const auto t0 = std::chrono::steady_clock::now();
+  const Stopwatch watch;
   SCANRIG_RETURN_IF_ERROR(settings.validate());
   SCANRIG_RETURN_IF_ERROR(validate_control_mesh(control));
   if (image.empty() || image.d_m.size() != static_cast<size_t>(image.width) * image.height) {
@@ -279,7 +279,7 @@ StatusOr<ReconstructedMesh> reconstruct_adaptive(const TriangleMesh& control,
   AdaptiveReport local;
   Refiner refiner(control, normals, image, settings);
   SCANRIG_RETURN_IF_ERROR(refiner.run(out, local));
-  local.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  local.seconds = watch.seconds();
   if (report) *report = local;
   return out;
 }

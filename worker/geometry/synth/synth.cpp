@@ -3,7 +3,6 @@
 #include <spdlog/spdlog.h>
 #include <algorithm>
 #include <array>
-#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
@@ -15,6 +14,7 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "core/stopwatch.h"
 #include "io/mesh_file.h"
 #include "mesh/normals.h"
 #include "mesh/subdivide.h"
@@ -428,7 +428,7 @@ Status SynthSettings::validate() const {
 }
 
 StatusOr<Subject> make_subject(const Template& tmpl, const SynthSettings& settings) {
-  const auto t0 = std::chrono::steady_clock::now();
+  const Stopwatch watch;
   SCANRIG_RETURN_IF_ERROR(settings.validate());
   SCANRIG_RETURN_IF_ERROR(validate_mesh(tmpl.mesh));
   SCANRIG_RETURN_IF_ERROR(validate_skeleton(tmpl.skeleton));
@@ -546,8 +546,7 @@ StatusOr<Subject> make_subject(const Template& tmpl, const SynthSettings& settin
   subject.report.scan_vertices = scan.vertex_count();
   subject.clean = std::move(clean);
   subject.scan = std::move(scan);
-  subject.report.seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  subject.report.seconds = watch.seconds();
   spdlog::debug(
       "synth: {} clean triangles ({} levels, {} control splits), scan {} triangles, "
       "{:.1f} % holes, {} outliers, {:.2f} s",
