@@ -177,10 +177,7 @@ int main(int argc, char** argv) {
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
       ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
-  if (auto s = scanrig::set_log_level(log_level); !s.ok()) {
-    std::fprintf(stderr, "scanrig-server: %s\n", std::string(s.message()).c_str());
-    return 2;
-  }
+  if (!scanrig::set_log_level_or_complain(log_level, "scanrig-server")) return 2;
 
   std::error_code ec;
   if (config_path.empty()) {

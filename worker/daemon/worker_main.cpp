@@ -62,10 +62,7 @@ int main(int argc, char** argv) {
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
       ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
-  if (auto st = scanrig::set_log_level(log_level); !st.ok()) {
-    std::fprintf(stderr, "scanrig-worker: %s\n", std::string(st.message()).c_str());
-    return 2;
-  }
+  if (!scanrig::set_log_level_or_complain(log_level, "scanrig-worker")) return 2;
   s.limits.address_space_bytes = memory_mb << 20;
   if (s.token.empty()) {
     if (const char* env = std::getenv("SCANRIG_TOKEN")) s.token = env;

@@ -2,6 +2,8 @@
 
 #include <spdlog/spdlog.h>
 
+#include <cstdio>
+
 namespace scanrig {
 
 Status set_log_level(std::string_view level) {
@@ -13,6 +15,15 @@ Status set_log_level(std::string_view level) {
   }
   spdlog::set_level(parsed);
   return absl::OkStatus();
+}
+
+bool set_log_level_or_complain(std::string_view level, std::string_view program) {
+  const Status s = set_log_level(level);
+  if (!s.ok()) {
+    std::fprintf(stderr, "%s: %s\n", std::string(program).c_str(),
+                 std::string(s.message()).c_str());
+  }
+  return s.ok();
 }
 
 void set_log_context(const std::string& tag) {
