@@ -348,39 +348,30 @@ LandmarkDefinition surface_landmark(const TriangleMesh& mesh, const std::string&
   return d;
 }
 
-}  // namespace
+/// One vertex's weight for each of the body's joints (segments).
+using JointWeights = std::array<double, kJointCount>;
 
-Status MakeHumanImportSettings::validate() const {
-  if (proxy.empty() || proxy.find('/') != std::string::npos ||
-      proxy.find("..") != std::string::npos)
-    return absl::InvalidArgumentError("MakeHumanImportSettings.proxy must be a plain file stem");
-  if (control_vertices < 0 || control_vertices > 20000)
-    return absl::InvalidArgumentError(
-        "MakeHumanImportSettings.control_vertices must be in [0, 20000]");
-  if (max_file_bytes <= 0)
-    return absl::InvalidArgumentError("MakeHumanImportSettings.max_file_bytes must be positive");
-  return pelt.validate();
-}
+// The proxy mesh where its binding puts it on base.obj (decimetres), coincident vertices
+// welded, quads split along the shorter diagonal.
+struct ProxyBody {
+  Obj base;                    ///< base.obj: the mesh the skeleton and the weights are defined on
+  std::vector<ProxyRow> rows;  ///< the binding, one row per vertex of the proxy OBJ
+  std::vector<int32_t> kept;   ///< the binding row of each welded vertex
+  TriangleMesh mesh;
+};
 
-StatusOr<Template> import_makehuman(const std::string& directory,
-                                    const MakeHumanImportSettings& settings) {
-  SCANRIG_RETURN_IF_ERROR(settings.validate());
-  const fs::path dir(directory);
-  std::error_code ec;
-  if (!fs::is_directory(dir, ec))
-    return absl::NotFoundError("makehuman: '" + directory + "' is not a directory");
+StatusOr<ProxyBody> read_proxy_body(const fs::path& dir, const MakeHumanImportSettings& settings) {
   const int64_t cap = settings.max_file_bytes;
-
-  // ---- base mesh, proxy and its binding ----
+  ProxyBody body;
   SCANRIG_ASSIGN_OR_RETURN(std::string base_text, read_file(dir / "base.obj", cap));
-  SCANRIG_ASSIGN_OR_RETURN(Obj base, parse_obj(base_text, "base.obj"));
+  SCANRIG_ASSIGN_OR_RETURN(body.base, parse_obj(base_text, "base.obj"));
   base_text.clear();
-  const std::vector<Vec3>& bp = base.positions;
-  const int32_t nb = static_cast<int32_t>(bp.size());
+  const std::vector<Vec3>& bp = body.base.positions;
   SCANRIG_ASSIGN_OR_RETURN(std::string proxy_text,
                            read_file(dir / (settings.proxy + ".proxy"), cap));
   Vec3 offset_scale;
-  SCANRIG_ASSIGN_OR_RETURN(std::vector<ProxyRow> rows,
+  std::vector<ProxyRow>& rows = body.rows;
+  SCANRIG_ASSIGN_OR_RETURN(rows,
                            parse_proxy(proxy_text, settings.proxy + ".proxy", bp, &offset_scale));
   SCANRIG_ASSIGN_OR_RETURN(std::string pobj_text, read_file(dir / (settings.proxy + ".obj"), cap));
   SCANRIG_ASSIGN_OR_RETURN(Obj pobj, parse_obj(pobj_text, settings.proxy + ".obj"));
@@ -403,7 +394,7 @@ StatusOr<Template> import_makehuman(const std::string& directory,
   // Weld coincident vertices (UV-split copies in an OBJ, if any).
   std::vector<int32_t> weld(pp.size());
   std::map<std::array<int64_t, 3>, int32_t> by_pos;
-  std::vector<int32_t> kept;
+  std::vector<int32_t>& kept = body.kept;
   for (size_t i = 0; i < pp.size(); ++i) {
     const std::array<int64_t, 3> key{std::llround(pp[i].x * 1e6), std::llround(pp[i].y * 1e6),
                                      std::llround(pp[i].z * 1e6)};
@@ -411,7 +402,7 @@ StatusOr<Template> import_makehuman(const std::string& directory,
     if (inserted) kept.push_back(static_cast<int32_t>(i));
     weld[i] = it->second;
   }
-  TriangleMesh mesh;
+  TriangleMesh& mesh = body.mesh;
   for (int32_t i : kept) mesh.positions.push_back(pp[i]);
   for (const auto& poly : pobj.faces) {
     std::vector<int32_t> f;
@@ -431,7 +422,17 @@ StatusOr<Template> import_makehuman(const std::string& directory,
       for (size_t k = 1; k + 1 < f.size(); ++k) mesh.faces.push_back({f[0], f[k], f[k + 1]});
     }
   }
-  // Weights per proxy vertex before hole filling: compose base weights through the binding.
+  return body;
+}
+
+// Weights per proxy vertex before hole filling: every MakeHuman bone's weights merged into its
+// segment, composed through the binding.
+StatusOr<std::vector<JointWeights>> proxy_weights(const fs::path& dir, int64_t cap,
+                                                  const ProxyBody& body) {
+  const int32_t nb = static_cast<int32_t>(body.base.positions.size());
+  const std::vector<ProxyRow>& rows = body.rows;
+  const std::vector<int32_t>& kept = body.kept;
+  const TriangleMesh& mesh = body.mesh;
   SCANRIG_ASSIGN_OR_RETURN(std::string mhw_text, read_file(dir / "default_weights.mhw", cap));
   const json mhw = json::parse(mhw_text, nullptr, false);
   mhw_text.clear();
@@ -463,18 +464,29 @@ StatusOr<Template> import_makehuman(const std::string& directory,
     for (int c = 0; c < 3; ++c)
       for (int s = 0; s < kJointCount; ++s) proxy_w[k][s] += r.weight[c] * base_w[r.base[c]][s];
   }
+  return proxy_w;
+}
 
-  // ---- close the holes (eyes, mouth) with a fan around each hole's centroid ----
+struct Hole {
+  std::vector<int32_t> loop;
+  int32_t centre;
+  int32_t first_face;
+};
+
+struct FaceHoles {
+  Hole mouth, l_eye, r_eye;
+};
+
+// Closes the eyes and the mouth with a fan around each hole's centroid (its weights the loop's
+// mean), so the mesh is closed, manifold and genus 0, and tells the three holes apart.
+StatusOr<FaceHoles> close_holes(const std::string& proxy, TriangleMesh* mesh_inout,
+                                std::vector<JointWeights>* proxy_w_inout) {
+  TriangleMesh& mesh = *mesh_inout;
+  std::vector<JointWeights>& proxy_w = *proxy_w_inout;
   const auto loops = hole_loops(mesh);
   if (loops.size() != 3)
-    return absl::FailedPreconditionError(absl::StrCat("makehuman: expected 3 holes in ",
-                                                      settings.proxy, " (two eyes, mouth), found ",
-                                                      loops.size()));
-  struct Hole {
-    std::vector<int32_t> loop;
-    int32_t centre;
-    int32_t first_face;
-  };
+    return absl::FailedPreconditionError(absl::StrCat("makehuman: expected 3 holes in ", proxy,
+                                                      " (two eyes, mouth), found ", loops.size()));
   std::vector<Hole> holes;
   for (const auto& loop : loops) {
     Vec3 c;
@@ -494,17 +506,28 @@ StatusOr<Template> import_makehuman(const std::string& directory,
   }
   std::sort(holes.begin(), holes.end(),
             [](const Hole& a, const Hole& b) { return a.loop.size() > b.loop.size(); });
-  const Hole& mouth = holes[0];
+  FaceHoles out;
+  out.mouth = holes[0];
   const bool h1_left = mesh.positions[holes[1].centre].x > mesh.positions[holes[2].centre].x;
-  const Hole& l_eye = h1_left ? holes[1] : holes[2];
-  const Hole& r_eye = h1_left ? holes[2] : holes[1];
+  out.l_eye = h1_left ? holes[1] : holes[2];
+  out.r_eye = h1_left ? holes[2] : holes[1];
+  return out;
+}
 
-  mesh.skin.resize(mesh.positions.size());
-  for (size_t i = 0; i < mesh.positions.size(); ++i) mesh.skin[i] = top4(proxy_w[i]);
+// Decimetres to metres with the feet on y = 0 (as the mannequin), x and z as MakeHuman's.
+struct MetreFrame {
+  Vec3 shift;
+  Vec3 to_m(Vec3 p) const { return kDmToM * (p + shift); }
+};
 
-  // ---- skeleton: joint centres from the bones' head joints ----
+// The skeleton in metres: the 17 joint centres from the bones' head joints, the sites (head
+// top, hand and toe tips), segment axes, +-30 % length bounds and the anatomical DOFs.
+StatusOr<Skeleton> build_skeleton(const fs::path& dir, int64_t cap, const std::vector<Vec3>& bp,
+                                  const TriangleMesh& mesh, const MetreFrame& frame) {
+  auto to_m = [&](Vec3 p) { return frame.to_m(p); };
+  Skeleton sk;
   SCANRIG_ASSIGN_OR_RETURN(std::string skel_text, read_file(dir / "default.mhskel", cap));
-  SCANRIG_ASSIGN_OR_RETURN(Skel skel, parse_mhskel(skel_text, nb));
+  SCANRIG_ASSIGN_OR_RETURN(Skel skel, parse_mhskel(skel_text, static_cast<int32_t>(bp.size())));
   auto joint_pos = [&](const std::string& joint) { return mean_of(bp, skel.joints.at(joint)); };
   auto bone_head = [&](const std::string& bone) -> StatusOr<Vec3> {
     auto it = skel.bones.find(bone);
@@ -518,17 +541,6 @@ StatusOr<Template> import_makehuman(const std::string& directory,
       return absl::InvalidArgumentError("makehuman: default.mhskel has no bone '" + bone + "'");
     return joint_pos(it->second.second);
   };
-
-  // Frame: metres, feet on y = 0 (as the mannequin), x and z as MakeHuman's.
-  double min_y = 1e300, max_y = -1e300;
-  for (const Vec3& p : mesh.positions) min_y = std::min(min_y, p.y), max_y = std::max(max_y, p.y);
-  const Vec3 shift{0, -min_y, 0};
-  auto to_m = [&](Vec3 p) { return kDmToM * (p + shift); };
-  const double h = (max_y - min_y) / kReferenceHeightDm;  // body scale for the face windows
-
-  Template tmpl;
-  tmpl.name = "makehuman";
-  Skeleton& sk = tmpl.skeleton;
   std::array<Vec3, kJointCount> joints_dm;
   for (int j = 0; j < kJointCount; ++j) {
     SCANRIG_ASSIGN_OR_RETURN(joints_dm[j], bone_head(joint_bone(j)));
@@ -591,8 +603,19 @@ StatusOr<Template> import_makehuman(const std::string& directory,
   set_group(kFoot, pair_len(kLAnkle, site_pos("l_toe_tip"), kRAnkle, site_pos("r_toe_tip")));
   set_anatomical_dofs(&sk);
   sk.max_root_translation_m = 100.0;
+  return sk;
+}
 
-  // ---- facial landmarks (in decimetres on the MakeHuman meshes; see TEMPLATE_FORMAT.md) ----
+// The facial landmarks, in decimetres on the MakeHuman meshes (see TEMPLATE_FORMAT.md): eye
+// and mouth corners from the holes, the profile points from base.obj's mid-sagittal body.
+// `max_y` is the top of the head, `h` the body's scale for the search windows.
+StatusOr<std::vector<LandmarkDefinition>> facial_landmarks(const TriangleMesh& mesh,
+                                                           const Obj& base, const FaceHoles& holes,
+                                                           double max_y, double h) {
+  const std::vector<Vec3>& bp = base.positions;
+  const Hole& mouth = holes.mouth;
+  const Hole& l_eye = holes.l_eye;
+  const Hole& r_eye = holes.r_eye;
   std::vector<LandmarkDefinition> landmarks;
   auto vertex_landmark = [&](const std::string& name, int32_t v) {
     // A vertex as a surface point: the first face using it, with weight 1 on that corner.
@@ -674,13 +697,19 @@ StatusOr<Template> import_makehuman(const std::string& directory,
   landmarks.push_back(surface_landmark(mesh, "fdp_11.1", hairline));
   landmarks.push_back(surface_landmark(mesh, "fdp_9.1", l_nostril));
   landmarks.push_back(surface_landmark(mesh, "fdp_9.2", r_nostril));
+  return landmarks;
+}
 
-  // ---- density: the proxy's 744 vertices are coarser than the paper's ~1000-vertex model ----
-  // Longest edges are split at their midpoints (the proxy's shape is kept; the fit moves the
-  // new vertices onto the subject) so that each level of detail samples the body about as
-  // densely as the mannequin's: level 3 of 744 vertices has a 7 mm vertex spacing, under the
-  // wavelength of fine skin and cloth detail. Surface landmarks are carried exactly.
-  if (settings.control_vertices > mesh.vertex_count()) {
+// Density: the proxy's 744 vertices are coarser than the paper's ~1000-vertex model
+// Longest edges are split at their midpoints (the proxy's shape is kept; the fit moves the
+// new vertices onto the subject) so that each level of detail samples the body about as
+// densely as the mannequin's: level 3 of 744 vertices has a 7 mm vertex spacing, under the
+// wavelength of fine skin and cloth detail. Surface landmarks are carried exactly.
+void densify(int control_vertices, TriangleMesh* mesh_inout,
+             std::vector<LandmarkDefinition>* landmarks_inout) {
+  TriangleMesh& mesh = *mesh_inout;
+  std::vector<LandmarkDefinition>& landmarks = *landmarks_inout;
+  if (control_vertices > mesh.vertex_count()) {
     std::vector<SurfacePoint> marks;
     std::vector<size_t> on_surface;
     for (size_t i = 0; i < landmarks.size(); ++i) {
@@ -689,7 +718,7 @@ StatusOr<Template> import_makehuman(const std::string& directory,
       on_surface.push_back(i);
     }
     const int64_t target_faces =
-        mesh.face_count() + 2 * int64_t{settings.control_vertices - mesh.vertex_count()};
+        mesh.face_count() + 2 * int64_t{control_vertices - mesh.vertex_count()};
     // Only edges within one body segment: a midpoint of an edge across a joint gets blended
     // weights and is crushed by linear blend skinning when the joint bends (0.5 degree
     // triangles at the wrists after registration).
@@ -701,6 +730,60 @@ StatusOr<Template> import_makehuman(const std::string& directory,
       landmarks[on_surface[k]].barycentric = marks[k].bary;
     }
   }
+}
+
+}  // namespace
+
+Status MakeHumanImportSettings::validate() const {
+  if (proxy.empty() || proxy.find('/') != std::string::npos ||
+      proxy.find("..") != std::string::npos)
+    return absl::InvalidArgumentError("MakeHumanImportSettings.proxy must be a plain file stem");
+  if (control_vertices < 0 || control_vertices > 20000)
+    return absl::InvalidArgumentError(
+        "MakeHumanImportSettings.control_vertices must be in [0, 20000]");
+  if (max_file_bytes <= 0)
+    return absl::InvalidArgumentError("MakeHumanImportSettings.max_file_bytes must be positive");
+  return pelt.validate();
+}
+
+StatusOr<Template> import_makehuman(const std::string& directory,
+                                    const MakeHumanImportSettings& settings) {
+  SCANRIG_RETURN_IF_ERROR(settings.validate());
+  const fs::path dir(directory);
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec))
+    return absl::NotFoundError("makehuman: '" + directory + "' is not a directory");
+  const int64_t cap = settings.max_file_bytes;
+
+  // ---- base mesh, proxy and its binding; the weights through the binding ----
+  SCANRIG_ASSIGN_OR_RETURN(ProxyBody body, read_proxy_body(dir, settings));
+  SCANRIG_ASSIGN_OR_RETURN(std::vector<JointWeights> proxy_w, proxy_weights(dir, cap, body));
+  TriangleMesh& mesh = body.mesh;
+
+  // ---- close the holes (eyes, mouth) with a fan around each hole's centroid ----
+  SCANRIG_ASSIGN_OR_RETURN(const FaceHoles holes, close_holes(settings.proxy, &mesh, &proxy_w));
+
+  mesh.skin.resize(mesh.positions.size());
+  for (size_t i = 0; i < mesh.positions.size(); ++i) mesh.skin[i] = top4(proxy_w[i]);
+
+  // Frame: metres, feet on y = 0 (as the mannequin), x and z as MakeHuman's.
+  double min_y = 1e300, max_y = -1e300;
+  for (const Vec3& p : mesh.positions) min_y = std::min(min_y, p.y), max_y = std::max(max_y, p.y);
+  const MetreFrame frame{Vec3{0, -min_y, 0}};
+  auto to_m = [&](Vec3 p) { return frame.to_m(p); };
+  const double h = (max_y - min_y) / kReferenceHeightDm;  // body scale for the face windows
+
+  // ---- skeleton, sites, segment axes, lengths, DOFs ----
+  Template tmpl;
+  tmpl.name = "makehuman";
+  SCANRIG_ASSIGN_OR_RETURN(tmpl.skeleton,
+                           build_skeleton(dir, cap, body.base.positions, mesh, frame));
+  const Skeleton& sk = tmpl.skeleton;
+
+  // ---- facial landmarks; the density of the control mesh ----
+  SCANRIG_ASSIGN_OR_RETURN(std::vector<LandmarkDefinition> landmarks,
+                           facial_landmarks(mesh, body.base, holes, max_y, h));
+  densify(settings.control_vertices, &mesh, &landmarks);
 
   // ---- to metres ----
   for (Vec3& p : mesh.positions) p = to_m(p);
