@@ -1,0 +1,101 @@
+#pragma once
+// The mannequin's pieces (model/mannequin.h has the template): its anatomy, the implicit body
+// and its polygonisation (mannequin_body.cpp), the isotropic remesh (mannequin_remesh.cpp) and
+// the skin weights (mannequin_weights.cpp); mannequin.cpp rigs and labels the result. Internal
+// to the model module.
+#include <array>
+#include <cmath>
+#include <vector>
+
+#include "core/vec.h"
+#include "mesh/triangle_mesh.h"
+#include "model/skeleton.h"
+
+namespace scanrig::mannequin_detail {
+
+inline constexpr double kPi = 3.14159265358979323846;
+constexpr double deg(double d) { return d * kPi / 180.0; }
+
+// ---- Anatomy (left side; the right side mirrors x) -------------------------------------------
+// Proportions after Drillis & Contini for a 1.75 m adult.
+inline constexpr double kArmDown = deg(40.0);  // A-pose: arms 40 degrees below horizontal
+inline const Vec3 kArmDir{std::cos(kArmDown), -std::sin(kArmDown), 0.0};
+// Palm normal (out of the palm): down and towards the body; thumbs point forward (+Z).
+inline const Vec3 kPalmNormal{-std::sin(kArmDown), -std::cos(kArmDown), 0.0};
+inline const Vec3 kThumbSide{0.0, 0.0, 1.0};
+
+inline constexpr Vec3 kRootPos{0.0, 0.97, 0.0};
+inline constexpr Vec3 kVl1Pos{0.0, 1.12, -0.03};
+inline constexpr Vec3 kSkullbasePos{0.0, 1.56, -0.015};
+inline constexpr Vec3 kScPos{0.025, 1.44, 0.035};
+inline constexpr Vec3 kShoulderPos{0.185, 1.425, -0.01};
+inline constexpr double kUpperArmLength = 0.29;
+inline constexpr double kForearmLength = 0.25;
+inline const Vec3 kElbowPos = kShoulderPos + kUpperArmLength * kArmDir;
+inline const Vec3 kWristPos = kElbowPos + kForearmLength * kArmDir;
+inline constexpr Vec3 kHipPos{0.09, 0.91, 0.0};
+inline constexpr Vec3 kKneePos{0.095, 0.495, 0.01};
+inline constexpr Vec3 kAnklePos{0.10, 0.08, -0.015};
+
+inline Vec3 mirror(Vec3 p) { return {-p.x, p.y, p.z}; }
+// A rotation axis (a pseudovector) mirrored so that the same angle means the mirrored motion:
+// M exp([w]x) M = exp([-M w]x) for the reflection M = diag(-1, 1, 1).
+inline Vec3 mirror_axis(Vec3 a) { return {a.x, -a.y, -a.z}; }
+
+// ---- Body parts ------------------------------------------------------------------------------
+// Parts label the surface for skin weights and set the remesher's edge length.
+enum Part : int {
+  kPartHead = 0,
+  kPartNeck,
+  kPartTorso,
+  kPartUpperArmL,
+  kPartForearmL,
+  kPartHandL,
+  kPartThighL,
+  kPartShankL,
+  kPartFootL,
+  kPartUpperArmR,
+  kPartForearmR,
+  kPartHandR,
+  kPartThighR,
+  kPartShankR,
+  kPartFootR,
+  kPartCount
+};
+inline constexpr int kSidePartCount = 6;  // upper arm .. foot
+
+using PartDistances = std::array<double, kPartCount>;
+
+/// The whole body's signed distance. `parts`, when given, receives every part's own distance
+/// (no culling).
+double body_sdf(Vec3 p, PartDistances* parts);
+/// Newton steps onto the zero level set along the gradient.
+Vec3 project_to_surface(Vec3 p);
+/// The remesher's target edge length at p: the parts' lengths blended with soft-min weights of
+/// their distances, so the field is smooth across the joints.
+double edge_length_field(Vec3 p);
+
+struct SoupMesh {
+  std::vector<Vec3> positions;
+  std::vector<Face> faces;
+};
+
+/// The zero set of the piecewise-linear interpolant of body_sdf on the Kuhn triangulation of a
+/// regular grid of spacing h: closed and 2-manifold.
+SoupMesh marching_tetrahedra(double h);
+/// Keeps the faces of the largest vertex-connected component and drops unused vertices.
+SoupMesh largest_component(const SoupMesh& in);
+
+struct MeshData {
+  std::vector<Vec3> positions;
+  std::vector<Face> faces;
+};
+
+/// Isotropic remeshing of the soup to about `target_vertices`, edge lengths from
+/// edge_length_field, vertices kept on the implicit surface.
+MeshData remesh(const SoupMesh& soup, int target_vertices);
+
+/// One-hot part labels diffused over the mesh graph, the 4 largest kept.
+std::vector<SkinInfluences> skin_weights(const MeshData& m, const Skeleton& s);
+
+}  // namespace scanrig::mannequin_detail

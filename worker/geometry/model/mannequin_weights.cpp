@@ -1,0 +1,108 @@
+// The mannequin's skin weights: each vertex's bone from the body part it lies on, diffused over
+// the mesh graph (model/mannequin_detail.h).
+#include "model/mannequin_detail.h"
+
+#include <algorithm>
+#include <array>
+#include <numeric>
+#include <utility>
+#include <vector>
+
+namespace scanrig::mannequin_detail {
+namespace {
+
+// ---- Skin weights ----------------------------------------------------------------------------
+double point_segment_distance(Vec3 p, Vec3 a, Vec3 b) {
+  const Vec3 ab = b - a;
+  const double t = std::clamp(dot(p - a, ab) / dot(ab, ab), 0.0, 1.0);
+  return distance(p, a + t * ab);
+}
+
+// The bone whose segment a surface point belongs to: the part with the smallest distance,
+// refined by the nearest bone segment on the trunk and neck.
+int bone_of(Vec3 p, const Skeleton& s) {
+  PartDistances parts;
+  body_sdf(p, &parts);
+  const int part = static_cast<int>(std::min_element(parts.begin(), parts.end()) - parts.begin());
+  const auto seg = [&](int j, Vec3 end) {
+    return point_segment_distance(p, s.joints[j].rest_position, end);
+  };
+  switch (part) {
+    case kPartHead:
+      return kSkullbase;
+    case kPartNeck:
+      return seg(kVl1, kSkullbasePos) < seg(kSkullbase, s.sites[0].rest_position) ? kVl1
+                                                                                  : kSkullbase;
+    case kPartTorso: {
+      const std::array<std::pair<double, int>, 4> c{{
+          {seg(kRoot, kVl1Pos), kRoot},
+          {seg(kVl1, kSkullbasePos), kVl1},
+          {0.8 * seg(kLSternoclavicular, kShoulderPos), kLSternoclavicular},
+          {0.8 * seg(kRSternoclavicular, mirror(kShoulderPos)), kRSternoclavicular},
+      }};
+      return std::min_element(c.begin(), c.end())->second;
+    }
+    default:
+      break;
+  }
+  const bool left = part < kPartUpperArmR;
+  static constexpr int kLeft[kSidePartCount] = {kLShoulder, kLElbow, kLWrist,
+                                                kLHip,      kLKnee,  kLAnkle};
+  static constexpr int kRight[kSidePartCount] = {kRShoulder, kRElbow, kRWrist,
+                                                 kRHip,      kRKnee,  kRAnkle};
+  const int i = (part - kPartUpperArmL) % kSidePartCount;
+  return left ? kLeft[i] : kRight[i];
+}
+
+}  // namespace
+
+// One-hot part labels diffused over the mesh graph: smooth, and unlike Euclidean falloffs they
+// never leak between limbs that are close in space (the thighs, an arm and the chest).
+std::vector<SkinInfluences> skin_weights(const MeshData& m, const Skeleton& s) {
+  const size_t n = m.positions.size();
+  std::vector<std::array<double, kJointCount>> w(n);
+  for (size_t i = 0; i < n; ++i) {
+    w[i].fill(0.0);
+    w[i][bone_of(m.positions[i], s)] = 1.0;
+  }
+  std::vector<std::vector<int32_t>> nbr(n);
+  for (const Face& f : m.faces) {
+    for (int c = 0; c < 3; ++c) {
+      nbr[f[c]].push_back(f[(c + 1) % 3]);  // each directed edge once: every neighbour once
+    }
+  }
+  std::vector<std::array<double, kJointCount>> next(n);
+  for (int it = 0; it < 10; ++it) {
+    for (size_t i = 0; i < n; ++i) {
+      std::array<double, kJointCount> avg{};
+      for (const int32_t j : nbr[i]) {
+        for (int b = 0; b < kJointCount; ++b) avg[b] += w[j][b];
+      }
+      const double inv = nbr[i].empty() ? 0.0 : 1.0 / static_cast<double>(nbr[i].size());
+      for (int b = 0; b < kJointCount; ++b) next[i][b] = 0.5 * w[i][b] + 0.5 * avg[b] * inv;
+    }
+    std::swap(w, next);
+  }
+  std::vector<SkinInfluences> skin(n);
+  for (size_t i = 0; i < n; ++i) {
+    std::array<int, kJointCount> order;
+    std::iota(order.begin(), order.end(), 0);
+    std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return w[i][a] > w[i][b]; });
+    double sum = 0;
+    for (int k = 0; k < SkinInfluences::kMaxInfluences; ++k) {
+      // Influences below 1 % are dropped: they only add cost.
+      if (w[i][order[k]] >= 0.01) sum += w[i][order[k]];
+    }
+    int slot = 0;
+    for (int k = 0; k < SkinInfluences::kMaxInfluences; ++k) {
+      const double v = w[i][order[k]];
+      if (v < 0.01) continue;
+      skin[i].bone[slot] = order[k];
+      skin[i].weight[slot] = v / sum;
+      ++slot;
+    }
+  }
+  return skin;
+}
+
+}  // namespace scanrig::mannequin_detail
