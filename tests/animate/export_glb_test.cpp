@@ -394,9 +394,13 @@ TEST(ExportGlb, EachLevelIsAFileOfItsOwnPlainAndDracoBothValidWithoutWarnings) {
       const nlohmann::json& prim = g["meshes"][0]["primitives"][0];
       for (const char* a : {"POSITION", "NORMAL", "TEXCOORD_0", "TANGENT", "JOINTS_0", "WEIGHTS_0"})
         EXPECT_TRUE(prim["attributes"].contains(a)) << a;
-      const int vertices = g["accessors"][prim["attributes"]["POSITION"].get<int>()]["count"];
-      const int index_type = g["accessors"][prim["indices"].get<int>()]["componentType"];
-      EXPECT_EQ(index_type, vertices < 65535 ? 5123 : 5125) << "16-bit indices where they fit";
+      for (const nlohmann::json& p : g["meshes"][0]["primitives"]) {
+        const int vertices = g["accessors"][p["attributes"]["POSITION"].get<int>()]["count"];
+        const int index_type = g["accessors"][p["indices"].get<int>()]["componentType"];
+        EXPECT_EQ(index_type, compressed || vertices <= 65535 ? 5123 : 5125)
+            << "16-bit indices where they fit, always under Draco";
+        EXPECT_EQ(p["material"], 0);
+      }
       EXPECT_EQ(g.contains("extensionsRequired"), compressed) << "Draco only where compressed";
       if (!compressed) continue;
       std::string error;

@@ -46,18 +46,6 @@ int count_after(const std::string& text, const std::string& label) {
   return std::atoi(text.c_str() + at + 1 + label.size());
 }
 
-// Whether a Draco primitive of the glb's JSON has 32-bit indices.
-bool has_draco_with_32_bit_indices(const nlohmann::json& g) {
-  for (const auto& mesh : g.value("meshes", nlohmann::json::array()))
-    for (const auto& prim : mesh["primitives"]) {
-      if (!prim.contains("extensions") ||
-          !prim["extensions"].contains("KHR_draco_mesh_compression"))
-        continue;
-      if (g["accessors"][prim["indices"].get<int>()]["componentType"] == 5125) return true;
-    }
-  return false;
-}
-
 }  // namespace
 
 std::string threejs_missing() {
@@ -89,9 +77,9 @@ std::string assimp_missing() {
   return on_path("assimp") ? "" : "assimp is not installed (deploy/install-deps.sh installs it)";
 }
 
-::testing::AssertionResult read_by_assimp(const fs::path& file, AssimpInfo* info) {
+::testing::AssertionResult read_by_assimp(const fs::path& file, AssimpInfo* info, bool raw) {
   std::string output;
-  const int rc = run("assimp info " + quoted(file.string()),
+  const int rc = run("assimp info " + quoted(file.string()) + (raw ? " -r" : ""),
                      file.filename().string() + ".assimp.log", &output);
   if (rc != 0 || output.find("Importing file ...                   OK") == std::string::npos) {
     return ::testing::AssertionFailure() << "assimp info " << file << ": exit status " << rc << "\n"
@@ -110,17 +98,9 @@ std::string assimp_missing() {
   const nlohmann::json g = glb_json_chunk(file);
   if (g.is_discarded()) return ::testing::AssertionFailure() << file << " is not a glb";
   AssimpInfo got;
-  ::testing::AssertionResult read = read_by_assimp(file, &got);
-  // assimp 5.2 (Debian 12) drops a Draco primitive's decoded index buffer when the indices are
-  // 32-bit (SetDecodedIndexBuffer_Draco returns before keeping it) and refuses the file with this
-  // message: a file it does not support, whose plain twin it reads. Any other failure counts.
-  if (!read && has_draco_with_32_bit_indices(g) &&
-      std::string(read.message()).find("Invalid accessor without data") != std::string::npos) {
-    std::printf("assimp %s: not supported (Draco with 32-bit indices, assimp's decoder bug)\n",
-                file.filename().c_str());
-    return ::testing::AssertionSuccess();
-  }
-  if (!read) return read;
+  if (::testing::AssertionResult read = read_by_assimp(file, &got); !read) return read;
+  if (::testing::AssertionResult read = read_by_assimp(file, &got, /*raw=*/true); !read)
+    return read;
   AssimpInfo want;
   want.meshes = want.vertices = want.faces = want.bones = 0;
   for (const auto& mesh : g.value("meshes", nlohmann::json::array())) {
@@ -131,8 +111,12 @@ std::string assimp_missing() {
       want.faces += g["accessors"][prim["indices"].get<int>()]["count"].get<int>() / 3;
     }
   }
-  for (const auto& skin : g.value("skins", nlohmann::json::array()))
-    want.bones += static_cast<int>(skin["joints"].size());
+  for (const auto& node : g.value("nodes", nlohmann::json::array())) {
+    if (!node.contains("mesh") || !node.contains("skin")) continue;
+    const size_t primitives = g["meshes"][node["mesh"].get<int>()]["primitives"].size();
+    want.bones += static_cast<int>(g["skins"][node["skin"].get<int>()]["joints"].size() *
+                                   primitives);  // assimp gives each mesh the skin's bones
+  }
   const nlohmann::json animations = g.value("animations", nlohmann::json::array());
   want.animations = static_cast<int>(animations.size());
   std::set<std::pair<size_t, int>> targets;  // assimp has a channel per animated node

@@ -31,12 +31,15 @@ struct AssimpInfo {
   int animation_channels = -1;
 };
 
-/// `assimp info FILE`: exit status 0 and the counts it prints; a failure with its output if it
-/// could not read the file.
-::testing::AssertionResult read_by_assimp(const std::filesystem::path& file, AssimpInfo* info);
+/// `assimp info FILE` (with assimp's default post-processing, or `raw`: none): exit status 0 and
+/// the counts it prints; a failure with its output if it could not read the file.
+::testing::AssertionResult read_by_assimp(const std::filesystem::path& file, AssimpInfo* info,
+                                          bool raw = false);
 
-/// read_by_assimp, and assimp's counts agree with the file's glTF JSON: every mesh, the vertices
-/// and triangles of its primitives, the skin's joints and the animations' rotation channels.
+/// read_by_assimp with and without post-processing, and the raw import's counts agree with the
+/// file's glTF JSON: a mesh per primitive, the vertices and triangles of the primitives, the
+/// skin's joints on each of them and the animations' rotation channels. (Post-processing joins
+/// identical vertices, such as those Draco's edgebreaker splits at non-manifold points.)
 ::testing::AssertionResult assimp_reads_as_written(const std::filesystem::path& file);
 
 /// Every file read by assimp as written and loaded by three.js (both checked with EXPECT). Returns

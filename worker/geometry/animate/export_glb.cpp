@@ -503,15 +503,51 @@ int index_component_type(int64_t vertices) {
                            : TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
 }
 
-// Replaces primitive 0 of mesh 0 by its Draco-compressed form (KHR_draco_mesh_compression,
-// listed as required: the primitive keeps no uncompressed data).
-Status compress_primitive(tinygltf::Model& model, const PrimitiveArrays& arrays,
-                          const DracoLevelSettings& settings) {
-  SCANRIG_ASSIGN_OR_RETURN(const DracoPrimitive encoded, encode_draco(arrays, settings));
-  tinygltf::Primitive& prim = model.meshes.at(0).primitives.at(0);
+// The largest vertex count with 16-bit indices (65535 is the primitive-restart value).
+constexpr uint32_t kMaxShortIndexedVertices = 65535;
+
+// `a` cut, by its faces in order, into pieces of at most `max_vertices` vertices each; a vertex
+// the faces of two pieces share is in both.
+std::vector<PrimitiveArrays> split_by_faces(const PrimitiveArrays& a, uint32_t max_vertices) {
+  std::vector<PrimitiveArrays> pieces;
+  std::vector<int64_t> local(a.position.size() / 3, -1);  // vertex -> index in the current piece
+  std::vector<uint32_t> taken;                            // the current piece's vertices
+  auto copy = [](const auto& from, auto& to, uint32_t v, int n) {
+    to.insert(to.end(), from.begin() + size_t(v) * n, from.begin() + size_t(v + 1) * n);
+  };
+  for (size_t f = 0; f < a.indices.size() / 3; ++f) {
+    int fresh = 0;
+    for (int k = 0; k < 3; ++k) fresh += local[a.indices[3 * f + k]] < 0;
+    if (pieces.empty() || taken.size() + fresh > max_vertices) {
+      for (const uint32_t v : taken) local[v] = -1;
+      taken.clear();
+      pieces.emplace_back();
+    }
+    PrimitiveArrays& piece = pieces.back();
+    for (int k = 0; k < 3; ++k) {
+      const uint32_t v = a.indices[3 * f + k];
+      if (local[v] < 0) {
+        local[v] = static_cast<int64_t>(taken.size());
+        taken.push_back(v);
+        copy(a.position, piece.position, v, 3);
+        copy(a.normal, piece.normal, v, 3);
+        copy(a.texcoord, piece.texcoord, v, 2);
+        copy(a.tangent, piece.tangent, v, 4);
+        copy(a.joints, piece.joints, v, 4);
+        copy(a.weights, piece.weights, v, 4);
+      }
+      piece.indices.push_back(static_cast<uint32_t>(local[v]));
+    }
+  }
+  return pieces;
+}
+
+// A KHR_draco_mesh_compression primitive of `encoded` with `material`; its buffer is appended.
+tinygltf::Primitive draco_primitive(tinygltf::Model& model, const DracoPrimitive& encoded,
+                                    int material) {
   tinygltf::Primitive out;
   out.mode = TINYGLTF_MODE_TRIANGLES;
-  out.material = prim.material;
+  out.material = material;
   const int pos = add_decoded_accessor(model, TINYGLTF_COMPONENT_TYPE_FLOAT, TINYGLTF_TYPE_VEC3,
                                        encoded.points);
   model.accessors[pos].minValues = encoded.min;
@@ -538,7 +574,33 @@ Status compress_primitive(tinygltf::Model& model, const PrimitiveArrays& arrays,
       tinygltf::Value(append_view(model, encoded.bytes.data(), encoded.bytes.size()));
   ext["attributes"] = tinygltf::Value(attributes);
   out.extensions[kDracoExtension] = tinygltf::Value(ext);
-  prim = out;
+  return out;
+}
+
+// Replaces primitive 0 of mesh 0 by its Draco-compressed form (KHR_draco_mesh_compression,
+// listed as required: the primitive keeps no uncompressed data), cut into primitives of at most
+// 65535 decoded vertices, with the same material, so that every index buffer is 16-bit: some
+// decoders (assimp 5.2) drop 32-bit Draco indices.
+Status compress_primitive(tinygltf::Model& model, const PrimitiveArrays& arrays,
+                          const DracoLevelSettings& settings) {
+  const int material = model.meshes.at(0).primitives.at(0).material;
+  // Edgebreaker may split non-manifold vertices, so a piece can decode to more points than it
+  // has: cut finer until every piece fits.
+  std::vector<DracoPrimitive> encoded;
+  for (uint32_t limit = kMaxShortIndexedVertices; encoded.empty(); limit -= limit / 16) {
+    if (limit < 3) return absl::InternalError("a Draco primitive does not fit 16-bit indices");
+    for (const PrimitiveArrays& piece : split_by_faces(arrays, limit)) {
+      SCANRIG_ASSIGN_OR_RETURN(DracoPrimitive e, encode_draco(piece, settings));
+      if (e.points > kMaxShortIndexedVertices) {
+        encoded.clear();
+        break;
+      }
+      encoded.push_back(std::move(e));
+    }
+  }
+  std::vector<tinygltf::Primitive> primitives;
+  for (const DracoPrimitive& e : encoded) primitives.push_back(draco_primitive(model, e, material));
+  model.meshes[0].primitives = std::move(primitives);
   model.extensionsUsed.push_back(kDracoExtension);
   model.extensionsRequired.push_back(kDracoExtension);
   return absl::OkStatus();

@@ -112,9 +112,10 @@ struct LevelGlbPaths {
 /// skinned with level_skin's weights, the pelt UVs, the material with the control's normal map
 /// (settings.baked_normal_map, or baked now from `displacement`; the level's NORMAL and TANGENT
 /// are the control surface's interpolated frames, which the map is baked against, so the map
-/// applies unchanged), 16-bit indices where the vertices fit. The material carries no
-/// SCANRIG_displacement: the level is displaced already. The plain and the Draco file share
-/// one preparation. Errors: a control without skin or chart, a level that is not a uniform
+/// applies unchanged), 16-bit indices where the vertices fit; in the Draco file always (a level of
+/// more than 65,535 vertices becomes several primitives, cut by faces in order). The material
+/// carries no SCANRIG_displacement: the level is displaced already. The plain and the Draco file
+/// share one preparation. Errors: a control without skin or chart, a level that is not a uniform
 /// subdivision of `control`, no path, invalid Draco settings, files that cannot be written.
 Status export_level_glb(const TriangleMesh& control, const Skeleton& skeleton,
                         const ReconstructedMesh& level, const DisplacementImage* displacement,
