@@ -32,3 +32,9 @@ scanrig_test(pipeline_statue_render_test
   LIBS scanrig_pipeline scanrig_animate_export scanrig_model scanrig_render scanrig_io scanrig_mesh
        scanrig_map_image_io draco::draco nlohmann_json::nlohmann_json)
 target_compile_definitions(pipeline_statue_render_test PRIVATE SCANRIG_BINARY_DIR="${CMAKE_BINARY_DIR}")
+
+# Scans whose cost must stay bounded (mutated Draco files in data/) and the poor-fit early stop.
+scanrig_test(pipeline_hostile_scan_test SOURCES hostile_scan_test.cpp
+  LIBS scanrig_pipeline scanrig_synth scanrig_model nlohmann_json::nlohmann_json)
+target_compile_definitions(pipeline_hostile_scan_test
+  PRIVATE SCANRIG_TEST_SOURCE_DIR="${CMAKE_CURRENT_SOURCE_DIR}")

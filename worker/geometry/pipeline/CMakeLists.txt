@@ -12,6 +12,7 @@ scanrig_library(scanrig_pipeline
 # stage keeps its <stage>_settings.cpp in its own folder.
 scanrig_library(scanrig_settings
   SOURCES settings.cpp export_settings.cpp verdict_settings.cpp
+          ${SCANRIG_GEOMETRY_ROOT}/io/scan_extent_settings.cpp
           ${SCANRIG_GEOMETRY_ROOT}/register/register_settings.cpp
           ${SCANRIG_GEOMETRY_ROOT}/fit/fit_settings.cpp
           ${SCANRIG_GEOMETRY_ROOT}/map/map_settings.cpp

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "fit/fit.h"
+#include "io/scan_extent.h"
 #include "map/map_scan.h"
 #include "map/residual_layer.h"
 #include "mesh/regions.h"
@@ -291,6 +292,15 @@ json to_json(const TemplateCacheReport& r) {
           {"path", r.path},
           {"note", r.note},
           {"seconds", r.seconds}};
+}
+
+json to_json(const ScanExtentReport& r) {
+  return {{"robust_radius_m", r.robust_radius_m},
+          {"extent_m", r.extent_m},
+          {"far_outlier_vertices", r.far_outlier_vertices},
+          {"spurious_triangles", r.spurious_triangles},
+          {"removed_triangles", r.removed_triangles},
+          {"removed_vertices", r.removed_vertices}};
 }
 
 }  // namespace scanrig

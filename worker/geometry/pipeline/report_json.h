@@ -17,6 +17,7 @@ struct ExportReport;
 struct TemplateCacheReport;
 struct FitVerdict;
 struct ResidualReport;
+struct ScanExtentReport;
 
 nlohmann::json to_json(const RegisterReport& report);
 /// Joint angles by DOF name, lengths by group name, the root translation.
@@ -30,5 +31,6 @@ nlohmann::json to_json(const ExportReport& report);
 nlohmann::json to_json(const TemplateCacheReport& report);
 nlohmann::json to_json(const FitVerdict& verdict);
 nlohmann::json to_json(const ResidualReport& report);
+nlohmann::json to_json(const ScanExtentReport& report);
 
 }  // namespace scanrig

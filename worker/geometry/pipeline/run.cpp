@@ -21,6 +21,7 @@
 #include "core/stopwatch.h"
 #include "fit/fit.h"
 #include "io/mesh_file.h"
+#include "io/scan_extent.h"
 #include "map/image_io.h"
 #include "map/map_scan.h"
 #include "map/residual_layer.h"
@@ -323,6 +324,7 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
   control.report("decode", 0, "reading " + request.scan_path);
   Stopwatch decode_time;
   SCANRIG_ASSIGN_OR_RETURN(Scan scan, read_scan(request.scan_path));
+  SCANRIG_ASSIGN_OR_RETURN(const ScanExtentReport extent, bound_scan_extent(scan, settings.extent));
   SCANRIG_ASSIGN_OR_RETURN(const LandmarkSet landmarks,
                            read_landmarks_file(request.landmarks_path));
   TemplateCacheReport template_cache;
@@ -340,12 +342,20 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
       {"template_vertices", tmpl.mesh.vertex_count()},
       {"template_triangles", tmpl.mesh.face_count()},
       {"template_cache", to_json(template_cache)},
+      {"extent", to_json(extent)},
       {"seconds", decode_time.seconds()}};
   summary += absl::StrCat(
       "decode    ", scan.is_mesh() ? "mesh" : "point cloud", ", ", scan.vertex_count(), " vertices",
       scan.is_mesh() ? absl::StrCat(", ", scan.mesh.face_count(), " triangles") : "", "; template ",
       tmpl.name, " (", tmpl.mesh.vertex_count(), " vertices",
       template_cache.outcome.empty() ? "" : ", cache: " + template_cache.outcome, ")\n");
+  if (extent.cut()) {
+    summary +=
+        absl::StrCat("          cut ", extent.far_outlier_vertices, " far outlier vertices (",
+                     extent.removed_triangles, " triangles, ", extent.spurious_triangles,
+                     " of them for an over-long edge) beyond the subject's ",
+                     absl::SixDigits(extent.robust_radius_m), " m radius\n");
+  }
   control.report("decode", 1);
   if (stops_after(request, "decode")) return finish();
   if (control.cancelled()) return cancelled();
@@ -412,6 +422,12 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
     return cancelled();
   }
   if (stops_after(request, "fit")) return finish();
+  if (fitted.report.poor_fit && settings.verdict.stop_after_poor_fit) {
+    SCANRIG_RETURN_IF_ERROR(finish().status());  // the report says what was measured
+    return absl::FailedPreconditionError(
+        absl::StrCat("poor fit: ", fitted.report.poor_fit_reason,
+                     "; the job stopped after the fit (verdict.stop_after_poor_fit)"));
+  }
 
   // The export stage's pictures of the levels are rendered while reconstruct has them.
   const bool exporting = request.last_stage.empty() || stops_after(request, "export");

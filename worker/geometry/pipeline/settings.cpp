@@ -172,6 +172,16 @@ FieldTable residual_fields(ResidualSettings& s) {
   return t;
 }
 
+FieldTable extent_fields(ScanExtentSettings& s) {
+  FieldTable t;
+  t.number("radius_quantile", &s.radius_quantile)
+      .number("far_outlier_factor", &s.far_outlier_factor)
+      .number("max_edge_factor", &s.max_edge_factor)
+      .number("max_cut_fraction", &s.max_cut_fraction)
+      .number("max_extent_m", &s.max_extent_m);
+  return t;
+}
+
 FieldTable verdict_fields(VerdictSettings& s) {
   FieldTable t;
   t.number("level", &s.level)
@@ -179,7 +189,8 @@ FieldTable verdict_fields(VerdictSettings& s) {
       .number("min_coverage_1mm", &s.min_coverage_1mm)
       .number("max_mean_error_m", &s.max_mean_error_m)
       .number("max_rms_error_m", &s.max_rms_error_m)
-      .number("max_unmapped_area_fraction", &s.max_unmapped_area_fraction);
+      .number("max_unmapped_area_fraction", &s.max_unmapped_area_fraction)
+      .number("stop_after_poor_fit", &s.stop_after_poor_fit);
   return t;
 }
 
@@ -205,6 +216,7 @@ FieldTable register_fields(RegisterSettings& s) {
 // All sections of the document, by key.
 std::map<std::string, FieldTable> sections(PipelineSettings& p) {
   std::map<std::string, FieldTable> out;
+  out.emplace("extent", extent_fields(p.extent));
   out.emplace("register", register_fields(p.registration));
   out.emplace("fit", fit_fields(p.fit));
   out.emplace("map", map_fields(p.map));
@@ -220,6 +232,7 @@ std::map<std::string, FieldTable> sections(PipelineSettings& p) {
 
 Status PipelineSettings::validate() const {
   // Each stage's message names its section already ("fit settings: ...").
+  SCANRIG_RETURN_IF_ERROR(extent.validate());
   SCANRIG_RETURN_IF_ERROR(registration.validate());
   SCANRIG_RETURN_IF_ERROR(fit.validate());
   SCANRIG_RETURN_IF_ERROR(map.validate());
@@ -254,7 +267,7 @@ Status apply_settings_json(std::string_view text, PipelineSettings* settings) {
     if (it == tables.end()) {
       return absl::InvalidArgumentError(
           absl::StrCat("unknown settings section '", key,
-                       "' (known: register, fit, map, residual, adaptive, metrics, export, "
+                       "' (known: extent, register, fit, map, residual, adaptive, metrics, export, "
                        "verdict, max_level)"));
     }
     SCANRIG_RETURN_IF_ERROR(it->second.apply(key, value));

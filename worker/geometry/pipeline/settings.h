@@ -7,6 +7,7 @@
 
 #include "core/status.h"
 #include "fit/fit.h"
+#include "io/scan_extent.h"
 #include "map/map_scan.h"
 #include "map/residual_layer.h"
 #include "metrics/surface_distance.h"
@@ -18,6 +19,7 @@
 namespace scanrig {
 
 struct PipelineSettings {
+  ScanExtentSettings extent;  ///< far outliers cut, absurd extents refused, at decode
   RegisterSettings registration;
   FitSettings fit;
   MapSettings map;

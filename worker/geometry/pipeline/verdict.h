@@ -34,6 +34,11 @@ struct VerdictSettings {
   double max_rms_error_m = 0.015;
   /// Largest share of the scan's area outside every normal volume (dropped by the map).
   double max_unmapped_area_fraction = 0.05;
+  /// End the job right after the fit when the fit itself is poor (fit.h: its mean
+  /// vertex-to-scan distance): the job fails with FAILED_PRECONDITION and the report so far,
+  /// instead of mapping, reconstructing and exporting an avatar that misses the scan. Off by
+  /// default, so that a poor fit still delivers everything for inspection.
+  bool stop_after_poor_fit = false;
 
   Status validate() const;
 };
