@@ -14,6 +14,7 @@ packages=(
   libpq-dev libcli11-dev nlohmann-json3-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   chromium assimp-utils
+  clang libclang-rt-14-dev
 )
 
 # Node.js runs the Khronos glTF-Validator in the tests. The machine image ships Node.js with

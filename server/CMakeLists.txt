@@ -18,7 +18,7 @@ target_link_libraries(scanrig_service_core
 scanrig_warnings(scanrig_service_core)
 
 # The gRPC front end as a library (tests and the benchmark start it in-process) ...
-add_library(scanrig_front_end STATIC services.cpp job_streams.cpp front_end.cpp)
+add_library(scanrig_front_end STATIC services.cpp job_streams.cpp submit_header.cpp front_end.cpp)
 target_link_libraries(scanrig_front_end
   PUBLIC scanrig_service_core
   PRIVATE scanrig_proto gRPC::grpc++ spdlog::spdlog)

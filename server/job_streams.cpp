@@ -6,6 +6,8 @@
 #include <chrono>
 #include <vector>
 
+#include "server/submit_header.h"
+
 namespace scanrig::service {
 namespace v1 = scanrig::v1;
 using std::chrono::milliseconds;
@@ -225,14 +227,7 @@ class SubmitStream final : public grpc::ServerReadReactor<v1::SubmitJobRequest> 
       return absl::InvalidArgumentError("the first SubmitJob message must be a header");
     }
     header_seen_ = true;
-    const v1::SubmitJobHeader& h = msg_.header();
-    spec_.template_name =
-        h.template_name().empty() ? std::string(kDefaultTemplate) : h.template_name();
-    spec_.settings_json = h.settings_json();
-    spec_.landmarks_json = h.landmarks_json();
-    spec_.scan_size = h.scan_size();
-    spec_.scan_digest = BlobDigest(h.scan_sha256());
-    spec_.idempotency_key = h.idempotency_key();
+    spec_ = submit_spec_from_header(msg_.header());
     SCANRIG_RETURN_IF_ERROR(check_submit(spec_, d_.config.limits, d_.config.template_names()));
     SCANRIG_ASSIGN_OR_RETURN(auto existing, d_.queue.find_idempotent(who_, spec_));
     if (existing.has_value()) {  // an idempotent retry: no need to take the bytes again

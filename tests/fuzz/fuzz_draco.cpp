@@ -1,20 +1,18 @@
-// libFuzzer entry for the draco reader: build with -DSCANRIG_FUZZ=ON and clang, then run
-//   ./fuzz_draco -max_len=65536 corpus_dir
-// Every input must give a value or an error, never a crash, a sanitizer report or a hang.
+// libFuzzer entry for a Draco scan as the service reads it (tests/fuzz/README.md): the worker's
+// pre-check of the raw bytes (worker/daemon/scan_precheck.h), then the child's decode, then the
+// decode stage's extent check (io/scan_extent.h), which every later stage relies on.
 #include <cstddef>
 #include <cstdint>
-#include <string_view>
 
+#include "fuzz/fuzz_support.h"
 #include "io/draco_io.h"
-#include "io/obj_io.h"
-#include "io/ply_io.h"
+#include "io/scan_extent.h"
+#include "worker/daemon/scan_precheck.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
-  // Small caps so that a hostile header cannot make a fuzz iteration slow.
-  scanrig::IoLimits limits;
-  limits.geometry.max_vertices = 1 << 20;
-  limits.geometry.max_faces = 1 << 21;
-  const std::string_view bytes(reinterpret_cast<const char*>(data), size);
-  (void)scanrig::decode_draco(bytes, limits);
+  const std::string_view bytes = scanrig::fuzz::bytes_of(data, size);
+  if (!scanrig::worker::precheck_draco(bytes).ok()) return 0;
+  auto scan = scanrig::decode_draco(bytes, scanrig::fuzz::small_limits());
+  if (scan.ok()) (void)scanrig::bound_scan_extent(*scan);
   return 0;
 }
