@@ -6,6 +6,7 @@ option(SCANRIG_WERROR "Treat compiler warnings as errors in scanrig's own target
 option(SCANRIG_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(SCANRIG_BUILD_TESTS "Build the unit and integration tests" ON)
 option(SCANRIG_BUILD_BENCHMARKS "Build the benchmark executables (tests/bench)" ON)
+option(SCANRIG_FUZZ "Build the libFuzzer targets of tests/fuzz (needs clang; deploy/fuzz.sh)" OFF)
 set(SCANRIG_SHARED_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data"
     CACHE PATH "Real test data (statue scans, MakeHuman base model, BVH); tests skip where absent")
 
@@ -30,11 +31,18 @@ if(SCANRIG_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
   # The instrumentation makes GCC 12's flow analysis report OpenMesh's own property vectors as
   # "maybe uninitialized" (inside <vector>); the sanitizers check that for real at run time.
-  add_compile_options(-Wno-maybe-uninitialized)
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    add_compile_options(-Wno-maybe-uninitialized)
+  endif()
   # Eigen switches to its own aligned allocator under __SANITIZE_ADDRESS__, while the prebuilt
   # libceres.a uses glibc's (16-byte aligned on x86-64): the two instantiations of the same inline
   # functions then pair one's malloc with the other's free. Keep ours on glibc's too.
   add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
+endif()
+if(SCANRIG_FUZZ)
+  # Coverage instrumentation in every library, not only in the fuzz entry points: libFuzzer is
+  # guided by the edges it sees, and the readers are in the libraries.
+  add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 
 # ---- Dependencies (all Debian 12 packages; see deploy/install-deps.sh) ------------------------

@@ -36,10 +36,15 @@ for t in $targets; do
   dict=()
   [ -f "tests/fuzz/$t.dict" ] && dict=(-dict="tests/fuzz/$t.dict")
   log=$build/logs/$t.log
+  # OpenImageIO's leak (tests/fuzz/lsan.supp) is only recognised with the slow unwinder: the
+  # fast one stops at libstdc++, which has no frame pointers.
+  unwind=""
+  [ "$t" = displacement ] && unwind=":fast_unwind_on_malloc=0"
   # -timeout: one input that takes 10 s is a hang; -rss_limit_mb: one that takes 2 GiB a leak or
   # an unbounded allocation. Both are failures, as a crash is.
   set +e
-  ASAN_OPTIONS=detect_leaks=1:allocator_may_return_null=1 \
+  ASAN_OPTIONS=detect_leaks=1:allocator_may_return_null=1$unwind \
+  LSAN_OPTIONS=suppressions=$PWD/tests/fuzz/lsan.supp:print_suppressions=0 \
   UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
     "$build/tests/fuzz/fuzz_$t" -max_total_time="$seconds" -timeout=10 -rss_limit_mb=2048 \
     -max_len=262144 -print_final_stats=1 -artifact_prefix="$build/crashes/$t-" "${dict[@]}" \

@@ -4,7 +4,6 @@
 # fuzz_write_seeds (always built): writes the seed corpora in corpus/ with the project's writers.
 # fuzz_<target> (SCANRIG_FUZZ=ON, clang): libFuzzer entry points under ASan + UBSan, built and
 # run by deploy/fuzz.sh.
-option(SCANRIG_FUZZ "Build the libFuzzer targets (needs clang)" OFF)
 
 scanrig_test(fuzz_mutation_test SOURCES mutation_test.cpp LIBS scanrig_io)
 
