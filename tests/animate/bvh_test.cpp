@@ -8,32 +8,12 @@
 #include <string>
 
 #include "support/test_data.h"
+#include "support/tiny_bvh.h"
 
 namespace scanrig {
 namespace {
 
-// Two bones: a root that moves and turns about Z, a child 1 unit up that turns about X.
-constexpr const char* kTiny = R"(HIERARCHY
-ROOT hips
-{
-  OFFSET 0 0 0
-  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
-  JOINT spine
-  {
-    OFFSET 0 1 0
-    CHANNELS 3 Xrotation Yrotation Zrotation
-    End Site
-    {
-      OFFSET 0 2 0
-    }
-  }
-}
-MOTION
-Frames: 2
-Frame Time: 0.5
-0 0 0 0 0 0 0 0 0
-1 2 3 90 0 0 90 0 0
-)";
+constexpr const char* kTiny = testing::kTinyBvh;
 
 std::string replace(std::string text, const std::string& from, const std::string& to) {
   const size_t at = text.find(from);

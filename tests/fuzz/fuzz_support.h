@@ -25,10 +25,17 @@ inline IoLimits small_limits() {
   return limits;
 }
 
-/// A file of this process's own in /dev/shm (or /tmp), rewritten with each input.
+/// The prefix of this process's own scratch files, in /dev/shm (memory) if writable, else /tmp.
+inline const std::string& scratch_prefix() {
+  static const std::string prefix =
+      std::string(access("/dev/shm", W_OK) == 0 ? "/dev/shm" : "/tmp") + "/scanrig_fuzz_" +
+      std::to_string(getpid());
+  return prefix;
+}
+
+/// A file of this process's own, rewritten with each input.
 inline std::string scratch_file(std::string_view bytes, const std::string& suffix) {
-  static const std::string dir = access("/dev/shm", W_OK) == 0 ? "/dev/shm" : "/tmp";
-  const std::string path = dir + "/scanrig_fuzz_" + std::to_string(getpid()) + suffix;
+  const std::string path = scratch_prefix() + suffix;
   std::ofstream(path, std::ios::binary | std::ios::trunc).write(bytes.data(), bytes.size());
   return path;
 }

@@ -2,8 +2,6 @@
 // as load_template reads one from a path (tests/fuzz/README.md). The input is split in two:
 // the first two bytes (little-endian) give the sidecar's length, the sidecar follows, and the
 // rest is the glb.
-#include <unistd.h>
-
 #include <cstddef>
 #include <cstdint>
 #include <filesystem>
@@ -17,8 +15,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (size < 2) return 0;
   const size_t sidecar = std::min<size_t>(size - 2, data[0] | (size_t{data[1]} << 8));
   static const std::string dir = [] {
-    const std::string d = (access("/dev/shm", W_OK) == 0 ? "/dev/shm" : "/tmp") +
-                          std::string("/scanrig_fuzz_template_") + std::to_string(getpid());
+    const std::string d = scanrig::fuzz::scratch_prefix() + "_template";
     std::filesystem::create_directories(d);
     return d;
   }();

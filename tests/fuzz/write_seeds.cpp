@@ -17,35 +17,12 @@
 #include "model/template.h"
 #include "pipeline/settings.h"
 #include "scanrig/v1/job_service.pb.h"
+#include "support/tiny_bvh.h"
 
 namespace fs = std::filesystem;
 using namespace scanrig;
 
 namespace {
-
-// Two bones and two frames: the smallest clip with every construct (ROOT, JOINT, End Site,
-// 6- and 3-channel joints, MOTION).
-constexpr const char* kBvh = R"(HIERARCHY
-ROOT hips
-{
-  OFFSET 0 0 0
-  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
-  JOINT spine
-  {
-    OFFSET 0 1 0
-    CHANNELS 3 Xrotation Yrotation Zrotation
-    End Site
-    {
-      OFFSET 0 2 0
-    }
-  }
-}
-MOTION
-Frames: 2
-Frame Time: 0.5
-0 0 0 0 0 0 0 0 0
-1 2 3 90 0 0 90 0 0
-)";
 
 bool put(const fs::path& dir, const std::string& name, const std::string& bytes) {
   fs::create_directories(dir);
@@ -111,7 +88,7 @@ int main(int argc, char** argv) {
             R"({"fit": {"lambda": 0.5, "mode": "cicp"}, "map": {"resolution": 1024},)"
             R"( "extent": {"max_extent_m": 4}, "max_level": 3})");
 
-  ok &= put(root / "bvh", "tiny.bvh", kBvh);
+  ok &= put(root / "bvh", "tiny.bvh", scanrig::testing::kTinyBvh);
 
   DisplacementImage image;
   image.width = image.height = 8;

@@ -8,9 +8,7 @@
 
 #include <chrono>
 #include <filesystem>
-#include <fstream>
 #include <nlohmann/json.hpp>
-#include <sstream>
 
 #include "model/template.h"
 #include "pipeline/pipeline_support.h"
@@ -24,12 +22,7 @@ using nlohmann::json;
 
 const fs::path kData = fs::path(SCANRIG_TEST_SOURCE_DIR) / "data";
 
-json report_of(const fs::path& out) {
-  std::ifstream in(out / "report.json");
-  std::stringstream text;
-  text << in.rdbuf();
-  return json::parse(text.str(), nullptr, false);
-}
+json report_of(const fs::path& out) { return testing::read_json_file(out / "report.json"); }
 
 PipelineRequest request_for(const fs::path& scan, const fs::path& landmarks, const fs::path& out) {
   PipelineRequest request;

@@ -5,6 +5,9 @@
 
 #include <cstdint>
 #include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
 
 #include "model/template.h"
@@ -29,6 +32,14 @@ inline void write_small_subject(const Template& tmpl, const std::filesystem::pat
   ASSERT_TRUE(subject.ok()) << subject.status();
   const Status w = write_subject(*subject, tmpl.skeleton, dir.string());
   ASSERT_TRUE(w.ok()) << w;
+}
+
+/// A JSON file (report.json) parsed; a discarded value if it is missing or not JSON.
+inline nlohmann::json read_json_file(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  std::stringstream text;
+  text << in.rdbuf();
+  return nlohmann::json::parse(text.str(), nullptr, false);
 }
 
 /// Fraction of the pixels of columns [x0, x1) that differ from `background`.

@@ -9,9 +9,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <nlohmann/json.hpp>
-#include <sstream>
 
 #include "animate/animate_result.h"
 #include "animate/export_glb.h"
@@ -30,13 +28,6 @@ namespace {
 
 namespace fs = std::filesystem;
 using nlohmann::json;
-
-json read_json_file(const fs::path& path) {
-  std::ifstream in(path);
-  std::stringstream text;
-  text << in.rdbuf();
-  return json::parse(text.str(), nullptr, false);
-}
 
 Image read_picture(const fs::path& path) {
   StatusOr<Image> image = read_png(path.string());
@@ -84,7 +75,7 @@ TEST(RunPipeline, MannequinSubjectGivesAValidAvatarAndPreviewPictures) {
   }
 
   // report.json: the export stage with its files and timings.
-  const json report = read_json_file(out / "report.json");
+  const json report = testing::read_json_file(out / "report.json");
   ASSERT_TRUE(report.is_object()) << "report.json parses";
   ASSERT_TRUE(report["stages"].contains("export")) << "report.json has the export stage";
   const json& stage = report["stages"]["export"];

@@ -8,15 +8,14 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <nlohmann/json.hpp>
-#include <sstream>
 
 #include "animate/standard_gltf.h"
 #include "io/mesh_file.h"
 #include "mesh/measure.h"
 #include "mesh/normals.h"
 #include "model/template.h"
+#include "pipeline/pipeline_support.h"
 #include "pipeline/run.h"
 #include "render/render.h"
 #include "support/test_data.h"
@@ -44,10 +43,7 @@ TEST(StatueRender, NormalMapBringsTheControlMeshsShadingTowardsTheScan) {
   ASSERT_TRUE(outcome.ok()) << outcome.status();
 
   // The registered pose from report.json, the glb's primitive skinned into it.
-  std::ifstream in(out / "report.json");
-  std::stringstream text;
-  text << in.rdbuf();
-  const nlohmann::json report = nlohmann::json::parse(text.str(), nullptr, false);
+  const nlohmann::json report = testing::read_json_file(out / "report.json");
   ASSERT_TRUE(report.is_object() && report["pose"].contains("vector"));
   const StatusOr<Template> tmpl = load_template("mannequin");
   ASSERT_TRUE(tmpl.ok()) << tmpl.status();

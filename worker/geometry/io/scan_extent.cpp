@@ -5,22 +5,18 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "core/percentile.h"
+#include "mesh/measure.h"
 
 namespace scanrig {
 namespace {
-
-double quantile_of(std::vector<double> values, double q) {
-  const size_t k = std::min(values.size() - 1, static_cast<size_t>(q * (values.size() - 1)));
-  std::nth_element(values.begin(), values.begin() + static_cast<std::ptrdiff_t>(k), values.end());
-  return values[k];
-}
 
 Vec3 median_centre(const std::vector<Vec3>& positions) {
   std::vector<double> axis(positions.size());
   Vec3 c;
   for (int a = 0; a < 3; ++a) {
     for (size_t i = 0; i < positions.size(); ++i) axis[i] = positions[i][a];
-    c[a] = quantile_of(axis, 0.5);
+    c[a] = percentile(axis, 0.5);
   }
   return c;
 }
@@ -56,17 +52,6 @@ std::vector<int32_t> keep_vertices(const std::vector<uint8_t>& keep, std::vector
   return remap;
 }
 
-Bounds bounds_of(const std::vector<Vec3>& positions) {
-  Bounds b;
-  for (const Vec3& p : positions) {
-    for (int a = 0; a < 3; ++a) {
-      b.min[a] = std::min(b.min[a], p[a]);
-      b.max[a] = std::max(b.max[a], p[a]);
-    }
-  }
-  return b;
-}
-
 std::string percent(int64_t part, int64_t whole) {
   return absl::StrCat(
       std::round(1e4 * static_cast<double>(part) / static_cast<double>(whole)) / 100, " %");
@@ -82,7 +67,7 @@ StatusOr<ScanExtentReport> bound_scan_extent(Scan& scan, const ScanExtentSetting
   const Vec3 centre = median_centre(positions);
   std::vector<double> distance(positions.size());
   for (size_t i = 0; i < positions.size(); ++i) distance[i] = norm(positions[i] - centre);
-  report.robust_radius_m = quantile_of(distance, settings.radius_quantile);
+  report.robust_radius_m = percentile(distance, settings.radius_quantile);
   const int64_t vertices = static_cast<int64_t>(positions.size());
 
   std::vector<uint8_t> keep(positions.size(), 1);
@@ -103,7 +88,7 @@ StatusOr<ScanExtentReport> bound_scan_extent(Scan& scan, const ScanExtentSetting
   };
   const auto finish = [&]() -> StatusOr<ScanExtentReport> {
     report.removed_vertices = vertices - static_cast<int64_t>(positions.size());
-    report.extent_m = bounds_of(positions).diagonal();
+    report.extent_m = compute_bounds(positions).diagonal();
     if (report.extent_m > settings.max_extent_m) {
       return refuse(absl::StrCat("it spans ", report.extent_m,
                                  " m (bounding-box diagonal), more "

@@ -13,6 +13,7 @@
 #include "animate/export_glb.h"
 #include "animate/normal_map.h"
 #include "animate/t_pose.h"
+#include "core/percentile.h"
 #include "model/kinematics.h"
 #include "model/template.h"
 #include "reconstruct/reconstruct.h"
@@ -61,13 +62,6 @@ Camera subject_camera(const Skeleton& skeleton, const Pose& pose, const Triangle
 }
 
 }  // namespace
-
-double percentile(std::vector<double> values, double fraction) {
-  if (values.empty()) return 0;
-  const auto k = static_cast<std::ptrdiff_t>(std::clamp(fraction, 0.0, 1.0) * (values.size() - 1));
-  std::nth_element(values.begin(), values.begin() + k, values.end());
-  return values[k];
-}
 
 StatusOr<Image> displacement_picture(const DisplacementImage& image,
                                      const std::vector<uint8_t>* covered, int max_size,

@@ -132,10 +132,6 @@ class ExportStage {
   ExportReport report_;
 };
 
-/// The value below which `fraction` ([0, 1]) of `values` lie, by rank; 0 for no values. For
-/// the ends of colour ramps that a few extreme values must not stretch.
-double percentile(std::vector<double> values, double fraction);
-
 /// The displacement map as a picture (Fig. 10): box-filtered to at most `max_size` pixels a
 /// side, grey from -range (black) to +range (white) with range the larger magnitude of the 1st
 /// and 99th percentile, so d = 0 is mid grey; texels not `covered` (if given) are `background`.

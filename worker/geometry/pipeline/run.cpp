@@ -18,6 +18,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "core/percentile.h"
 #include "core/stopwatch.h"
 #include "fit/fit.h"
 #include "io/mesh_file.h"
