@@ -1,13 +1,9 @@
 #include "animate/gltf_clients.h"
 
-#include <sys/wait.h>
-
 #include <cstdio>
 #include <cstdlib>
-#include <fstream>
 #include <nlohmann/json.hpp>
 #include <set>
-#include <sstream>
 
 #include "animate/gltf_validator.h"
 
@@ -21,18 +17,6 @@ std::string quoted(const std::string& s) {
   out.append(s);
   out.push_back('\'');
   return out;
-}
-
-// Runs `cmd` with its output into a log under the test's temp dir; the exit status (-1 if it did
-// not exit) and the output.
-int run(const std::string& cmd, const std::string& log_name, std::string* output) {
-  const fs::path log = fs::path(::testing::TempDir()) / log_name;
-  const int rc = std::system((cmd + " > " + quoted(log.string()) + " 2>&1").c_str());
-  std::ifstream in(log);
-  std::stringstream text;
-  text << in.rdbuf();
-  *output = text.str();
-  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
 }
 
 bool on_path(const char* tool) {
@@ -65,7 +49,7 @@ std::string threejs_missing() {
     cmd.append(quoted(f.string()));
   }
   std::string output;
-  const int rc = run(cmd, "threejs-load.log", &output);
+  const int rc = run_logged(cmd, "threejs-load", &output);
   std::printf("%s", output.c_str());
   if (rc != 0) {
     return ::testing::AssertionFailure() << "threejs-load.sh exit status " << rc << ":\n" << output;
@@ -79,8 +63,8 @@ std::string assimp_missing() {
 
 ::testing::AssertionResult read_by_assimp(const fs::path& file, AssimpInfo* info, bool raw) {
   std::string output;
-  const int rc = run("assimp info " + quoted(file.string()) + (raw ? " -r" : ""),
-                     file.filename().string() + ".assimp.log", &output);
+  const int rc = run_logged("assimp info " + quoted(file.string()) + (raw ? " -r" : ""),
+                            file.filename().string() + ".assimp", &output);
   if (rc != 0 || output.find("Importing file ...                   OK") == std::string::npos) {
     return ::testing::AssertionFailure() << "assimp info " << file << ": exit status " << rc << "\n"
                                          << output;

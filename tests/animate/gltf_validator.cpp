@@ -1,6 +1,8 @@
 #include "animate/gltf_validator.h"
 
 #include <draco/compression/decode.h>
+#include <sys/wait.h>
+#include <unistd.h>
 
 #include <cstdio>
 #include <cstdlib>
@@ -14,24 +16,30 @@
 
 namespace scanrig::testing {
 
-::testing::AssertionResult passes_gltf_validator(const std::filesystem::path& path) {
-  const std::string log =
-      (std::filesystem::path(::testing::TempDir()) / (path.filename().string() + ".validator.log"))
-          .string();
-  const std::string cmd = std::string("SCANRIG_GLTF_VALIDATOR_DIR='") + SCANRIG_BINARY_DIR +
-                          "/tools/gltf-validator' bash '" + SCANRIG_SOURCE_DIR +
-                          "/deploy/gltf-validator.sh' '" + path.string() + "' > '" + log + "' 2>&1";
-  const int rc = std::system(cmd.c_str());
+int run_logged(const std::string& cmd, const std::string& log_name, std::string* output) {
+  const std::filesystem::path log = std::filesystem::path(::testing::TempDir()) /
+                                    (log_name + "." + std::to_string(getpid()) + ".log");
+  const int rc = std::system((cmd + " > '" + log.string() + "' 2>&1").c_str());
   std::ifstream in(log);
   std::stringstream text;
   text << in.rdbuf();
-  std::printf("%s", text.str().c_str());
+  *output = text.str();
+  return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+}
+
+::testing::AssertionResult passes_gltf_validator(const std::filesystem::path& path) {
+  const std::string cmd = std::string("SCANRIG_GLTF_VALIDATOR_DIR='") + SCANRIG_BINARY_DIR +
+                          "/tools/gltf-validator' bash '" + SCANRIG_SOURCE_DIR +
+                          "/deploy/gltf-validator.sh' '" + path.string() + "'";
+  std::string text;
+  const int rc = run_logged(cmd, path.filename().string() + ".validator", &text);
+  std::printf("%s", text.c_str());
   if (rc != 0) {
     return ::testing::AssertionFailure()
            << "gltf-validator exit status " << rc << " for " << path << ":\n"
-           << text.str();
+           << text;
   }
-  return ::testing::AssertionSuccess() << text.str();
+  return ::testing::AssertionSuccess() << text;
 }
 
 ::testing::AssertionResult passes_gltf_validator_without_warnings(

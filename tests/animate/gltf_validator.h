@@ -13,6 +13,12 @@ namespace scanrig::testing {
 /// exits 2 and this fails (CI has both): a validation that did not run is not a pass.
 ::testing::AssertionResult passes_gltf_validator(const std::filesystem::path& path);
 
+/// Runs `cmd` through the shell with its output into a log under the test temp dir, named by
+/// `log_name` and this process's id: ctest runs the tests of one binary as parallel processes
+/// sharing that dir, and two of them validating files of the same name once read each other's
+/// half-written logs. The exit status (-1 if it did not exit) and the output.
+int run_logged(const std::string& cmd, const std::string& log_name, std::string* output);
+
 /// passes_gltf_validator, and the validator reported no warnings either.
 ::testing::AssertionResult passes_gltf_validator_without_warnings(
     const std::filesystem::path& path);
