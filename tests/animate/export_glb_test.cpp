@@ -306,17 +306,20 @@ TEST(GltfClients, RefuseATruncatedFile) {
     GTEST_SKIP() << "glTF clients not run: " << no_assimp << " " << no_threejs;
 }
 
-TEST(ExportGlb, EmbedsAnExistingDisplacementPngAndChecksItsSize) {
+TEST(ExportGlb, EmbedsAGivenDisplacementPngAndChecksItsSize) {
   const Template t = mannequin_with_chart();
   const DisplacementImage map = ripple_map(96);
   const fs::path dir = fs::path(::testing::TempDir());
   const fs::path png = dir / "existing_displacement.png";
   ASSERT_TRUE(write_displacement_image(png.string(), map).ok());
   std::ifstream in(png, std::ios::binary);
-  const std::string png_bytes((std::istreambuf_iterator<char>(in)),
-                              std::istreambuf_iterator<char>());
+  const std::vector<unsigned char> png_bytes((std::istreambuf_iterator<char>(in)),
+                                             std::istreambuf_iterator<char>());
+  const StatusOr<std::vector<uint8_t>> encoded = encode_displacement_png(map);
+  ASSERT_TRUE(encoded.ok()) << encoded.status();
+  EXPECT_TRUE(*encoded == png_bytes) << "encoded in memory, the bytes of the file";
   GlbExportSettings settings;
-  settings.displacement_png_path = png.string();
+  settings.displacement_png = &png_bytes;
   const fs::path out = dir / "existing_png.glb";
   const Status s = export_rigged_glb(t.mesh, t.skeleton, &map, nullptr, out.string(), settings);
   ASSERT_TRUE(s.ok()) << s;
@@ -332,10 +335,11 @@ TEST(ExportGlb, EmbedsAnExistingDisplacementPngAndChecksItsSize) {
   EXPECT_EQ(export_rigged_glb(t.mesh, t.skeleton, &other, nullptr, out.string(), settings).code(),
             absl::StatusCode::kInvalidArgument)
       << "a PNG of another size than the image";
-  settings.displacement_png_path = (dir / "existing_png.glb").string();
+  const std::vector<unsigned char> not_png(png_bytes.begin() + 1, png_bytes.end());
+  settings.displacement_png = &not_png;
   EXPECT_EQ(export_rigged_glb(t.mesh, t.skeleton, &map, nullptr, out.string(), settings).code(),
             absl::StatusCode::kInvalidArgument)
-      << "a file that is not a PNG";
+      << "bytes that are not a PNG";
 }
 
 TEST(ExportGlb, LevelSkinBlendsTheControlCornersWeights) {

@@ -14,7 +14,6 @@
 #include <cmath>
 #include <cstring>
 #include <exception>
-#include <filesystem>
 #include <fstream>
 #include <iterator>
 #include <limits>
@@ -32,8 +31,6 @@
 
 namespace scanrig {
 namespace {
-
-namespace fs = std::filesystem;
 
 // Appends bytes as a new 4-byte aligned buffer view of buffer 0.
 int append_view(tinygltf::Model& model, const void* data, size_t bytes) {
@@ -69,40 +66,26 @@ int append_accessor(tinygltf::Model& model, const std::vector<float>& values, in
   return static_cast<int>(model.accessors.size()) - 1;
 }
 
-std::vector<unsigned char> file_bytes(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  return std::vector<unsigned char>((std::istreambuf_iterator<char>(in)),
-                                    std::istreambuf_iterator<char>());
-}
-
+// The displacement image's PNG: the one given (checked to be a PNG of the image's size), else
+// encoded now.
 StatusOr<std::vector<unsigned char>> png_bytes(const DisplacementImage& image,
-                                               const std::string& near_path,
-                                               const std::string& existing_png) {
-  if (!existing_png.empty()) {
-    std::vector<unsigned char> bytes = file_bytes(existing_png);
-    static const unsigned char kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
-    if (bytes.size() < 24 || !std::equal(kSignature, kSignature + 8, bytes.begin())) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("displacement_png_path '", existing_png, "' is not a PNG file"));
-    }
-    // The IHDR chunk comes first: big-endian width and height at bytes 16 and 20.
-    auto be32 = [&](size_t at) {
-      return (uint32_t(bytes[at]) << 24) | (uint32_t(bytes[at + 1]) << 16) |
-             (uint32_t(bytes[at + 2]) << 8) | uint32_t(bytes[at + 3]);
-    };
-    if (be32(16) != uint32_t(image.width) || be32(20) != uint32_t(image.height)) {
-      return absl::InvalidArgumentError(
-          absl::StrCat("displacement_png_path '", existing_png, "' is ", be32(16), " x ", be32(20),
-                       ", the displacement image ", image.width, " x ", image.height));
-    }
-    return bytes;
+                                               const std::vector<unsigned char>* given) {
+  if (!given) return encode_displacement_png(image);
+  const std::vector<unsigned char>& bytes = *given;
+  static const unsigned char kSignature[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  if (bytes.size() < 24 || !std::equal(kSignature, kSignature + 8, bytes.begin())) {
+    return absl::InvalidArgumentError("the given displacement PNG is not a PNG");
   }
-  const std::string tmp = absl::StrCat(near_path, ".displacement.tmp.png");
-  SCANRIG_RETURN_IF_ERROR(write_displacement_image(tmp, image));
-  std::vector<unsigned char> bytes = file_bytes(tmp);
-  std::error_code ec;
-  fs::remove(tmp, ec);
-  if (bytes.empty()) return absl::InternalError("the displacement PNG came out empty");
+  // The IHDR chunk comes first: big-endian width and height at bytes 16 and 20.
+  auto be32 = [&](size_t at) {
+    return (uint32_t(bytes[at]) << 24) | (uint32_t(bytes[at + 1]) << 16) |
+           (uint32_t(bytes[at + 2]) << 8) | uint32_t(bytes[at + 3]);
+  };
+  if (be32(16) != uint32_t(image.width) || be32(20) != uint32_t(image.height)) {
+    return absl::InvalidArgumentError(absl::StrCat("the given displacement PNG is ", be32(16),
+                                                   " x ", be32(20), ", the displacement image ",
+                                                   image.width, " x ", image.height));
+  }
   return bytes;
 }
 
@@ -145,13 +128,13 @@ int add_material(tinygltf::Model& model) {
 }
 
 Status add_displacement(tinygltf::Model& model, const DisplacementImage& image,
-                        const std::string& path, const std::string& existing_png) {
+                        const std::vector<unsigned char>* given_png) {
   if (image.empty() || image.d_m.size() != size_t(image.width) * image.height) {
     return absl::InvalidArgumentError("the displacement image is empty or its size is wrong");
   }
   DisplacementImage quantised = image;
   quantise(quantised);  // the PNG's offset and scale, which the extension must carry
-  SCANRIG_ASSIGN_OR_RETURN(const auto bytes, png_bytes(image, path, existing_png));
+  SCANRIG_ASSIGN_OR_RETURN(const auto bytes, png_bytes(image, given_png));
   tinygltf::Value::Object tex;
   tex["index"] = tinygltf::Value(add_texture(model, "displacement", bytes, false));
   tex["texCoord"] = tinygltf::Value(0);
@@ -726,15 +709,14 @@ void compact_buffer(tinygltf::Model& model) {
 
 // The normal map as the material's normalTexture, baked now unless the settings bring it.
 Status add_normal_texture(tinygltf::Model& model, const TriangleMesh& control,
-                          const DisplacementImage* displacement, const std::string& path,
+                          const DisplacementImage* displacement,
                           const GlbExportSettings& settings) {
   BakedNormalMap own;
   const BakedNormalMap* baked = settings.baked_normal_map;
   if (!baked) {
     if (!displacement) return absl::InternalError("a normal map needs a displacement image");
     SCANRIG_ASSIGN_OR_RETURN(
-        own, bake_control_normal_map(control, *displacement, settings.normal_map_settings,
-                                     path + ".normal.tmp.png"));
+        own, bake_control_normal_map(control, *displacement, settings.normal_map_settings));
     baked = &own;
   }
   model.materials.at(0).normalTexture.index = add_texture(model, "normal", baked->png, true);
@@ -895,7 +877,7 @@ Status export_level_glb(const TriangleMesh& control, const Skeleton& skeleton,
         add_root_bone(model, skeleton, floor_height(control, settings)).status());
   }
   if (settings.normal_map) {
-    SCANRIG_RETURN_IF_ERROR(add_normal_texture(model, control, displacement, scratch, settings));
+    SCANRIG_RETURN_IF_ERROR(add_normal_texture(model, control, displacement, settings));
   }
   const PrimitiveArrays arrays = primitive_arrays(glb_level.mesh, glb_level.corner_tangents, map);
   if (!paths.draco.empty()) {
@@ -934,11 +916,10 @@ Status export_rigged_glb(const TriangleMesh& control, const Skeleton& skeleton,
   add_material(model);
   add_humanoid_names(model);
   if (displacement) {
-    SCANRIG_RETURN_IF_ERROR(
-        add_displacement(model, *displacement, path, settings.displacement_png_path));
+    SCANRIG_RETURN_IF_ERROR(add_displacement(model, *displacement, settings.displacement_png));
   }
   if (normal_map) {
-    SCANRIG_RETURN_IF_ERROR(add_normal_texture(model, mesh, displacement, path, settings));
+    SCANRIG_RETURN_IF_ERROR(add_normal_texture(model, mesh, displacement, settings));
     SCANRIG_ASSIGN_OR_RETURN(const CornerTangents tangents, corner_tangents(mesh, mesh.normals));
     add_tangents(model, primitive_arrays(mesh, tangents.tangents, map));
   }

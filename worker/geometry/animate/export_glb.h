@@ -42,10 +42,10 @@ struct GlbAnimation {
 struct GlbExportSettings {
   std::string generator = "scanrig";
   std::string mesh_name = "control_mesh";
-  /// If set, this file is embedded as the displacement image instead of encoding the image
-  /// anew (which costs ~0.3 s for a 2048^2 map): it must be write_displacement_image's 16-bit
-  /// PNG of the same image, as the pipeline's map stage leaves it (displacement.png).
-  std::string displacement_png_path;
+  /// If set, these bytes are embedded as the displacement image instead of encoding the image
+  /// anew (which costs ~0.3 s for a 2048^2 map): encode_displacement_png of the same image
+  /// (map/image_io.h), as the pipeline's map stage writes it to displacement.png.
+  const std::vector<unsigned char>* displacement_png = nullptr;
   /// With a displacement image: also bake it into a tangent-space normal map
   /// (animate/normal_map.h), embedded as an 8-bit RGB PNG and referenced as the material's
   /// standard normalTexture, with MikkTSpace TANGENT attributes (mesh/tangents.h), so that

@@ -4,10 +4,6 @@
 #include <chrono>
 #include <cmath>
 
-#include <filesystem>
-#include <fstream>
-#include <iterator>
-
 #include "absl/strings/str_cat.h"
 #include "imageio/image_file.h"
 #include "map/control_surface.h"
@@ -154,8 +150,7 @@ StatusOr<Image> bake_normal_map(const TriangleMesh& control, const std::vector<V
 
 StatusOr<BakedNormalMap> bake_control_normal_map(const TriangleMesh& control,
                                                  const DisplacementImage& image,
-                                                 const NormalMapSettings& settings,
-                                                 const std::string& scratch_path) {
+                                                 const NormalMapSettings& settings) {
   SCANRIG_ASSIGN_OR_RETURN(const std::vector<Vec3> normals, control_vertex_normals(control));
   SCANRIG_ASSIGN_OR_RETURN(const CornerTangents tangents, corner_tangents(control, normals));
   BakedNormalMap out;
@@ -167,14 +162,7 @@ StatusOr<BakedNormalMap> bake_control_normal_map(const TriangleMesh& control,
     buffer.data[3 * i + 1] = out.image.pixels[i].g;
     buffer.data[3 * i + 2] = out.image.pixels[i].b;
   }
-  SCANRIG_RETURN_IF_ERROR(write_image_file(scratch_path, buffer));
-  {
-    std::ifstream in(scratch_path, std::ios::binary);
-    out.png.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-  }
-  std::error_code ec;
-  std::filesystem::remove(scratch_path, ec);
-  if (out.png.empty()) return absl::InternalError("the normal-map PNG came out empty");
+  SCANRIG_ASSIGN_OR_RETURN(out.png, encode_image(".png", buffer));
   return out;
 }
 

@@ -77,11 +77,10 @@ struct BakedNormalMap {
 };
 
 /// bake_normal_map with control_vertex_normals and corner_tangents of `control`, encoded as a
-/// PNG (through a scratch file `scratch_path`, removed again). Errors: as bake_normal_map, a
-/// control without usable normals, a PNG that cannot be written.
+/// PNG in memory. Errors: as bake_normal_map, a control without usable normals, a PNG that
+/// cannot be encoded.
 StatusOr<BakedNormalMap> bake_control_normal_map(const TriangleMesh& control,
                                                  const DisplacementImage& image,
-                                                 const NormalMapSettings& settings,
-                                                 const std::string& scratch_path);
+                                                 const NormalMapSettings& settings);
 
 }  // namespace scanrig

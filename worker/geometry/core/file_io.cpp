@@ -40,4 +40,23 @@ StatusOr<std::string> read_file(const std::string& path, int64_t max_bytes) {
   return bytes;
 }
 
+Status write_file_atomically(const std::string& path, const void* data, size_t size) {
+  namespace fs = std::filesystem;
+  const std::string tmp = path + ".partial";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    out.write(static_cast<const char*>(data), static_cast<std::streamsize>(size));
+    if (!out.flush()) {
+      return absl::InternalError("cannot write '" + tmp + "': " + std::strerror(errno));
+    }
+  }
+  std::error_code ec;
+  fs::rename(tmp, path, ec);
+  if (ec) {
+    fs::remove(tmp, ec);
+    return absl::InternalError("cannot write '" + path + "': " + ec.message());
+  }
+  return absl::OkStatus();
+}
+
 }  // namespace scanrig

@@ -10,6 +10,7 @@ namespace {
 
 struct Plugin {
   ScanrigOiioWriteFn write = nullptr;
+  ScanrigOiioEncodeFn encode = nullptr;
   ScanrigOiioReadFn read = nullptr;
   Status status = absl::OkStatus();
 };
@@ -24,8 +25,10 @@ Plugin load_plugin() {
   }
   plugin.write =
       reinterpret_cast<ScanrigOiioWriteFn>(plugin_symbol(*handle, kScanrigOiioWriteSymbol));
+  plugin.encode =
+      reinterpret_cast<ScanrigOiioEncodeFn>(plugin_symbol(*handle, kScanrigOiioEncodeSymbol));
   plugin.read = reinterpret_cast<ScanrigOiioReadFn>(plugin_symbol(*handle, kScanrigOiioReadSymbol));
-  if (!plugin.write || !plugin.read) {
+  if (!plugin.write || !plugin.encode || !plugin.read) {
     plugin.status = absl::InternalError(
         "the OpenImageIO plug-in libscanrig_oiio_plugin.so lacks its entry points");
   }
@@ -52,6 +55,23 @@ Status write_image_file(const std::string& path, const ImageBuffer& image) {
     return absl::InternalError("writing image " + path + ": " + error);
   }
   return absl::OkStatus();
+}
+
+StatusOr<std::vector<uint8_t>> encode_image(const std::string& extension,
+                                            const ImageBuffer& image) {
+  if (image.expected_bytes() == 0 || image.data.size() != image.expected_bytes()) {
+    return absl::InvalidArgumentError("cannot encode a " + extension +
+                                      " image: it is empty or its byte count is wrong");
+  }
+  const Plugin& p = plugin();
+  SCANRIG_RETURN_IF_ERROR(p.status);
+  std::vector<uint8_t> bytes;
+  std::string error;
+  if (!p.encode(extension.c_str(), &image, &bytes, &error)) {
+    return absl::InternalError("encoding a " + extension + " image: " + error);
+  }
+  if (bytes.empty()) return absl::InternalError("the " + extension + " image came out empty");
+  return bytes;
 }
 
 StatusOr<ImageBuffer> read_image_file(const std::string& path, PixelType type,

@@ -62,6 +62,10 @@ struct ImageReadLimits {
 /// all (written to a temporary name, then renamed).
 Status write_image_file(const std::string& path, const ImageBuffer& image);
 
+/// The bytes write_image_file would write for a file with this extension (".png"), kept in
+/// memory: for a file that is also embedded elsewhere (a glb's texture), encoded once.
+StatusOr<std::vector<uint8_t>> encode_image(const std::string& extension, const ImageBuffer& image);
+
 /// Reads the first subimage converted to `type`; NotFound, InvalidArgument for bad files.
 StatusOr<ImageBuffer> read_image_file(const std::string& path, PixelType type,
                                       const ImageReadLimits& limits = {});

@@ -1,4 +1,5 @@
 // libscanrig_oiio_plugin.so: the only code of scanrig that links OpenImageIO.
+#include <OpenImageIO/filesystem.h>
 #include <OpenImageIO/imageio.h>
 
 #include <exception>
@@ -20,6 +21,14 @@ OIIO::TypeDesc type_desc(int pixel_type) {
   return OIIO::TypeDesc::UNKNOWN;
 }
 
+OIIO::ImageSpec spec_of(const scanrig::ImageBuffer& image) {
+  OIIO::ImageSpec spec(image.width, image.height, image.channels,
+                       type_desc(static_cast<int>(image.type)));
+  for (const auto& [key, value] : image.attributes) spec.attribute(key, value);
+  if (image.channels == 4) spec.attribute("oiio:UnassociatedAlpha", 1);
+  return spec;
+}
+
 bool write_impl(const char* path, const scanrig::ImageBuffer& image, std::string* error) {
   const std::filesystem::path final_path(path);
   // Keep the extension on the temporary name: OIIO picks the format from it.
@@ -31,10 +40,7 @@ bool write_impl(const char* path, const scanrig::ImageBuffer& image, std::string
     return false;
   }
   const OIIO::TypeDesc type = type_desc(static_cast<int>(image.type));
-  OIIO::ImageSpec spec(image.width, image.height, image.channels, type);
-  for (const auto& [key, value] : image.attributes) spec.attribute(key, value);
-  if (image.channels == 4) spec.attribute("oiio:UnassociatedAlpha", 1);
-  if (!out->open(tmp.string(), spec)) {
+  if (!out->open(tmp.string(), spec_of(image))) {
     *error = "cannot open " + tmp.string() + ": " + out->geterror();
     return false;
   }
@@ -50,6 +56,27 @@ bool write_impl(const char* path, const scanrig::ImageBuffer& image, std::string
     *error = "renaming " + tmp.string() + ": " + ec.message();
     return false;
   }
+  return true;
+}
+
+// The file write_impl would write, into `bytes` (through an IOProxy: the same encoder calls).
+bool encode_impl(const char* extension, const scanrig::ImageBuffer& image,
+                 std::vector<uint8_t>* bytes, std::string* error) {
+  const std::string name = std::string("image") + extension;
+  auto out = OIIO::ImageOutput::create(name);
+  if (!out || !out->supports("ioproxy")) {
+    *error = std::string("no in-memory image writer for ") + extension + ": " + OIIO::geterror();
+    return false;
+  }
+  std::vector<unsigned char> buffer;
+  OIIO::Filesystem::IOVecOutput proxy(buffer);
+  if (!out->set_ioproxy(&proxy) || !out->open(name, spec_of(image)) ||
+      !out->write_image(type_desc(static_cast<int>(image.type)), image.data.data()) ||
+      !out->close()) {
+    *error = "encoding " + name + ": " + out->geterror();
+    return false;
+  }
+  bytes->assign(buffer.begin(), buffer.end());
   return true;
 }
 
@@ -94,6 +121,18 @@ __attribute__((visibility("default"))) bool scanrig_oiio_write(const char* path,
                                                                std::string* error) {
   try {
     return write_impl(path, *image, error);
+  } catch (const std::exception& e) {
+    *error = e.what();
+    return false;
+  }
+}
+
+__attribute__((visibility("default"))) bool scanrig_oiio_encode(const char* extension,
+                                                                const scanrig::ImageBuffer* image,
+                                                                std::vector<uint8_t>* bytes,
+                                                                std::string* error) {
+  try {
+    return encode_impl(extension, *image, bytes, error);
   } catch (const std::exception& e) {
     *error = e.what();
     return false;

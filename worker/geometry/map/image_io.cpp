@@ -48,8 +48,9 @@ std::optional<double> from_description(const std::string& desc, const std::strin
       at + tag.size(), end == std::string::npos ? std::string::npos : end - at - tag.size()));
 }
 
-Status write_impl(const std::string& path, const DisplacementImage& image) {
-  const Format format = format_of(path);
+// The image's pixels and metadata as the format stores them; `path` names it in errors.
+StatusOr<ImageBuffer> displacement_buffer(const std::string& path, const DisplacementImage& image,
+                                          Format format) {
   if (format == Format::kUnknown) {
     return absl::InvalidArgumentError("displacement image " + path +
                                       ": unsupported extension (use .png or .exr)");
@@ -75,6 +76,12 @@ Status write_impl(const std::string& path, const DisplacementImage& image) {
   buffer.attributes["ImageDescription"] =
       "scanrig displacement: offset_m=" + number(q.offset_m) + "; scale_m=" + number(q.scale_m) +
       "; quantisation_error_m=" + number(q.quantisation_error_m);
+  return buffer;
+}
+
+Status write_impl(const std::string& path, const DisplacementImage& image) {
+  SCANRIG_ASSIGN_OR_RETURN(const ImageBuffer buffer,
+                           displacement_buffer(path, image, format_of(path)));
   SCANRIG_RETURN_IF_ERROR(annotate(write_image_file(path, buffer), "displacement image " + path));
   return absl::OkStatus();
 }
@@ -149,6 +156,18 @@ Status write_displacement_image(const std::string& path, const DisplacementImage
     return write_impl(path, image);
   } catch (const std::exception& e) {
     return absl::InternalError("displacement image " + path + ": " + e.what());
+  }
+}
+
+StatusOr<std::vector<uint8_t>> encode_displacement_png(const DisplacementImage& image) {
+  try {
+    SCANRIG_ASSIGN_OR_RETURN(const ImageBuffer buffer,
+                             displacement_buffer("(in memory)", image, Format::kPng));
+    StatusOr<std::vector<uint8_t>> bytes = encode_image(".png", buffer);
+    if (!bytes.ok()) return annotate(bytes.status(), "displacement image");
+    return bytes;
+  } catch (const std::exception& e) {
+    return absl::InternalError(std::string("displacement image (in memory): ") + e.what());
   }
 }
 

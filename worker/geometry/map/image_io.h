@@ -8,7 +8,9 @@
 // Both carry the metadata "scanrig:offset_m", "scanrig:scale_m" and
 // "scanrig:quantisation_error_m" (decimal strings), repeated in ImageDescription so that tools
 // which keep only the description (image editors) still round-trip.
+#include <cstdint>
 #include <string>
+#include <vector>
 
 #include "core/status.h"
 #include "map/displacement_image.h"
@@ -18,6 +20,10 @@ namespace scanrig {
 /// Writes by extension (.png or .exr). The PNG's quantisation is taken from the image's range
 /// (as quantise() does); the image's own offset/scale fields are not required to be set.
 Status write_displacement_image(const std::string& path, const DisplacementImage& image);
+
+/// The bytes of the .png write_displacement_image writes, in memory: the pipeline writes them
+/// as displacement.png and embeds the same bytes in avatar.glb, encoding once.
+StatusOr<std::vector<uint8_t>> encode_displacement_png(const DisplacementImage& image);
 
 /// Reads a .png (any bit depth: 8-bit values are widened as q = 257 v) or .exr written by
 /// write_displacement_image or edited by another tool; only the first channel is used. A PNG

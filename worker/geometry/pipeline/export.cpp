@@ -6,13 +6,13 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 
 #include "absl/strings/str_cat.h"
 #include "animate/animate_result.h"
 #include "animate/export_glb.h"
 #include "animate/normal_map.h"
 #include "animate/t_pose.h"
+#include "core/file_io.h"
 #include "core/percentile.h"
 #include "model/kinematics.h"
 #include "model/template.h"
@@ -150,7 +150,7 @@ Status ExportStage::set_heat_map_picture(const std::string& level_name,
 StatusOr<ExportReport> ExportStage::finish(const std::string& out_dir,
                                            DisplacementImage* displacement,
                                            const std::vector<uint8_t>* covered,
-                                           const std::string& displacement_png) {
+                                           const std::vector<uint8_t>* displacement_png) {
   const auto start = std::chrono::steady_clock::now();
   const double render_before = report_.seconds_render;
   const fs::path dir(out_dir);
@@ -208,18 +208,15 @@ StatusOr<ExportReport> ExportStage::finish(const std::string& out_dir,
     gs.mesh_name = "avatar";
     gs.root_bone = settings_.root_bone;
     if (settings_.t_pose) gs.rest_rotations = &t_pose.rotation;
-    if (displacement) gs.displacement_png_path = displacement_png;
+    if (displacement) gs.displacement_png = displacement_png;
     BakedNormalMap baked;
     gs.normal_map = displacement && settings_.normal_map_size > 0;
     if (gs.normal_map) {
       gs.normal_map_settings.size = settings_.normal_map_size;
       SCANRIG_ASSIGN_OR_RETURN(
-          baked, bake_control_normal_map(*control, rest.displacement, gs.normal_map_settings,
-                                         (dir / "normal_map.tmp.png").string()));
-      std::ofstream png(dir / "normal_map.png", std::ios::binary | std::ios::trunc);
-      png.write(reinterpret_cast<const char*>(baked.png.data()),
-                static_cast<std::streamsize>(baked.png.size()));
-      if (!png) return absl::PermissionDeniedError("cannot write normal_map.png");
+          baked, bake_control_normal_map(*control, rest.displacement, gs.normal_map_settings));
+      SCANRIG_RETURN_IF_ERROR(write_file_atomically((dir / "normal_map.png").string(),
+                                                    baked.png.data(), baked.png.size()));
       report_.files.push_back("normal_map.png");
       report_.normal_map_mean_tilt_rad = baked.report.mean_tilt_rad;
       gs.baked_normal_map = &baked;

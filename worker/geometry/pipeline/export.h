@@ -24,8 +24,7 @@
 //   for each level: SCANRIG_RETURN_IF_ERROR(stage.add_level_picture(level_mesh));
 //   SCANRIG_RETURN_IF_ERROR(stage.set_heat_map_picture("L3", coloured_level3, max_error_m));
 //   SCANRIG_ASSIGN_OR_RETURN(ExportReport r,
-//                            stage.finish(out_dir, &mapped.image, &covered,
-//                            "out/displacement.png"));
+//                            stage.finish(out_dir, &mapped.image, &covered, &png_bytes));
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -111,12 +110,13 @@ class ExportStage {
 
   /// Writes avatar.glb and the pictures into `out_dir`. `displacement` (null for a point-cloud
   /// scan) is moved from; `covered` (map_scan's, may be null) marks the texels a scan triangle
-  /// wrote. `displacement_png`, if not empty, is write_displacement_image's PNG of that image
-  /// (the map stage's displacement.png), embedded in avatar.glb as is rather than encoded
-  /// again. Errors: what unposing or the glb writer report, files that cannot be written.
+  /// wrote. `displacement_png`, if given, is encode_displacement_png of that image (the bytes
+  /// of the map stage's displacement.png, handed over in memory), embedded in avatar.glb as is
+  /// rather than encoded again. Errors: what unposing or the glb writer report, files that
+  /// cannot be written.
   StatusOr<ExportReport> finish(const std::string& out_dir, DisplacementImage* displacement,
                                 const std::vector<uint8_t>* covered,
-                                const std::string& displacement_png = "");
+                                const std::vector<uint8_t>* displacement_png = nullptr);
 
  private:
   StatusOr<Image> render_view(const TriangleMesh& mesh, RenderSettings::Shading shading,

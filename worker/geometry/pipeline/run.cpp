@@ -18,6 +18,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "core/file_io.h"
 #include "core/percentile.h"
 #include "core/stopwatch.h"
 #include "fit/fit.h"
@@ -436,7 +437,7 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
   if (exporting) export_stage.emplace(settings.export_settings, tmpl, registered.pose, fitted.mesh);
   // ---- export: avatar.glb and the preview pictures ------------------------------------------
   auto run_export = [&](DisplacementImage* displacement, const std::vector<uint8_t>* covered,
-                        const std::string& displacement_png) -> Status {
+                        const std::vector<uint8_t>* displacement_png) -> Status {
     control.report("export", 0);
     SCANRIG_ASSIGN_OR_RETURN(
         const ExportReport exported,
@@ -456,7 +457,7 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
     report["stages"]["map"] = {{"skipped", true},
                                {"reason", "the scan is a point cloud; the map needs triangles"}};
     summary += "map       skipped: the scan is a point cloud (the map needs its triangles)\n";
-    if (exporting) SCANRIG_RETURN_IF_ERROR(run_export(nullptr, nullptr, ""));
+    if (exporting) SCANRIG_RETURN_IF_ERROR(run_export(nullptr, nullptr, nullptr));
     return finish();
   }
   control.report("map", 0);
@@ -465,12 +466,20 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
   report["stages"]["map"] = to_json(mapped.report);
   judged_map = &mapped.report;
   // Compressed while the levels are reconstructed and measured (from a copy the task owns).
+  // The PNG is encoded once: its bytes are written and handed to the export, which embeds them.
   out.record("displacement.png");
   out.record("displacement.exr");
+  auto png_promise = std::make_shared<std::promise<StatusOr<std::vector<uint8_t>>>>();
+  const std::shared_future<StatusOr<std::vector<uint8_t>>> displacement_png =
+      png_promise->get_future().share();
   writes.add([image = std::make_shared<const DisplacementImage>(mapped.image),
               png = out.path("displacement.png").string(),
-              exr = out.path("displacement.exr").string()]() -> Status {
-    SCANRIG_RETURN_IF_ERROR(write_displacement_image(png, *image));
+              exr = out.path("displacement.exr").string(), png_promise]() -> Status {
+    StatusOr<std::vector<uint8_t>> bytes = encode_displacement_png(*image);
+    const Status written =
+        bytes.ok() ? write_file_atomically(png, bytes->data(), bytes->size()) : bytes.status();
+    png_promise->set_value(std::move(bytes));
+    SCANRIG_RETURN_IF_ERROR(written);
     return write_displacement_image(exr, *image);
   });
   summary += absl::StrCat("map       ", format_map_report(mapped.report), "\n");
@@ -587,9 +596,9 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
   if (exporting) {
     SCANRIG_RETURN_IF_ERROR(save_report());
     if (control.cancelled()) return cancelled();
-    SCANRIG_RETURN_IF_ERROR(writes.wait());  // the glb embeds displacement.png
-    SCANRIG_RETURN_IF_ERROR(
-        run_export(&mapped.image, &mapped.covered, out.path("displacement.png").string()));
+    const StatusOr<std::vector<uint8_t>>& png = displacement_png.get();
+    SCANRIG_RETURN_IF_ERROR(png.status());
+    SCANRIG_RETURN_IF_ERROR(run_export(&mapped.image, &mapped.covered, &*png));
   }
   spdlog::info("pipeline finished in {:.2f} s", total.seconds());
   return finish();
