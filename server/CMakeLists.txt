@@ -9,6 +9,8 @@ add_library(scanrig_service_core STATIC
   blob_store.cpp
   job_queue.cpp
   limits.cpp
+  storage_budget.cpp
+  retention.cpp
   idle_cutter.cpp
   config.cpp)
 target_include_directories(scanrig_service_core PUBLIC ${CMAKE_SOURCE_DIR})

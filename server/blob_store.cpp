@@ -1,6 +1,7 @@
 #include "server/blob_store.h"
 
 #include <fcntl.h>
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -16,6 +17,14 @@ namespace {
 
 std::string errno_text() { return std::strerror(errno); }
 
+// Out of disk or past the process's file size limit (RLIMIT_FSIZE; the front end ignores
+// SIGXFSZ so that the write fails instead of killing it).
+Status full_error(int err) {
+  return absl::ResourceExhaustedError(err == EFBIG
+                                          ? "the blob store cannot grow: file size limit reached"
+                                          : "the blob store's disk is full");
+}
+
 Status fsync_dir(const std::string& dir) {
   const int fd = ::open(dir.c_str(), O_RDONLY | O_DIRECTORY | O_CLOEXEC);
   if (fd < 0) return absl::InternalError("cannot open folder " + dir + ": " + errno_text());
@@ -25,9 +34,12 @@ Status fsync_dir(const std::string& dir) {
   return absl::OkStatus();
 }
 
+}  // namespace
+
+// Outside the anonymous namespace: BlobStore names it its friend.
 class FileBlobWriter final : public BlobWriter {
  public:
-  FileBlobWriter(const BlobStore& store, std::string temp_path, int fd, int64_t expected_size)
+  FileBlobWriter(BlobStore& store, std::string temp_path, int fd, int64_t expected_size)
       : store_(store), temp_path_(std::move(temp_path)), fd_(fd), expected_size_(expected_size) {}
   ~FileBlobWriter() override {
     if (fd_ >= 0) close(fd_);
@@ -46,7 +58,7 @@ class FileBlobWriter final : public BlobWriter {
       const ssize_t n = ::write(fd_, bytes.data() + done, bytes.size() - done);
       if (n < 0) {
         if (errno == EINTR) continue;
-        if (errno == ENOSPC) return absl::ResourceExhaustedError("blob store disk is full");
+        if (errno == ENOSPC || errno == EFBIG) return full_error(errno);
         return absl::InternalError("writing " + temp_path_ + ": " + errno_text());
       }
       done += static_cast<size_t>(n);
@@ -72,9 +84,15 @@ class FileBlobWriter final : public BlobWriter {
     fd_ = -1;
     BlobWriteResult result{actual, written_, false};
     const std::string final_path = store_.path_of(actual);
+    // Under the collector's lock: a blob it has judged unreferenced and old is either gone
+    // before this looks, or re-dated by this before it deletes (BlobStore::collect).
+    std::lock_guard lock(store_.collect_mutex_);
     if (store_.contains(actual)) {
-      result.already_stored = true;
-      return result;  // the destructor removes the temporary file
+      // Re-dated: the job about to name it is not yet in the store the collector reads.
+      if (::utimensat(AT_FDCWD, final_path.c_str(), nullptr, 0) == 0) {
+        result.already_stored = true;
+        return result;  // the destructor removes the temporary file
+      }
     }
     const std::string dir = fs::path(final_path).parent_path().string();
     std::error_code ec;
@@ -84,6 +102,7 @@ class FileBlobWriter final : public BlobWriter {
       return absl::InternalError("rename to " + final_path + ": " + errno_text());
     }
     committed_ = true;
+    store_.stored_bytes_ += written_;
     SCANRIG_RETURN_IF_ERROR(fsync_dir(dir));
     return result;
   }
@@ -91,7 +110,7 @@ class FileBlobWriter final : public BlobWriter {
   int64_t bytes_written() const override { return written_; }
 
  private:
-  const BlobStore& store_;
+  BlobStore& store_;
   std::string temp_path_;
   int fd_;
   int64_t expected_size_;
@@ -99,6 +118,8 @@ class FileBlobWriter final : public BlobWriter {
   bool committed_ = false;
   Sha256 hash_;
 };
+
+namespace {
 
 class FileBlobReader final : public BlobReader {
  public:
@@ -140,6 +161,11 @@ Status BlobStore::init() {
   for (const auto& entry : fs::directory_iterator(root_ + "/tmp", ec)) {
     fs::remove(entry.path(), ec);
   }
+  int64_t bytes = 0;
+  for (const auto& e : fs::recursive_directory_iterator(root_ + "/sha256", ec)) {
+    if (e.is_regular_file(ec)) bytes += static_cast<int64_t>(e.file_size(ec));
+  }
+  stored_bytes_ = bytes;
   return absl::OkStatus();
 }
 
@@ -148,6 +174,17 @@ StatusOr<std::unique_ptr<BlobWriter>> BlobStore::begin_write(int64_t expected_si
   std::string path = root_ + "/tmp/upload-" + random_hex(8);
   const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
   if (fd < 0) return absl::InternalError("cannot create " + path + ": " + errno_text());
+  // The whole declared size reserved up front: a full disk or the file size limit refuses the
+  // upload before a byte of it is taken, not half-way. The writes then fill the reserved
+  // length from the start; the commit checks that all of it was written. A file system
+  // without fallocate is written as it comes.
+  if (expected_size > 0 && ::fallocate(fd, 0, 0, expected_size) != 0 &&
+      (errno == ENOSPC || errno == EFBIG)) {
+    const int err = errno;
+    close(fd);
+    ::unlink(path.c_str());
+    return full_error(err);
+  }
   return std::unique_ptr<BlobWriter>(
       std::make_unique<FileBlobWriter>(*this, std::move(path), fd, expected_size));
 }
@@ -182,6 +219,35 @@ StatusOr<std::unique_ptr<BlobReader>> BlobStore::open(const BlobDigest& digest) 
   const int fd = ::open(path_of(digest).c_str(), O_RDONLY | O_CLOEXEC);
   if (fd < 0) return absl::NotFoundError("blob " + digest.value() + " is not stored");
   return std::unique_ptr<BlobReader>(std::make_unique<FileBlobReader>(fd));
+}
+
+StatusOr<CollectReport> BlobStore::collect(const std::unordered_set<std::string>& keep,
+                                           int64_t untouched_since_ms) {
+  CollectReport report;
+  std::error_code ec;
+  std::vector<fs::path> candidates;
+  for (const auto& e : fs::recursive_directory_iterator(root_ + "/sha256", ec)) {
+    if (!e.is_regular_file(ec)) continue;
+    ++report.examined;
+    if (keep.count(e.path().filename().string()) == 0) candidates.push_back(e.path());
+  }
+  if (ec) return absl::InternalError("cannot list " + root_ + "/sha256: " + ec.message());
+  for (const fs::path& path : candidates) {
+    std::lock_guard lock(collect_mutex_);
+    struct stat st {};
+    if (::stat(path.c_str(), &st) != 0) continue;
+    const int64_t written_ms =
+        int64_t{st.st_mtim.tv_sec} * 1000 + int64_t{st.st_mtim.tv_nsec} / 1'000'000;
+    if (written_ms >= untouched_since_ms) {
+      ++report.spared_recent;
+      continue;
+    }
+    if (::unlink(path.c_str()) != 0) continue;
+    ++report.deleted;
+    report.bytes_freed += static_cast<int64_t>(st.st_size);
+    stored_bytes_ -= static_cast<int64_t>(st.st_size);
+  }
+  return report;
 }
 
 int64_t BlobStore::count_blobs() const {

@@ -12,11 +12,16 @@
 //   // dropping an uncommitted writer deletes its temporary file
 //
 // Thread-safe: writers are independent; the same digest committed twice at once is harmless
-// (rename is atomic and both contents are identical).
+// (rename is atomic and both contents are identical). collect() deletes unreferenced blobs
+// while uploads run: a commit re-dates a blob it finds already stored, and the collector spares
+// every blob dated after the moment its list of references was read (server/retention.h).
+#include <atomic>
 #include <cstdint>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <string_view>
+#include <unordered_set>
 
 #include "core/status.h"
 #include "proto/contract/ids.h"
@@ -39,6 +44,13 @@ class BlobWriter {
   virtual int64_t bytes_written() const = 0;
 };
 
+struct CollectReport {
+  int64_t examined = 0;       ///< blobs looked at
+  int64_t deleted = 0;        ///< unreferenced and old enough: removed
+  int64_t spared_recent = 0;  ///< unreferenced but written or re-committed too recently
+  int64_t bytes_freed = 0;
+};
+
 class BlobReader {
  public:
   virtual ~BlobReader() = default;
@@ -50,10 +62,13 @@ class BlobReader {
 class BlobStore {
  public:
   explicit BlobStore(std::string root);
+  BlobStore(const BlobStore&) = delete;
+  BlobStore& operator=(const BlobStore&) = delete;
 
   /// Creates the folders and deletes temporary files a crash left behind.
   Status init();
-  /// A writer for a blob of exactly `expected_size` bytes.
+  /// A writer for a blob of exactly `expected_size` bytes, whose disk space is reserved now:
+  /// ResourceExhausted if the disk or the file size limit cannot hold it.
   StatusOr<std::unique_ptr<BlobWriter>> begin_write(int64_t expected_size);
   /// Stores `bytes` (small blobs, tests).
   StatusOr<BlobWriteResult> put(std::string_view bytes);
@@ -66,10 +81,22 @@ class BlobStore {
   int64_t count_blobs() const;
   int64_t count_temporary() const;
 
+  /// Bytes of the stored blobs: counted by init(), kept up to date by commits and collect().
+  int64_t stored_bytes() const { return stored_bytes_.load(); }
+  /// Deletes every blob whose digest is not in `keep` and whose file was last written or
+  /// re-committed before `untouched_since_ms` (Unix time, ms). `keep` must have been read
+  /// from the job store after that moment, so that a blob committed for a job the list does
+  /// not show yet is too recent to go.
+  StatusOr<CollectReport> collect(const std::unordered_set<std::string>& keep,
+                                  int64_t untouched_since_ms);
+
   const std::string& root() const { return root_; }
 
  private:
+  friend class FileBlobWriter;
   std::string root_;
+  std::atomic<int64_t> stored_bytes_{0};
+  std::mutex collect_mutex_;  // a commit's look-then-rename against a collection's stat-then-unlink
 };
 
 }  // namespace scanrig::service

@@ -85,6 +85,7 @@ Status ServerConfig::validate() const {
   if (templates.empty()) return absl::InvalidArgumentError("templates: none configured");
   SCANRIG_RETURN_IF_ERROR(limits.validate());
   SCANRIG_RETURN_IF_ERROR(queue.validate());
+  SCANRIG_RETURN_IF_ERROR(retention.validate());
   if (drain_grace_ms < 0) return absl::InvalidArgumentError("drain_grace_ms must be >= 0");
   return absl::OkStatus();
 }
@@ -155,6 +156,29 @@ StatusOr<ServerConfig> load_config(const std::string& path) {
     SCANRIG_RETURN_IF_ERROR(read_field(l, "max_watch_ms", m.max_watch_ms, "limits"));
     SCANRIG_RETURN_IF_ERROR(
         read_field(l, "upload_idle_timeout_ms", m.upload_idle_timeout_ms, "limits"));
+    SCANRIG_RETURN_IF_ERROR(read_field(l, "max_stored_bytes", m.max_stored_bytes, "limits"));
+    SCANRIG_RETURN_IF_ERROR(
+        read_field(l, "max_stored_bytes_per_tenant", m.max_stored_bytes_per_tenant, "limits"));
+  }
+  if (j.contains("retention")) {
+    const json& r = j["retention"];
+    RetentionSettings& s = c.retention;
+    SCANRIG_RETURN_IF_ERROR(read_field(r, "files_ms", s.defaults.files_ms, "retention"));
+    SCANRIG_RETURN_IF_ERROR(read_field(r, "records_ms", s.defaults.records_ms, "retention"));
+    SCANRIG_RETURN_IF_ERROR(read_field(r, "sweep_interval_ms", s.sweep_interval_ms, "retention"));
+    SCANRIG_RETURN_IF_ERROR(read_field(r, "blob_grace_ms", s.blob_grace_ms, "retention"));
+    if (r.contains("tenants")) {
+      if (!r["tenants"].is_object()) {
+        return absl::InvalidArgumentError("retention.tenants must be an object of tenant names");
+      }
+      for (const auto& [tenant, t] : r["tenants"].items()) {
+        RetentionPolicy p;
+        const std::string where = "retention.tenants." + tenant;
+        SCANRIG_RETURN_IF_ERROR(read_field(t, "files_ms", p.files_ms, where));
+        SCANRIG_RETURN_IF_ERROR(read_field(t, "records_ms", p.records_ms, where));
+        s.tenants[tenant] = p;
+      }
+    }
   }
   if (j.contains("queue")) {
     const json& q = j["queue"];

@@ -11,6 +11,8 @@
 //    "templates": [{"name": "mannequin", "description": "..."}],
 //    "limits": {"max_scan_bytes": 536870912, "max_landmarks": 256, ...},     // ServiceLimits
 //    "queue": {"lease_ttl_ms": 60000, "heartbeat_interval_ms": 10000, ...},  // QueueSettings
+//    "retention": {"files_ms": 2592000000, "records_ms": 0,                // RetentionSettings
+//                  "tenants": {"booth-7": {"files_ms": 604800000}}, "sweep_interval_ms": 60000},
 //    "drain_grace_ms": 30000}
 //
 //   StatusOr<ServerConfig> config = load_config("scanrig-server.json");
@@ -24,6 +26,7 @@
 #include "core/status.h"
 #include "server/job_queue.h"
 #include "server/limits.h"
+#include "server/retention.h"
 
 namespace scanrig::service {
 
@@ -55,6 +58,7 @@ struct ServerConfig {
       {"makehuman", "control model imported from the MakeHuman base mesh"}};
   ServiceLimits limits;
   QueueSettings queue;
+  RetentionSettings retention;
   /// After SIGTERM: how long in-flight calls (uploads) may run before they are cancelled.
   int64_t drain_grace_ms = 30'000;
 

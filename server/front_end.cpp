@@ -13,6 +13,7 @@
 #include "core/file_io.h"
 #include "server/blob_store.h"
 #include "server/job_streams.h"
+#include "server/retention.h"
 #include "server/services.h"
 #include "server/sqlite_job_store.h"
 
@@ -82,6 +83,7 @@ struct FrontEnd::Impl {
   std::unique_ptr<JobQueue> queue;
   std::unique_ptr<Authenticator> auth;
   std::unique_ptr<StreamSlots> uploads, watches, downloads;
+  std::unique_ptr<StorageBudget> storage;
   std::atomic<bool> draining{false};
   // Declared before the servers: they outlive every call the servers run.
   std::unique_ptr<IdleCutter> cutter;
@@ -91,26 +93,45 @@ struct FrontEnd::Impl {
   std::unique_ptr<grpc::Server> server;         ///< clients: JobService
   std::unique_ptr<grpc::Server> worker_server;  ///< workers: WorkerService, its own threads
   std::string address, worker_address;
-  std::thread sweeper;
+  std::thread sweeper, storage_sweeper;
 
   std::mutex mutex;
   std::condition_variable cv;
   bool stopped = false;
   bool stop_sweeper = false;
 
-  void sweep_loop() {
+  // Runs `sweep` every `interval_ms` until drain.
+  template <typename F>
+  void every(int64_t interval_ms, F sweep) {
     std::unique_lock lock(mutex);
     while (!stop_sweeper) {
-      cv.wait_for(lock, std::chrono::milliseconds(config.queue.sweep_interval_ms));
+      cv.wait_for(lock, std::chrono::milliseconds(interval_ms));
       if (stop_sweeper) break;
       lock.unlock();
-      auto n = queue->sweep_expired();
-      if (!n.ok()) {
-        spdlog::error("lease sweep failed: {}", std::string(n.status().message()));
-      } else if (*n > 0) {
-        spdlog::info("lease sweep: {} expired lease(s) ended", *n);
-      }
+      sweep();
       lock.lock();
+    }
+  }
+
+  void sweep_leases() {
+    auto n = queue->sweep_expired();
+    if (!n.ok()) {
+      spdlog::error("lease sweep failed: {}", std::string(n.status().message()));
+    } else if (*n > 0) {
+      spdlog::info("lease sweep: {} expired lease(s) ended", *n);
+    }
+  }
+
+  void sweep_storage_once() {
+    auto r = sweep_storage(store, *blobs, config.retention, clock.now_ms());
+    if (!r.ok()) {
+      spdlog::error("storage sweep failed: {}", std::string(r.status().message()));
+    } else if (r->jobs_files_deleted + r->records_deleted + r->blobs.deleted > 0) {
+      spdlog::info(
+          "storage sweep: files of {} job(s) and {} record(s) past retention deleted, {} "
+          "unreferenced blob(s) ({} bytes) collected, {} blob(s) kept",
+          r->jobs_files_deleted, r->records_deleted, r->blobs.deleted, r->blobs.bytes_freed,
+          r->blobs.examined - r->blobs.deleted);
     }
   }
 };
@@ -139,10 +160,12 @@ StatusOr<std::unique_ptr<FrontEnd>> FrontEnd::start(const ServerConfig& config) 
   m.uploads = std::make_unique<StreamSlots>("uploads", limits.max_concurrent_uploads_per_tenant);
   m.watches = std::make_unique<StreamSlots>("watch streams", limits.max_watch_streams_per_tenant);
   m.downloads = std::make_unique<StreamSlots>("downloads", limits.max_download_streams_per_tenant);
+  m.storage = std::make_unique<StorageBudget>(*m.blobs, m.store, limits.max_stored_bytes,
+                                              limits.max_stored_bytes_per_tenant);
   m.cutter = std::make_unique<IdleCutter>();
   m.watch_hub = std::make_unique<WatchHub>(*m.queue);
-  ServiceDeps deps{*m.queue,   *m.blobs,     *m.auth,   m.config,     *m.uploads,
-                   *m.watches, *m.downloads, *m.cutter, *m.watch_hub, m.draining};
+  ServiceDeps deps{*m.queue,     *m.blobs,   *m.auth,   m.config,     *m.uploads, *m.watches,
+                   *m.downloads, *m.storage, *m.cutter, *m.watch_hub, m.draining};
   m.job_service = make_job_service(deps);
   m.worker_service = make_worker_service(deps);
 
@@ -156,7 +179,10 @@ StatusOr<std::unique_ptr<FrontEnd>> FrontEnd::start(const ServerConfig& config) 
                                         "scanrig-workers", &m.worker_address));
   m.server->GetHealthCheckService()->SetServingStatus(true);
   m.worker_server->GetHealthCheckService()->SetServingStatus(true);
-  m.sweeper = std::thread([&m] { m.sweep_loop(); });
+  m.sweeper =
+      std::thread([&m] { m.every(m.config.queue.sweep_interval_ms, [&m] { m.sweep_leases(); }); });
+  m.storage_sweeper = std::thread(
+      [&m] { m.every(m.config.retention.sweep_interval_ms, [&m] { m.sweep_storage_once(); }); });
   // worker.addr first: whoever waits for server.addr finds both.
   write_address(fs::path(config.data_dir) / "worker.addr", m.worker_address);
   write_address(fs::path(config.data_dir) / "server.addr", m.address);
@@ -191,6 +217,7 @@ void FrontEnd::drain() {
   }
   m.cv.notify_all();
   if (m.sweeper.joinable()) m.sweeper.join();
+  if (m.storage_sweeper.joinable()) m.storage_sweeper.join();
   {
     std::lock_guard lock(m.mutex);
     m.stopped = true;

@@ -73,6 +73,9 @@ struct JobRecord {
   int64_t created_ms = 0;
   int64_t updated_ms = 0;
   int64_t finished_ms = 0;
+  /// When the retention policy deleted the job's scan and artifacts (server/retention.h); 0
+  /// while they are kept. The record itself stays until its own age runs out.
+  int64_t files_deleted_ms = 0;
   int64_t seq = 0;  ///< store-assigned, increasing with submission order (list order, paging)
 };
 

@@ -43,6 +43,14 @@ struct TransitionRecord {
   std::string reason;
 };
 
+/// A page of finished jobs, by keyset: the cursor is the last (finished_ms, seq) seen.
+struct FinishedPage {
+  int64_t finished_before_ms = 0;
+  int64_t after_finished_ms = 0;
+  int64_t after_seq = 0;
+  int limit = 500;
+};
+
 using JobMutation = std::function<Status(JobRecord&)>;
 
 class JobStore {
@@ -75,6 +83,19 @@ class JobStore {
   virtual StatusOr<std::vector<ArtifactRecord>> attempt_artifacts(const JobId& id, int attempt) = 0;
   /// The transitions log of one job, oldest first.
   virtual StatusOr<std::vector<TransitionRecord>> transitions(const JobId& id) = 0;
+
+  // ---- storage (server/retention.h, server/storage_budget.h) ----
+  /// Terminal jobs that finished before page.finished_before_ms, ordered by (finished_ms,
+  /// seq) from just after the page's cursor, at most page.limit.
+  virtual StatusOr<std::vector<JobRecord>> finished_jobs(const FinishedPage& page) = 0;
+  /// Deletes a job with its attempts' artifacts and its transitions. NotFound if none.
+  virtual Status delete_job(const JobId& id) = 0;
+  /// Every blob a stored job keeps (with repeats): the scans of jobs whose files are not
+  /// deleted, and the artifacts of their current attempt. What the blob collector spares.
+  virtual StatusOr<std::vector<BlobDigest>> referenced_blobs() = 0;
+  /// The bytes of the blobs a tenant's jobs keep (a blob two jobs share counts twice): what
+  /// the tenant's storage quota is charged.
+  virtual StatusOr<int64_t> tenant_bytes(const TenantId& tenant) = 0;
 };
 
 }  // namespace scanrig::service

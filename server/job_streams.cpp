@@ -237,6 +237,7 @@ class SubmitStream final : public grpc::ServerReadReactor<v1::SubmitJobRequest> 
       return absl::OkStatus();
     }
     SCANRIG_ASSIGN_OR_RETURN(slot_, d_.uploads.acquire(who_.tenant));
+    SCANRIG_ASSIGN_OR_RETURN(hold_, d_.storage.reserve(who_.tenant, spec_.scan_size));
     SCANRIG_ASSIGN_OR_RETURN(writer_, d_.blobs.begin_write(spec_.scan_size));
     return absl::OkStatus();
   }
@@ -283,6 +284,7 @@ class SubmitStream final : public grpc::ServerReadReactor<v1::SubmitJobRequest> 
   SubmitSpec spec_;
   v1::SubmitJobRequest msg_;
   StreamSlots::Slot slot_;
+  StorageBudget::Hold hold_;  // until the job is stored, which then charges the bytes
   std::unique_ptr<BlobWriter> writer_;
   IdleCutter::Watch idle_;  // last: unregistered first, while the rest is still alive
 };
@@ -340,6 +342,10 @@ class DownloadStream final : public grpc::ServerWriteReactor<v1::GetArtifactResp
       return absl::FailedPreconditionError("job " + job.id.value() + " is " +
                                            std::string(state_name(job.state)) +
                                            "; artifacts exist only once it SUCCEEDED");
+    }
+    if (job.files_deleted_ms > 0) {
+      return absl::NotFoundError("job " + job.id.value() +
+                                 "'s scan and artifacts were deleted by the retention policy");
     }
     auto it = std::find_if(job.artifacts.begin(), job.artifacts.end(),
                            [&](const ArtifactRecord& a) { return a.name == req->name(); });

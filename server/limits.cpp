@@ -24,6 +24,10 @@ Status ServiceLimits::validate() const {
     return absl::InvalidArgumentError("upload_idle_timeout_ms must be positive");
   }
   if (max_watch_ms <= 0) return absl::InvalidArgumentError("max_watch_ms must be positive");
+  if (max_stored_bytes < 0 || max_stored_bytes_per_tenant < 0) {
+    return absl::InvalidArgumentError(
+        "max_stored_bytes and max_stored_bytes_per_tenant must be >= 0 (0: no cap)");
+  }
   return absl::OkStatus();
 }
 

@@ -39,6 +39,12 @@ struct ServiceLimits {
   /// An upload (SubmitJob or a worker's UploadArtifact) that sends nothing for this long is
   /// cut with DEADLINE_EXCEEDED and nothing of it is stored, ms.
   int64_t upload_idle_timeout_ms = 30'000;
+  /// Bytes of blobs the service keeps in all (scans, artifacts, uploads in flight); 0: no cap
+  /// but the disk's. An upload that would pass it is refused before it is stored.
+  int64_t max_stored_bytes = 0;
+  /// Bytes one tenant's jobs may keep (its scans and artifacts, its uploads in flight); 0: no
+  /// cap. The retention policy (server/retention.h) is what frees them.
+  int64_t max_stored_bytes_per_tenant = 0;
 
   Status validate() const;
 };

@@ -203,6 +203,9 @@ int main(int argc, char** argv) {
   if (!listen.empty()) config->listen = listen;
   if (!worker_listen.empty()) config->worker_listen = worker_listen;
 
+  // A blob write past the file size limit (RLIMIT_FSIZE) must fail that upload with EFBIG,
+  // not kill the front end with SIGXFSZ.
+  signal(SIGXFSZ, SIG_IGN);
   // Signals are taken synchronously by sigwait below; every thread inherits the block.
   sigset_t stop_signals, original;
   sigemptyset(&stop_signals);

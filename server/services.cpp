@@ -192,7 +192,10 @@ class WorkerServiceImpl final : public v1::WorkerService::Service {
     if (declared.size() < 0 || declared.size() > kMaxArtifactBytes) {
       return {grpc::StatusCode::RESOURCE_EXHAUSTED, "artifact larger than 2 GiB"};
     }
-    if (auto lease = d_.queue.check_lease(id, token); !lease.ok()) return to_grpc(lease.status());
+    auto lease = d_.queue.check_lease(id, token);
+    if (!lease.ok()) return to_grpc(lease.status());
+    auto hold = d_.storage.reserve(lease->tenant, declared.size());
+    if (!hold.ok()) return to_grpc(hold.status());
     auto writer = d_.blobs.begin_write(declared.size());
     if (!writer.ok()) return to_grpc(writer.status());
     // A sync stream cannot be finished from another thread: the cut cancels it, and the

@@ -16,6 +16,7 @@
 #include "server/idle_cutter.h"
 #include "server/job_queue.h"
 #include "server/limits.h"
+#include "server/storage_budget.h"
 
 namespace scanrig::service {
 
@@ -30,6 +31,7 @@ struct ServiceDeps {
   StreamSlots& uploads;
   StreamSlots& watches;
   StreamSlots& downloads;
+  StorageBudget& storage;
   IdleCutter& cutter;
   WatchHub& watch_hub;
   std::atomic<bool>& draining;

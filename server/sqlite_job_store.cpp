@@ -14,7 +14,8 @@
 namespace scanrig::service {
 namespace {
 
-constexpr int kSchemaVersion = 1;
+// 1: the first schema. 2: jobs.files_deleted_ms (retention), added to a version-1 file at open.
+constexpr int kSchemaVersion = 2;
 
 constexpr const char* kSchema = R"sql(
 CREATE TABLE IF NOT EXISTS jobs (
@@ -46,7 +47,8 @@ CREATE TABLE IF NOT EXISTS jobs (
   levels_json TEXT NOT NULL,
   created_ms INTEGER NOT NULL,
   updated_ms INTEGER NOT NULL,
-  finished_ms INTEGER NOT NULL);
+  finished_ms INTEGER NOT NULL,
+  files_deleted_ms INTEGER NOT NULL DEFAULT 0);
 CREATE UNIQUE INDEX IF NOT EXISTS jobs_idem ON jobs(tenant, idem_key) WHERE idem_key IS NOT NULL;
 CREATE INDEX IF NOT EXISTS jobs_queue ON jobs(state, not_before_ms, seq);
 CREATE INDEX IF NOT EXISTS jobs_tenant ON jobs(tenant, seq);
@@ -68,12 +70,17 @@ CREATE TABLE IF NOT EXISTS transitions (
 CREATE INDEX IF NOT EXISTS transitions_job ON transitions(job_id, id);
 )sql";
 
+// After the columns of every version exist: what the retention sweep reads by age.
+constexpr const char* kIndexesOfLaterVersions = R"sql(
+CREATE INDEX IF NOT EXISTS jobs_finished ON jobs(finished_ms) WHERE finished_ms > 0;
+)sql";
+
 constexpr const char* kColumns =
     "seq, id, tenant, idem_key, request_digest, state, template, settings, landmarks, "
     "scan_digest, scan_size, attempt, max_attempts, lease_token, lease_worker, "
     "lease_expires_ms, not_before_ms, stage, fraction, progress_message, progress_ms, "
     "error_code, error_message, error_retryable, artifacts_json, levels_json, created_ms, "
-    "updated_ms, finished_ms";
+    "updated_ms, finished_ms, files_deleted_ms";
 
 // A prepared statement, finalized on scope exit. Binding is 1-based, columns 0-based.
 class Stmt {
@@ -210,10 +217,22 @@ JobRecord read_row(const Stmt& s) {
   j.created_ms = s.i64(c++);
   j.updated_ms = s.i64(c++);
   j.finished_ms = s.i64(c++);
+  j.files_deleted_ms = s.i64(c++);
   return j;
 }
 
-// Binds every column but seq, as ?1 (id) .. ?28 (finished_ms).
+// Every row a SELECT of kColumns gives.
+StatusOr<std::vector<JobRecord>> read_rows(Stmt& s) {
+  std::vector<JobRecord> out;
+  while (true) {
+    SCANRIG_ASSIGN_OR_RETURN(const bool row, s.step());
+    if (!row) break;
+    out.push_back(read_row(s));
+  }
+  return out;
+}
+
+// Binds every column but seq, as ?1 (id) .. ?29 (files_deleted_ms).
 void bind_row(Stmt& s, const JobRecord& j) {
   int i = 1;
   s.bind(i++, j.id.value());
@@ -248,6 +267,7 @@ void bind_row(Stmt& s, const JobRecord& j) {
   s.bind(i++, j.created_ms);
   s.bind(i++, j.updated_ms);
   s.bind(i++, j.finished_ms);
+  s.bind(i++, j.files_deleted_ms);
 }
 
 constexpr const char* kInsertSql =
@@ -255,8 +275,9 @@ constexpr const char* kInsertSql =
     "landmarks, scan_digest, scan_size, attempt, max_attempts, lease_token, lease_worker, "
     "lease_expires_ms, not_before_ms, stage, fraction, progress_message, progress_ms, "
     "error_code, error_message, error_retryable, artifacts_json, levels_json, created_ms, "
-    "updated_ms, finished_ms) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11, ?12, ?13, "
-    "?14, ?15, ?16, ?17, ?18, ?19, ?20, ?21, ?22, ?23, ?24, ?25, ?26, ?27, ?28)";
+    "updated_ms, finished_ms, files_deleted_ms) VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, "
+    "?11, ?12, ?13, ?14, ?15, ?16, ?17, ?18, ?19, ?20, ?21, ?22, ?23, ?24, ?25, ?26, ?27, ?28, "
+    "?29)";
 
 constexpr const char* kUpdateSql =
     "UPDATE jobs SET tenant = ?2, idem_key = ?3, request_digest = ?4, state = ?5, template = ?6, "
@@ -265,7 +286,7 @@ constexpr const char* kUpdateSql =
     "not_before_ms = ?16, stage = ?17, fraction = ?18, progress_message = ?19, "
     "progress_ms = ?20, error_code = ?21, error_message = ?22, error_retryable = ?23, "
     "artifacts_json = ?24, levels_json = ?25, created_ms = ?26, updated_ms = ?27, "
-    "finished_ms = ?28 WHERE id = ?1";
+    "finished_ms = ?28, files_deleted_ms = ?29 WHERE id = ?1";
 
 // Network file systems break SQLite's locking and WAL (shared memory): refuse them.
 Status check_local_filesystem(const std::string& dir) {
@@ -411,7 +432,13 @@ Status SqliteJobStore::open(const std::string& path, bool read_only) {
                                          std::to_string(kSchemaVersion) + ")");
   }
   return impl_->write_txn([&]() -> Status {
+    // Forward-only: each step brings a file of the version before it up by one.
+    if (version == 1) {
+      SCANRIG_RETURN_IF_ERROR(
+          exec(db, "ALTER TABLE jobs ADD COLUMN files_deleted_ms INTEGER NOT NULL DEFAULT 0"));
+    }
     SCANRIG_RETURN_IF_ERROR(exec(db, kSchema));
+    SCANRIG_RETURN_IF_ERROR(exec(db, kIndexesOfLaterVersions));
     return exec(db, ("PRAGMA user_version=" + std::to_string(kSchemaVersion)).c_str());
   });
 }
@@ -460,13 +487,7 @@ StatusOr<std::vector<JobRecord>> SqliteJobStore::list_jobs(const ListQuery& quer
   if (query.state) s.bind(2, static_cast<int64_t>(*query.state));
   if (query.before_seq > 0) s.bind(3, query.before_seq);
   s.bind(4, static_cast<int64_t>(query.limit));
-  std::vector<JobRecord> out;
-  while (true) {
-    SCANRIG_ASSIGN_OR_RETURN(const bool row, s.step());
-    if (!row) break;
-    out.push_back(read_row(s));
-  }
-  return out;
+  return read_rows(s);
 }
 
 StatusOr<JobRecord> SqliteJobStore::update_job(const JobId& id, const JobMutation& mutate) {
@@ -570,6 +591,73 @@ StatusOr<std::vector<TransitionRecord>> SqliteJobStore::transitions(const JobId&
                    static_cast<JobState>(s.i64(2)), s.i64(3), s.text(4)});
   }
   return out;
+}
+
+StatusOr<std::vector<JobRecord>> SqliteJobStore::finished_jobs(const FinishedPage& page) {
+  std::lock_guard lock(mutex_);
+  const std::string sql = std::string("SELECT ") + kColumns +
+                          " FROM jobs WHERE finished_ms > 0 AND finished_ms < ?1 AND "
+                          "(finished_ms > ?2 OR (finished_ms = ?2 AND seq > ?3)) "
+                          "ORDER BY finished_ms, seq LIMIT ?4";
+  Stmt s(impl_->db, sql.c_str());
+  SCANRIG_RETURN_IF_ERROR(s.prepared());
+  s.bind(1, page.finished_before_ms);
+  s.bind(2, page.after_finished_ms);
+  s.bind(3, page.after_seq);
+  s.bind(4, static_cast<int64_t>(page.limit));
+  return read_rows(s);
+}
+
+Status SqliteJobStore::delete_job(const JobId& id) {
+  std::lock_guard lock(mutex_);
+  return impl_->write_txn([&]() -> Status {
+    for (const char* sql : {"DELETE FROM attempt_artifacts WHERE job_id = ?1",
+                            "DELETE FROM transitions WHERE job_id = ?1"}) {
+      Stmt s(impl_->db, sql);
+      SCANRIG_RETURN_IF_ERROR(s.prepared());
+      s.bind(1, id.value());
+      SCANRIG_RETURN_IF_ERROR(s.step().status());
+    }
+    Stmt s(impl_->db, "DELETE FROM jobs WHERE id = ?1");
+    SCANRIG_RETURN_IF_ERROR(s.prepared());
+    s.bind(1, id.value());
+    SCANRIG_RETURN_IF_ERROR(s.step().status());
+    if (sqlite3_changes(impl_->db) == 0)
+      return absl::NotFoundError("job " + id.value() + " not found");
+    return absl::OkStatus();
+  });
+}
+
+// The blobs a job keeps: its scan, and the artifacts of its current attempt (those of an
+// earlier, dead attempt are garbage; a completed job's artifacts are its last attempt's).
+constexpr const char* kKeptBlobsSql =
+    "SELECT scan_digest AS digest, scan_size AS size FROM jobs WHERE files_deleted_ms = 0 AND "
+    "(?1 = '' OR tenant = ?1) "
+    "UNION ALL SELECT a.digest, a.size FROM attempt_artifacts a JOIN jobs j ON a.job_id = j.id "
+    "AND a.attempt = j.attempt WHERE j.files_deleted_ms = 0 AND (?1 = '' OR j.tenant = ?1)";
+
+StatusOr<std::vector<BlobDigest>> SqliteJobStore::referenced_blobs() {
+  std::lock_guard lock(mutex_);
+  Stmt s(impl_->db, kKeptBlobsSql);
+  SCANRIG_RETURN_IF_ERROR(s.prepared());
+  s.bind(1, std::string());
+  std::vector<BlobDigest> out;
+  while (true) {
+    SCANRIG_ASSIGN_OR_RETURN(const bool row, s.step());
+    if (!row) break;
+    out.emplace_back(s.text(0));
+  }
+  return out;
+}
+
+StatusOr<int64_t> SqliteJobStore::tenant_bytes(const TenantId& tenant) {
+  std::lock_guard lock(mutex_);
+  const std::string sql = std::string("SELECT COALESCE(SUM(size), 0) FROM (") + kKeptBlobsSql + ")";
+  Stmt s(impl_->db, sql.c_str());
+  SCANRIG_RETURN_IF_ERROR(s.prepared());
+  s.bind(1, tenant.value());
+  SCANRIG_ASSIGN_OR_RETURN(const bool row, s.step());
+  return row ? s.i64(0) : int64_t{0};
 }
 
 Status SqliteJobStore::check_integrity() {

@@ -47,6 +47,10 @@ class SqliteJobStore final : public JobStore {
                               const ArtifactRecord& artifact) override;
   StatusOr<std::vector<ArtifactRecord>> attempt_artifacts(const JobId& id, int attempt) override;
   StatusOr<std::vector<TransitionRecord>> transitions(const JobId& id) override;
+  StatusOr<std::vector<JobRecord>> finished_jobs(const FinishedPage& page) override;
+  Status delete_job(const JobId& id) override;
+  StatusOr<std::vector<BlobDigest>> referenced_blobs() override;
+  StatusOr<int64_t> tenant_bytes(const TenantId& tenant) override;
 
   /// PRAGMA integrity_check == "ok".
   Status check_integrity();

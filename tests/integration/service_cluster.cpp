@@ -6,6 +6,7 @@
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <netinet/in.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -50,7 +51,7 @@ int free_port() {
 }
 
 pid_t spawn(const std::vector<std::string>& argv, const std::vector<std::string>& env,
-            const std::string& out_path, const std::string& err_path) {
+            const std::string& out_path, const std::string& err_path, int64_t file_size_limit = 0) {
   std::vector<std::string> args = argv;
   std::vector<char*> cargs;
   for (auto& a : args) cargs.push_back(a.data());
@@ -64,6 +65,11 @@ pid_t spawn(const std::vector<std::string>& argv, const std::vector<std::string>
     dup2(err, 2);
     const int null_fd = open("/dev/null", O_RDONLY);
     dup2(null_fd, 0);
+    if (file_size_limit > 0) {
+      const rlimit limit{static_cast<rlim_t>(file_size_limit),
+                         static_cast<rlim_t>(file_size_limit)};
+      setrlimit(RLIMIT_FSIZE, &limit);
+    }
     execv(cargs[0], cargs.data());
     _exit(127);
   }
@@ -164,7 +170,11 @@ Cluster::Cluster(ClusterOptions options) : options_(options) {
       << options_.max_scan_bytes << R"(, "max_concurrent_uploads_per_tenant": 4,
             "max_watch_streams_per_tenant": )"
       << options_.max_watch_streams_per_tenant << R"(, "upload_idle_timeout_ms": )"
-      << options_.upload_idle_timeout_ms << R"(},
+      << options_.upload_idle_timeout_ms << R"(, "max_stored_bytes": )" << options_.max_stored_bytes
+      << R"(, "max_stored_bytes_per_tenant": )" << options_.max_stored_bytes_per_tenant << R"(},)"
+      << (options_.retention_json.empty() ? ""
+                                          : "\n \"retention\": " + options_.retention_json + ",")
+      << R"(
  "queue": {"lease_ttl_ms": )"
       << options_.lease_ttl_ms << R"(, "heartbeat_interval_ms": )" << options_.heartbeat_interval_ms
       << R"(, "sweep_interval_ms": )" << options_.sweep_interval_ms << R"(, "max_attempts": )"
@@ -201,7 +211,8 @@ void Cluster::start_server() {
     argv.insert(argv.end(), {"--workers", std::to_string(options_.embedded_workers), "--worker-exe",
                              SCANRIG_WORKER_EXE, "--runner-exe", SCANRIG_RUNNER_EXE});
   }
-  server_ = spawn(argv, {}, dir_ + "/server.out", dir_ + "/server.log");
+  server_ =
+      spawn(argv, {}, dir_ + "/server.out", dir_ + "/server.log", options_.server_file_size_limit);
   for (int i = 0; i < 1000 && !fs::exists(dir_ + "/data/server.addr"); ++i) {
     std::this_thread::sleep_for(std::chrono::milliseconds(10));
   }

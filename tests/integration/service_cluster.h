@@ -30,6 +30,13 @@ struct ClusterOptions {
   int64_t max_scan_bytes = 8 << 20;
   int max_watch_streams_per_tenant = 32;
   int64_t upload_idle_timeout_ms = 30'000;
+  /// limits.max_stored_bytes and limits.max_stored_bytes_per_tenant (0: no cap).
+  int64_t max_stored_bytes = 0;
+  int64_t max_stored_bytes_per_tenant = 0;
+  /// The config's "retention" object as JSON text ("" = the defaults).
+  std::string retention_json;
+  /// RLIMIT_FSIZE of the front end, bytes (0: unlimited): a disk that fills up.
+  int64_t server_file_size_limit = 0;
   /// Workers run `scanrig run --until` this stage ("" = the whole pipeline).
   std::string pipeline_until;
   /// start_server() runs the front end with `--workers N`: workers it starts and supervises.
