@@ -45,7 +45,8 @@ Status check_submit(const SubmitSpec& spec, const ServiceLimits& limits,
   if (spec.scan_size > limits.max_scan_bytes) {
     return absl::ResourceExhaustedError("scan_size " + std::to_string(spec.scan_size) +
                                         " bytes exceeds the limit of " +
-                                        std::to_string(limits.max_scan_bytes) + " bytes");
+                                        std::to_string(limits.max_scan_bytes) +
+                                        " bytes (limits.max_scan_bytes); nothing was stored");
   }
   if (!spec.scan_digest.well_formed()) {
     return absl::InvalidArgumentError("scan_sha256 must be 64 lowercase hex digits");
