@@ -9,3 +9,12 @@ scanrig_benchmark(register_bench SOURCES register_bench.cpp LIBS scanrig_registe
 scanrig_benchmark(service_bench SOURCES service_bench.cpp LIBS scanrig_front_end scanrig_proto scanrig_service_core)
 scanrig_benchmark(subjects_bench SOURCES subjects_bench.cpp LIBS scanrig_pipeline scanrig_synth scanrig_model nlohmann_json::nlohmann_json)
 scanrig_benchmark(clothed_bench SOURCES clothed_bench.cpp LIBS scanrig_pipeline scanrig_synth scanrig_model nlohmann_json::nlohmann_json)
+scanrig_benchmark(load_bench SOURCES load_bench.cpp LIBS scanrig_proto scanrig_contract gRPC::grpc++)
+if(TARGET load_bench)
+  target_compile_definitions(load_bench PRIVATE
+    SCANRIG_SERVER_EXE="$<TARGET_FILE:scanrig-server>"
+    SCANRIG_WORKER_EXE="$<TARGET_FILE:scanrig-worker>"
+    SCANRIG_RUNNER_EXE="$<TARGET_FILE:scanrig-runner>"
+    SCANRIG_CLI_EXE="$<TARGET_FILE:scanrig>")
+  add_dependencies(load_bench scanrig-server scanrig-worker scanrig-runner scanrig)
+endif()
