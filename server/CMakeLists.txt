@@ -6,6 +6,7 @@
 add_library(scanrig_service_core STATIC
   job_record.cpp
   sqlite_job_store.cpp
+  pg_job_store.cpp
   blob_store.cpp
   job_queue.cpp
   limits.cpp
@@ -16,7 +17,7 @@ add_library(scanrig_service_core STATIC
 target_include_directories(scanrig_service_core PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(scanrig_service_core
   PUBLIC scanrig_core scanrig_contract
-  PRIVATE scanrig_settings SQLite::SQLite3 nlohmann_json::nlohmann_json spdlog::spdlog)
+  PRIVATE scanrig_settings SQLite::SQLite3 PostgreSQL::PostgreSQL nlohmann_json::nlohmann_json spdlog::spdlog)
 scanrig_warnings(scanrig_service_core)
 
 # The gRPC front end as a library (tests and the benchmark start it in-process) ...

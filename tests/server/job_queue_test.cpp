@@ -1,4 +1,5 @@
-// JobQueue over a real SqliteJobStore with a ManualClock: the queue's rules without a network.
+// JobQueue over each real store (SQLite, PostgreSQL) with a ManualClock: the queue's rules
+// without a network.
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -7,24 +8,27 @@
 #include "server/job_queue.h"
 #include "server/limits.h"
 #include "server/sqlite_job_store.h"
+#include "stores_under_test.h"
 
 namespace scanrig::service {
 namespace {
 
 namespace fs = std::filesystem;
 
-class JobQueueTest : public ::testing::Test {
+class JobQueueTest : public ::testing::TestWithParam<std::string> {
  protected:
   void SetUp() override {
     dir_ = fs::temp_directory_path() / ("scanrig-queue-" + random_hex(6));
     fs::create_directories(dir_);
-    ASSERT_TRUE(store_.open((dir_ / "jobs.db").string()).ok());
+    std::string skip;
+    owned_ = open_fresh_store(GetParam(), dir_, &skip);
+    if (!owned_) GTEST_SKIP() << skip;
     settings_.lease_ttl_ms = 5000;
     settings_.heartbeat_interval_ms = 1000;
     settings_.max_attempts = 3;
     settings_.retry_base_ms = 1000;
     settings_.retry_cap_ms = 8000;
-    queue_ = std::make_unique<JobQueue>(store_, clock_, settings_);
+    queue_ = std::make_unique<JobQueue>(*owned_, clock_, settings_);
   }
   void TearDown() override { fs::remove_all(dir_); }
 
@@ -44,7 +48,7 @@ class JobQueueTest : public ::testing::Test {
   }
 
   fs::path dir_;
-  SqliteJobStore store_;
+  std::unique_ptr<JobStore> owned_;
   ManualClock clock_;
   QueueSettings settings_;
   std::unique_ptr<JobQueue> queue_;
@@ -52,12 +56,14 @@ class JobQueueTest : public ::testing::Test {
   Principal bob_{TenantId("bob"), Role::kClient};
 };
 
-TEST_F(JobQueueTest, DefaultsAreValid) {
+INSTANTIATE_TEST_SUITE_P(Stores, JobQueueTest, StoreKinds(), StoreKindName);
+
+TEST_P(JobQueueTest, DefaultsAreValid) {
   EXPECT_TRUE(QueueSettings{}.validate().ok()) << "default queue settings";
   EXPECT_TRUE(ServiceLimits{}.validate().ok()) << "default limits";
 }
 
-TEST_F(JobQueueTest, LeaseCompleteAndRepeatedComplete) {
+TEST_P(JobQueueTest, LeaseCompleteAndRepeatedComplete) {
   auto made = queue_->submit(alice_, spec());
   ASSERT_TRUE(made.ok());
   const Lease l = lease_now();
@@ -72,14 +78,14 @@ TEST_F(JobQueueTest, LeaseCompleteAndRepeatedComplete) {
   EXPECT_EQ(done->state, JobState::kSucceeded) << "complete -> SUCCEEDED";
   auto again = queue_->complete(l.job.id, l.job.lease_token, {"report.json"}, {});
   EXPECT_TRUE(again.ok()) << "a repeated complete with the same token is OK";
-  auto log = store_.transitions(l.job.id);
+  auto log = owned_->transitions(l.job.id);
   ASSERT_TRUE(log.ok());
   int succeeded = 0;
   for (const auto& t : *log) succeeded += t.to == JobState::kSucceeded;
   EXPECT_EQ(succeeded, 1) << "exactly one accepted completion";
 }
 
-TEST_F(JobQueueTest, ExpiredLeaseIsRequeuedWithBackoffAndTheOldTokenIsStale) {
+TEST_P(JobQueueTest, ExpiredLeaseIsRequeuedWithBackoffAndTheOldTokenIsStale) {
   ASSERT_TRUE(queue_->submit(alice_, spec()).ok());
   const Lease first = lease_now();
   clock_.advance_ms(settings_.lease_ttl_ms + 1);
@@ -113,7 +119,7 @@ TEST_F(JobQueueTest, ExpiredLeaseIsRequeuedWithBackoffAndTheOldTokenIsStale) {
       << "the current token works";
 }
 
-TEST_F(JobQueueTest, RetryableFailuresEndFailedAfterMaxAttempts) {
+TEST_P(JobQueueTest, RetryableFailuresEndFailedAfterMaxAttempts) {
   ASSERT_TRUE(queue_->submit(alice_, spec()).ok());
   for (int attempt = 1; attempt <= settings_.max_attempts; ++attempt) {
     const Lease l = lease_now();
@@ -130,7 +136,7 @@ TEST_F(JobQueueTest, RetryableFailuresEndFailedAfterMaxAttempts) {
   }
 }
 
-TEST_F(JobQueueTest, BadInputFailsAtOnce) {
+TEST_P(JobQueueTest, BadInputFailsAtOnce) {
   ASSERT_TRUE(queue_->submit(alice_, spec()).ok());
   const Lease l = lease_now();
   auto state =
@@ -139,7 +145,7 @@ TEST_F(JobQueueTest, BadInputFailsAtOnce) {
   EXPECT_EQ(*state, JobState::kFailed) << "INVALID_ARGUMENT is never retried";
 }
 
-TEST_F(JobQueueTest, CancelQueuedAndRunning) {
+TEST_P(JobQueueTest, CancelQueuedAndRunning) {
   auto queued = queue_->submit(alice_, spec("q"));
   ASSERT_TRUE(queued.ok());
   auto c1 = queue_->cancel(alice_, queued->job.id);
@@ -161,7 +167,7 @@ TEST_F(JobQueueTest, CancelQueuedAndRunning) {
   EXPECT_TRUE(again->was_terminal) << "cancel of a terminal job changes nothing";
 }
 
-TEST_F(JobQueueTest, IdempotencyAndTenantIsolation) {
+TEST_P(JobQueueTest, IdempotencyAndTenantIsolation) {
   auto a = queue_->submit(alice_, spec("k"));
   auto b = queue_->submit(alice_, spec("k"));
   ASSERT_TRUE(a.ok() && b.ok());

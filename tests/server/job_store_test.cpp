@@ -1,15 +1,54 @@
-// SqliteJobStore: durability settings, idempotency keys, claims, transitions log, lock file.
+// The JobStore contract on both stores (SQLite, PostgreSQL): round trips, idempotency keys,
+// claims, rollbacks, transitions log, leases, paging; SQLite's lock file; PostgreSQL's
+// concurrent front ends (claims, keys and migrations from several connections at once).
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <filesystem>
+#include <set>
 #include <string>
+#include <thread>
 
+#include "server/pg_job_store.h"
 #include "server/sqlite_job_store.h"
+#include "stores_under_test.h"
 
 namespace scanrig::service {
 namespace {
 
 namespace fs = std::filesystem;
+
+JobRecord make_job(const std::string& tenant, const std::string& key = "") {
+  JobRecord j;
+  j.id = JobId::generate();
+  j.tenant = TenantId(tenant);
+  j.idempotency_key = key;
+  j.request_digest = "digest-" + key;
+  j.template_name = "mannequin";
+  j.scan_digest = BlobDigest(std::string(64, 'a'));
+  j.scan_size = 10;
+  j.created_ms = j.updated_ms = 1000;
+  return j;
+}
+
+class JobStoreContract : public ::testing::TestWithParam<std::string> {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("scanrig-store-" + random_hex(6));
+    fs::create_directories(dir_);
+    std::string skip;
+    owned_ = open_fresh_store(GetParam(), dir_, &skip, &conninfo_);
+    if (!owned_) GTEST_SKIP() << skip;
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  fs::path dir_;
+  std::string conninfo_;  ///< PostgreSQL only
+  std::unique_ptr<JobStore> owned_;
+  JobStore& store() { return *owned_; }
+};
+
+INSTANTIATE_TEST_SUITE_P(Stores, JobStoreContract, StoreKinds(), StoreKindName);
 
 class JobStoreTest : public ::testing::Test {
  protected:
@@ -20,34 +59,21 @@ class JobStoreTest : public ::testing::Test {
   }
   void TearDown() override { fs::remove_all(dir_); }
 
-  JobRecord make_job(const std::string& tenant, const std::string& key = "") {
-    JobRecord j;
-    j.id = JobId::generate();
-    j.tenant = TenantId(tenant);
-    j.idempotency_key = key;
-    j.request_digest = "digest-" + key;
-    j.template_name = "mannequin";
-    j.scan_digest = BlobDigest(std::string(64, 'a'));
-    j.scan_size = 10;
-    j.created_ms = j.updated_ms = 1000;
-    return j;
-  }
-
   fs::path dir_;
   SqliteJobStore store_;
 };
 
-TEST_F(JobStoreTest, InsertFindAndRoundTripEveryField) {
+TEST_P(JobStoreContract, InsertFindAndRoundTripEveryField) {
   JobRecord j = make_job("acme", "k1");
   j.settings_json = R"({"fit":{}})";
   j.landmarks_json = R"({"points":{}})";
   j.artifacts = {{"report.json", 12, BlobDigest(std::string(64, 'b'))}};
   j.levels = {{0, "L0", {{"rms_error_mm", 1.5}}}};
-  auto made = store_.insert_job(j);
+  auto made = store().insert_job(j);
   ASSERT_TRUE(made.ok()) << made.status();
   EXPECT_TRUE(made->created) << "a new key creates a job";
   EXPECT_GT(made->job.seq, 0) << "the store assigns seq";
-  auto found = store_.find_job(j.id);
+  auto found = store().find_job(j.id);
   ASSERT_TRUE(found.ok() && found->has_value()) << "the inserted job is found by id";
   EXPECT_EQ((*found)->settings_json, j.settings_json) << "settings survive the round trip";
   ASSERT_EQ((*found)->artifacts.size(), 1u) << "artifacts survive the round trip";
@@ -57,32 +83,32 @@ TEST_F(JobStoreTest, InsertFindAndRoundTripEveryField) {
   EXPECT_EQ((*found)->levels[0].name, "L0") << "level name";
 }
 
-TEST_F(JobStoreTest, SameKeyReturnsTheFirstJobPerTenant) {
+TEST_P(JobStoreContract, SameKeyReturnsTheFirstJobPerTenant) {
   const JobRecord a = make_job("acme", "k1");
-  ASSERT_TRUE(store_.insert_job(a).ok());
-  auto again = store_.insert_job(make_job("acme", "k1"));
+  ASSERT_TRUE(store().insert_job(a).ok());
+  auto again = store().insert_job(make_job("acme", "k1"));
   ASSERT_TRUE(again.ok()) << again.status();
   EXPECT_FALSE(again->created) << "the same key must not create a second job";
   EXPECT_EQ(again->job.id, a.id) << "the same key returns the first job";
-  auto other = store_.insert_job(make_job("globex", "k1"));
+  auto other = store().insert_job(make_job("globex", "k1"));
   ASSERT_TRUE(other.ok());
   EXPECT_TRUE(other->created) << "keys are per tenant";
-  auto list = store_.list_jobs({});
+  auto list = store().list_jobs({});
   ASSERT_TRUE(list.ok());
   EXPECT_EQ(list->size(), 2u) << "exactly two jobs exist";
 }
 
-TEST_F(JobStoreTest, ClaimTakesOldestEligibleAndLogsTransitions) {
+TEST_P(JobStoreContract, ClaimTakesOldestEligibleAndLogsTransitions) {
   JobRecord later = make_job("acme");
-  ASSERT_TRUE(store_.insert_job(make_job("acme")).ok());
-  auto first = store_.list_jobs({});
+  ASSERT_TRUE(store().insert_job(make_job("acme")).ok());
+  auto first = store().list_jobs({});
   ASSERT_TRUE(first.ok() && first->size() == 1u);
   const JobId oldest = (*first)[0].id;
   later.not_before_ms = 5000;
-  ASSERT_TRUE(store_.insert_job(later).ok());
+  ASSERT_TRUE(store().insert_job(later).ok());
 
   auto claim = [&](int64_t now) {
-    return store_.claim_next(now, [](JobRecord& j) {
+    return store().claim_next(now, [](JobRecord& j) {
       j.state = JobState::kRunning;
       j.attempt += 1;
       return absl::OkStatus();
@@ -96,24 +122,25 @@ TEST_F(JobStoreTest, ClaimTakesOldestEligibleAndLogsTransitions) {
   EXPECT_FALSE(c2->has_value()) << "the backed-off job is not eligible before not_before_ms";
   auto c3 = claim(6000);
   ASSERT_TRUE(c3.ok() && c3->has_value()) << "the backed-off job is eligible after its time";
-  auto log = store_.transitions(oldest);
+  auto log = store().transitions(oldest);
   ASSERT_TRUE(log.ok());
   ASSERT_EQ(log->size(), 2u) << "insert and claim are logged";
   EXPECT_EQ((*log)[1].to, JobState::kRunning) << "the claim is logged as RUNNING";
 }
 
-TEST_F(JobStoreTest, FailedMutationRollsBack) {
+TEST_P(JobStoreContract, FailedMutationRollsBack) {
   const JobRecord j = make_job("acme");
-  ASSERT_TRUE(store_.insert_job(j).ok());
-  auto r = store_.update_job(j.id, [](JobRecord& x) {
+  ASSERT_TRUE(store().insert_job(j).ok());
+  auto r = store().update_job(j.id, [](JobRecord& x) {
     x.state = JobState::kSucceeded;
     return absl::FailedPreconditionError("lease lost");
   });
   EXPECT_EQ(r.status().code(), absl::StatusCode::kFailedPrecondition) << "status passes through";
-  auto found = store_.find_job(j.id);
+  auto found = store().find_job(j.id);
   ASSERT_TRUE(found.ok() && found->has_value());
   EXPECT_EQ((*found)->state, JobState::kQueued) << "a rejected mutation changes nothing";
-  EXPECT_EQ(store_.update_job(JobId("j-missing"), [](JobRecord&) { return absl::OkStatus(); })
+  EXPECT_EQ(store()
+                .update_job(JobId("j-missing"), [](JobRecord&) { return absl::OkStatus(); })
                 .status()
                 .code(),
             absl::StatusCode::kNotFound)
@@ -134,35 +161,135 @@ TEST_F(JobStoreTest, SecondWriterIsRefusedAndDataSurvivesReopen) {
   EXPECT_TRUE(store_.check_integrity().ok()) << "integrity_check is ok";
 }
 
-TEST_F(JobStoreTest, ExpiredLeasesAndPaging) {
-  for (int i = 0; i < 5; ++i) ASSERT_TRUE(store_.insert_job(make_job("acme")).ok());
-  auto c = store_.claim_next(0, [](JobRecord& j) {
+TEST_P(JobStoreContract, ExpiredLeasesAndPaging) {
+  for (int i = 0; i < 5; ++i) ASSERT_TRUE(store().insert_job(make_job("acme")).ok());
+  auto c = store().claim_next(0, [](JobRecord& j) {
     j.state = JobState::kRunning;
     j.lease_expires_ms = 100;
     return absl::OkStatus();
   });
   ASSERT_TRUE(c.ok() && c->has_value());
-  auto none = store_.expired_leases(50, 10);
+  auto none = store().expired_leases(50, 10);
   ASSERT_TRUE(none.ok());
   EXPECT_TRUE(none->empty()) << "a lease is not expired before its time";
-  auto one = store_.expired_leases(150, 10);
+  auto one = store().expired_leases(150, 10);
   ASSERT_TRUE(one.ok());
   EXPECT_EQ(one->size(), 1u) << "the lease expired at 100";
   ListQuery q;
   q.tenant = TenantId("acme");
   q.limit = 3;
-  auto page1 = store_.list_jobs(q);
+  auto page1 = store().list_jobs(q);
   ASSERT_TRUE(page1.ok() && page1->size() == 3u) << "page of 3";
   q.before_seq = page1->back().seq;
-  auto page2 = store_.list_jobs(q);
+  auto page2 = store().list_jobs(q);
   ASSERT_TRUE(page2.ok());
   EXPECT_EQ(page2->size(), 2u) << "the second page holds the remaining 2";
   EXPECT_LT(page2->front().seq, page1->back().seq) << "pages are newest first, disjoint";
   ListQuery by_state;
   by_state.state = JobState::kQueued;
-  auto queued = store_.list_jobs(by_state);
+  auto queued = store().list_jobs(by_state);
   ASSERT_TRUE(queued.ok());
   EXPECT_EQ(queued->size(), 4u) << "state filter";
+}
+
+// Several front ends on one PostgreSQL database: each store below is one front end's
+// connection.
+class PgFrontEnds : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    auto& pg = testing::ThrowawayPostgres::shared();
+    if (!pg.ok()) GTEST_SKIP() << pg.why();
+    conninfo_ = pg.conninfo(pg.create_database());
+  }
+  std::unique_ptr<PgJobStore> connect() {
+    auto s = std::make_unique<PgJobStore>();
+    const Status opened = s->open(conninfo_);
+    EXPECT_TRUE(opened.ok()) << opened;
+    return s;
+  }
+  std::string conninfo_;
+};
+
+TEST_F(PgFrontEnds, MigrationsFromFourStartingAtOnceApplyOnce) {
+  std::vector<std::unique_ptr<PgJobStore>> stores(4);
+  std::vector<std::thread> starts;
+  for (auto& s : stores) starts.emplace_back([&] { s = connect(); });
+  for (auto& t : starts) t.join();
+  for (auto& s : stores) {
+    auto v = s->schema_version();
+    ASSERT_TRUE(v.ok()) << v.status();
+    EXPECT_EQ(*v, 1);
+  }
+  ASSERT_TRUE(stores[0]->insert_job(make_job("acme")).ok());
+  EXPECT_EQ(stores[3]->list_jobs({})->size(), 1u) << "one schema, shared";
+}
+
+TEST_F(PgFrontEnds, ConcurrentClaimsTakeEachJobOnce) {
+  auto seed = connect();
+  constexpr int kJobs = 60;
+  for (int i = 0; i < kJobs; ++i) ASSERT_TRUE(seed->insert_job(make_job("acme")).ok());
+  std::vector<std::unique_ptr<PgJobStore>> fronts;
+  for (int i = 0; i < 3; ++i) fronts.push_back(connect());
+  std::mutex mutex;
+  std::multiset<std::string> claimed;
+  std::vector<std::thread> workers;
+  for (auto& f : fronts) {
+    workers.emplace_back([&, store = f.get()] {
+      while (true) {
+        auto c = store->claim_next(0, [](JobRecord& j) {
+          j.state = JobState::kRunning;
+          j.attempt += 1;
+          return absl::OkStatus();
+        });
+        ASSERT_TRUE(c.ok()) << c.status();
+        if (!c->has_value()) return;
+        std::lock_guard lock(mutex);
+        claimed.insert((*c)->id.value());
+      }
+    });
+  }
+  for (auto& t : workers) t.join();
+  EXPECT_EQ(claimed.size(), static_cast<size_t>(kJobs)) << "every job was claimed";
+  EXPECT_EQ(std::set<std::string>(claimed.begin(), claimed.end()).size(), claimed.size())
+      << "no job was claimed twice";
+  for (const std::string& id : std::set<std::string>(claimed.begin(), claimed.end())) {
+    auto log = seed->transitions(JobId(id));
+    ASSERT_TRUE(log.ok());
+    EXPECT_EQ(log->size(), 2u) << id << ": inserted, claimed once";
+  }
+}
+
+TEST_F(PgFrontEnds, OneKeyFromSeveralFrontEndsAtOnceMakesOneJob) {
+  std::vector<std::unique_ptr<PgJobStore>> fronts;
+  for (int i = 0; i < 4; ++i) fronts.push_back(connect());
+  for (int round = 0; round < 10; ++round) {
+    const std::string key = "booth-retry-" + std::to_string(round);
+    std::atomic<int> created{0};
+    std::vector<std::thread> submits;
+    for (auto& f : fronts) {
+      submits.emplace_back([&, store = f.get()] {
+        auto made = store->insert_job(make_job("acme", key));
+        ASSERT_TRUE(made.ok()) << made.status();
+        created += made->created ? 1 : 0;
+      });
+    }
+    for (auto& t : submits) t.join();
+    EXPECT_EQ(created.load(), 1) << key << ": exactly one front end made the job";
+  }
+  EXPECT_EQ(fronts[0]->list_jobs({})->size(), 10u);
+}
+
+TEST_F(PgFrontEnds, AServerRestartIsUnavailableThenServes) {
+  auto store = connect();
+  ASSERT_TRUE(store->insert_job(make_job("acme")).ok());
+  auto& pg = testing::ThrowawayPostgres::shared();
+  ASSERT_TRUE(pg.stop("immediate"));
+  auto down = store->list_jobs({});
+  EXPECT_EQ(down.status().code(), absl::StatusCode::kUnavailable) << down.status();
+  ASSERT_TRUE(pg.start());
+  auto up = store->list_jobs({});
+  ASSERT_TRUE(up.ok()) << "reconnects on the next call: " << up.status();
+  EXPECT_EQ(up->size(), 1u) << "the committed job survived the crash";
 }
 
 }  // namespace
