@@ -1,10 +1,12 @@
 #include "server/blob_store.h"
 
 #include <fcntl.h>
+#include <sys/file.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
 #include <cerrno>
+#include <chrono>
 #include <cstring>
 #include <filesystem>
 #include <system_error>
@@ -86,7 +88,7 @@ class FileBlobWriter final : public BlobWriter {
     const std::string final_path = store_.path_of(actual);
     // Under the collector's lock: a blob it has judged unreferenced and old is either gone
     // before this looks, or re-dated by this before it deletes (BlobStore::collect).
-    std::lock_guard lock(store_.collect_mutex_);
+    BlobStore::CollectLock lock(store_);
     if (store_.contains(actual)) {
       // Re-dated: the job about to name it is not yet in the store the collector reads.
       if (::utimensat(AT_FDCWD, final_path.c_str(), nullptr, 0) == 0) {
@@ -152,14 +154,36 @@ class FileBlobReader final : public BlobReader {
 
 BlobStore::BlobStore(std::string root) : root_(std::move(root)) {}
 
-Status BlobStore::init() {
+BlobStore::~BlobStore() {
+  if (collect_lock_fd_ >= 0) close(collect_lock_fd_);
+}
+
+BlobStore::CollectLock::CollectLock(BlobStore& store)
+    : store_(store), in_process_(store.collect_mutex_) {
+  if (store_.collect_lock_fd_ >= 0) flock(store_.collect_lock_fd_, LOCK_EX);
+}
+
+BlobStore::CollectLock::~CollectLock() {
+  if (store_.collect_lock_fd_ >= 0) flock(store_.collect_lock_fd_, LOCK_UN);
+}
+
+Status BlobStore::init(int64_t shared_stale_ms) {
   std::error_code ec;
   fs::create_directories(root_ + "/sha256", ec);
   if (!ec) fs::create_directories(root_ + "/tmp", ec);
   if (ec)
     return absl::FailedPreconditionError("cannot create blob store " + root_ + ": " + ec.message());
+  const auto stale_before =
+      fs::file_time_type::clock::now() - std::chrono::milliseconds(shared_stale_ms);
   for (const auto& entry : fs::directory_iterator(root_ + "/tmp", ec)) {
-    fs::remove(entry.path(), ec);
+    if (shared_stale_ms == 0 || entry.last_write_time(ec) < stale_before) {
+      fs::remove(entry.path(), ec);
+    }
+  }
+  if (collect_lock_fd_ < 0) {
+    const std::string lock = root_ + "/collect.lock";
+    collect_lock_fd_ = ::open(lock.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0600);
+    if (collect_lock_fd_ < 0) return absl::FailedPreconditionError("cannot create " + lock);
   }
   int64_t bytes = 0;
   for (const auto& e : fs::recursive_directory_iterator(root_ + "/sha256", ec)) {
@@ -233,7 +257,7 @@ StatusOr<CollectReport> BlobStore::collect(const std::unordered_set<std::string>
   }
   if (ec) return absl::InternalError("cannot list " + root_ + "/sha256: " + ec.message());
   for (const fs::path& path : candidates) {
-    std::lock_guard lock(collect_mutex_);
+    CollectLock lock(*this);
     struct stat st {};
     if (::stat(path.c_str(), &st) != 0) continue;
     const int64_t written_ms =

@@ -62,11 +62,14 @@ class BlobReader {
 class BlobStore {
  public:
   explicit BlobStore(std::string root);
+  ~BlobStore();
   BlobStore(const BlobStore&) = delete;
   BlobStore& operator=(const BlobStore&) = delete;
 
-  /// Creates the folders and deletes temporary files a crash left behind.
-  Status init();
+  /// Creates the folders and deletes temporary files a crash left behind: all of them, or,
+  /// in a folder other front ends share (their uploads in progress are there too), those
+  /// last written more than `shared_stale_ms` ago.
+  Status init(int64_t shared_stale_ms = 0);
   /// A writer for a blob of exactly `expected_size` bytes, whose disk space is reserved now:
   /// ResourceExhausted if the disk or the file size limit cannot hold it.
   StatusOr<std::unique_ptr<BlobWriter>> begin_write(int64_t expected_size);
@@ -94,9 +97,25 @@ class BlobStore {
 
  private:
   friend class FileBlobWriter;
+  // Held by a commit's look-then-rename and by a collection's stat-then-unlink: in this
+  // process (the mutex) and across the front ends that share the folder (flock on
+  // root/collect.lock).
+  class CollectLock {
+   public:
+    explicit CollectLock(BlobStore& store);
+    ~CollectLock();
+    CollectLock(const CollectLock&) = delete;
+    CollectLock& operator=(const CollectLock&) = delete;
+
+   private:
+    BlobStore& store_;
+    std::lock_guard<std::mutex> in_process_;
+  };
+
   std::string root_;
   std::atomic<int64_t> stored_bytes_{0};
-  std::mutex collect_mutex_;  // a commit's look-then-rename against a collection's stat-then-unlink
+  std::mutex collect_mutex_;
+  int collect_lock_fd_ = -1;
 };
 
 }  // namespace scanrig::service

@@ -108,6 +108,9 @@ StatusOr<ServerConfig> load_config(const std::string& path) {
   SCANRIG_RETURN_IF_ERROR(read_field(j, "listen", c.listen, "config"));
   SCANRIG_RETURN_IF_ERROR(read_field(j, "worker_listen", c.worker_listen, "config"));
   SCANRIG_RETURN_IF_ERROR(read_field(j, "data_dir", c.data_dir, "config"));
+  SCANRIG_RETURN_IF_ERROR(read_field(j, "database", c.database, "config"));
+  SCANRIG_RETURN_IF_ERROR(read_field(j, "blob_dir", c.blob_dir, "config"));
+  c.blob_dir = resolve(base, c.blob_dir);
   SCANRIG_RETURN_IF_ERROR(read_field(j, "drain_grace_ms", c.drain_grace_ms, "config"));
   c.data_dir = resolve(base, c.data_dir);
   if (j.contains("tls")) {

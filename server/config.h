@@ -4,6 +4,9 @@
 //   {"listen": "127.0.0.1:7443",                          // clients (JobService)
 //    "worker_listen": "127.0.0.1:0",                       // workers (WorkerService), own server
 //    "data_dir": "/var/lib/scanrig",                       // jobs.db + blobs/
+//    "database": "",               // "" = SQLite in data_dir; else a PostgreSQL connection
+//                                  // string: several front ends then share one queue
+//    "blob_dir": "",               // "" = data_dir/blobs; a folder front ends may share
 //    "tls": {"cert_file": "server.crt", "key_file": "server.key",   // optional; both or none
 //            "client_ca_file": ""},                        // optional: require client certs
 //    "tokens": [{"token": "s3cret", "tenant": "booth-7", "role": "client"},   // client |
@@ -48,6 +51,13 @@ struct ServerConfig {
   /// data_dir/worker.addr); the default keeps it on this machine.
   std::string worker_listen = "127.0.0.1:0";
   std::string data_dir;
+  /// "" keeps the jobs in SQLite (data_dir/jobs.db, one front end); otherwise a libpq
+  /// connection string of the PostgreSQL database that several front ends share
+  /// (server/pg_job_store.h).
+  std::string database;
+  /// Where blobs are kept; "" = data_dir/blobs. Front ends sharing a queue share this folder
+  /// (content-addressed, so any of them can serve any blob).
+  std::string blob_dir;
   std::string tls_cert_file;  ///< PEM; TLS is on when this and tls_key_file are set
   std::string tls_key_file;
   /// PEM; when set, workers must present a certificate it signed (mTLS on worker_listen).

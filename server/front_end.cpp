@@ -13,6 +13,7 @@
 #include "core/file_io.h"
 #include "server/blob_store.h"
 #include "server/job_streams.h"
+#include "server/pg_job_store.h"
 #include "server/retention.h"
 #include "server/services.h"
 #include "server/sqlite_job_store.h"
@@ -77,7 +78,7 @@ void write_address(const fs::path& file, const std::string& address) {
 
 struct FrontEnd::Impl {
   ServerConfig config;
-  SqliteJobStore store;
+  std::unique_ptr<JobStore> store;  ///< SQLite in data_dir, or PostgreSQL (config.database)
   SystemClock clock;
   std::unique_ptr<BlobStore> blobs;
   std::unique_ptr<JobQueue> queue;
@@ -123,7 +124,7 @@ struct FrontEnd::Impl {
   }
 
   void sweep_storage_once() {
-    auto r = sweep_storage(store, *blobs, config.retention, clock.now_ms());
+    auto r = sweep_storage(*store, *blobs, config.retention, clock.now_ms());
     if (!r.ok()) {
       spdlog::error("storage sweep failed: {}", std::string(r.status().message()));
     } else if (r->jobs_files_deleted + r->records_deleted + r->blobs.deleted > 0) {
@@ -151,16 +152,28 @@ StatusOr<std::unique_ptr<FrontEnd>> FrontEnd::start(const ServerConfig& config) 
     return absl::FailedPreconditionError("cannot create data_dir " + config.data_dir + ": " +
                                          ec.message());
   }
-  SCANRIG_RETURN_IF_ERROR(m.store.open((fs::path(config.data_dir) / "jobs.db").string()));
-  m.blobs = std::make_unique<BlobStore>((fs::path(config.data_dir) / "blobs").string());
-  SCANRIG_RETURN_IF_ERROR(m.blobs->init());
-  m.queue = std::make_unique<JobQueue>(m.store, m.clock, config.queue);
+  if (config.database.empty()) {
+    auto sqlite = std::make_unique<SqliteJobStore>();
+    SCANRIG_RETURN_IF_ERROR(sqlite->open((fs::path(config.data_dir) / "jobs.db").string()));
+    m.store = std::move(sqlite);
+  } else {
+    auto pg = std::make_unique<PgJobStore>();
+    SCANRIG_RETURN_IF_ERROR(pg->open(config.database));
+    m.store = std::move(pg);
+  }
+  m.blobs = std::make_unique<BlobStore>(
+      config.blob_dir.empty() ? (fs::path(config.data_dir) / "blobs").string() : config.blob_dir);
+  // A shared folder holds the other front ends' uploads in progress: only an hour-old
+  // temporary file is a crash's leftover there (an upload idle for upload_idle_timeout_ms is
+  // cut long before).
+  SCANRIG_RETURN_IF_ERROR(m.blobs->init(config.blob_dir.empty() ? 0 : 3'600'000));
+  m.queue = std::make_unique<JobQueue>(*m.store, m.clock, config.queue);
   m.auth = std::make_unique<Authenticator>(config.tokens);
   const ServiceLimits& limits = config.limits;
   m.uploads = std::make_unique<StreamSlots>("uploads", limits.max_concurrent_uploads_per_tenant);
   m.watches = std::make_unique<StreamSlots>("watch streams", limits.max_watch_streams_per_tenant);
   m.downloads = std::make_unique<StreamSlots>("downloads", limits.max_download_streams_per_tenant);
-  m.storage = std::make_unique<StorageBudget>(*m.blobs, m.store, limits.max_stored_bytes,
+  m.storage = std::make_unique<StorageBudget>(*m.blobs, *m.store, limits.max_stored_bytes,
                                               limits.max_stored_bytes_per_tenant);
   m.cutter = std::make_unique<IdleCutter>();
   m.watch_hub = std::make_unique<WatchHub>(*m.queue);

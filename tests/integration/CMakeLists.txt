@@ -1,8 +1,8 @@
 # Tests of integration: the service with real processes on 127.0.0.1 (docs/architecture.md).
 scanrig_test(service_integration_test
   SOURCES service_test.cpp service_hardening_test.cpp service_storage_test.cpp service_abuse_test.cpp
-          service_cluster.cpp
-  LIBS scanrig_proto scanrig_service_core nlohmann_json::nlohmann_json
+          service_postgres_test.cpp service_cluster.cpp ../support/throwaway_postgres.cpp
+  LIBS scanrig_proto scanrig_service_core nlohmann_json::nlohmann_json PostgreSQL::PostgreSQL
   LABELS integration)
 target_compile_definitions(service_integration_test PRIVATE
   SCANRIG_SERVER_EXE="$<TARGET_FILE:scanrig-server>"

@@ -160,6 +160,8 @@ Cluster::Cluster(ClusterOptions options) : options_(options) {
       << R"({"listen": ")" << address_ << R"(", "worker_listen": ")" << worker_address_
       << R"(", "data_dir": ")" << dir_ << R"(/data",
 )" << tls
+      << (options_.database.empty() ? "" : R"( "database": ")" + options_.database + "\",\n")
+      << (options_.blob_dir.empty() ? "" : R"( "blob_dir": ")" + options_.blob_dir + "\",\n")
       << R"( "drain_grace_ms": 5000,
  "tokens": [
   {"token": "client-token-tenant-a", "tenant": "tenant-a", "role": "client"},

@@ -35,6 +35,11 @@ struct ClusterOptions {
   int64_t max_stored_bytes_per_tenant = 0;
   /// The config's "retention" object as JSON text ("" = the defaults).
   std::string retention_json;
+  /// The config's `database` (a PostgreSQL connection string; "" = SQLite in the cluster's
+  /// folder) and `blob_dir` ("" = the front end's own): set both for front ends that share
+  /// one queue.
+  std::string database;
+  std::string blob_dir;
   /// RLIMIT_FSIZE of the front end, bytes (0: unlimited): a disk that fills up.
   int64_t server_file_size_limit = 0;
   /// Workers run `scanrig run --until` this stage ("" = the whole pipeline).

@@ -1,0 +1,138 @@
+// Two front ends on one PostgreSQL queue (server/pg_job_store.h) with real processes on
+// 127.0.0.1: a real PostgreSQL server started by the test (support/throwaway_postgres.h), two
+// scanrig-server processes sharing its database and one blob folder, workers on each.
+#include <gtest/gtest.h>
+#include <signal.h>
+
+#include <filesystem>
+#include <thread>
+
+#include "integration/service_cluster.h"
+#include "proto/contract/sha256.h"
+#include "server/pg_job_store.h"
+#include "support/throwaway_postgres.h"
+
+namespace scanrig::testing {
+namespace {
+
+namespace fs = std::filesystem;
+namespace v1 = scanrig::v1;
+
+std::string first_line(const std::string& s) { return s.substr(0, s.find('\n')); }
+
+struct SharedQueue {
+  std::string skip;
+  ClusterOptions options;
+  fs::path blobs;
+  std::string conninfo;
+};
+
+SharedQueue shared_queue() {
+  SharedQueue q;
+  auto& pg = ThrowawayPostgres::shared();
+  if (!pg.ok()) {
+    q.skip = pg.why();
+    return q;
+  }
+  q.conninfo = pg.conninfo(pg.create_database());
+  q.blobs = fs::temp_directory_path() / ("scanrig-shared-blobs-" + service::random_hex(4));
+  q.options.pipeline_until = "decode";
+  q.options.database = q.conninfo;
+  q.options.blob_dir = q.blobs.string();
+  return q;
+}
+
+int succeeded_once(service::PgJobStore& store, const std::string& id) {
+  auto log = store.transitions(service::JobId(id));
+  EXPECT_TRUE(log.ok());
+  int n = 0;
+  for (const auto& t : *log) n += t.to == service::JobState::kSucceeded ? 1 : 0;
+  return n;
+}
+
+// 40 jobs submitted alternately through two front ends, run by two workers on each: every one
+// SUCCEEDED exactly once, and artifacts accepted through one are fetched through the other.
+TEST(ServicePostgres, TwoFrontEndsFourWorkersFortyJobsEachSucceedOnce) {
+  SharedQueue q = shared_queue();
+  if (!q.skip.empty()) GTEST_SKIP() << q.skip;
+  const Subject& subject = small_subject();
+  Cluster a(q.options), b(q.options);
+  a.start_server();
+  b.start_server();
+  for (int i = 0; i < 2; ++i) {
+    a.start_worker(i);
+    b.start_worker(i);
+  }
+  std::vector<std::string> ids;
+  for (int i = 0; i < 40; ++i) {
+    Cluster& front = i % 2 == 0 ? a : b;
+    const CliResult r = front.cli({"submit", subject.scan, "--landmarks", subject.landmarks});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    ids.push_back(first_line(r.out));
+  }
+  const std::vector<v1::Job> done = a.wait_terminal(ids, 300);
+  ASSERT_EQ(done.size(), ids.size());
+  for (const v1::Job& job : done) {
+    EXPECT_EQ(job.state(), v1::JOB_STATE_SUCCEEDED)
+        << job.job_id() << ": " << job.error().message();
+  }
+  service::PgJobStore store;
+  ASSERT_TRUE(store.open(q.conninfo).ok());
+  for (const std::string& id : ids) EXPECT_EQ(succeeded_once(store, id), 1) << id;
+  for (int i = 0; i < 4; ++i) {
+    Cluster& other = i % 2 == 0 ? b : a;  // the front end that did not accept it
+    const std::string out = other.dir() + "/fetched-" + ids[static_cast<size_t>(i)];
+    const CliResult f = other.cli({"fetch", ids[static_cast<size_t>(i)], "--out", out});
+    ASSERT_EQ(f.exit_code, 0) << f.err;
+    const v1::Job job = other.get_job(ids[static_cast<size_t>(i)]);
+    ASSERT_GT(job.artifacts_size(), 0);
+    for (const auto& artifact : job.artifacts()) {
+      auto digest = service::sha256_of_file((fs::path(out) / artifact.name()).string());
+      ASSERT_TRUE(digest.ok()) << artifact.name();
+      EXPECT_EQ(digest->value(), artifact.sha256()) << artifact.name() << " verifies";
+    }
+  }
+  std::error_code ec;
+  fs::remove_all(q.blobs, ec);
+}
+
+// One front end SIGKILLed mid-run: the other goes on taking and running jobs, the jobs the
+// dead one's workers held are rescued by the survivor's lease sweep, nothing acknowledged is
+// lost or doubled, and the killed one restarts and serves.
+TEST(ServicePostgres, AFrontEndKilledMidRunLosesAndDoublesNothing) {
+  SharedQueue q = shared_queue();
+  if (!q.skip.empty()) GTEST_SKIP() << q.skip;
+  const Subject& subject = small_subject();
+  Cluster a(q.options), b(q.options);
+  a.start_server();
+  b.start_server();
+  a.start_worker(0);
+  b.start_worker(0);
+  std::vector<std::string> ids;
+  auto submit = [&](Cluster& front) {
+    const CliResult r = front.cli({"submit", subject.scan, "--landmarks", subject.landmarks});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    ids.push_back(first_line(r.out));
+  };
+  for (int i = 0; i < 10; ++i) submit(i % 2 == 0 ? a : b);
+  a.stop_server(SIGKILL);
+  a.kill_worker(0);  // its worker has no other front end to turn to yet
+  for (int i = 0; i < 10; ++i) submit(b);
+  a.start_server();
+  a.start_worker(0);
+  submit(a);
+  const std::vector<v1::Job> done = b.wait_terminal(ids, 300);
+  ASSERT_EQ(done.size(), ids.size());
+  for (const v1::Job& job : done) {
+    EXPECT_EQ(job.state(), v1::JOB_STATE_SUCCEEDED)
+        << job.job_id() << ": " << job.error().message();
+  }
+  service::PgJobStore store;
+  ASSERT_TRUE(store.open(q.conninfo).ok());
+  for (const std::string& id : ids) EXPECT_EQ(succeeded_once(store, id), 1) << id;
+  std::error_code ec;
+  fs::remove_all(q.blobs, ec);
+}
+
+}  // namespace
+}  // namespace scanrig::testing
