@@ -50,6 +50,20 @@ int succeeded_once(service::PgJobStore& store, const std::string& id) {
   return n;
 }
 
+// Waits for every job through `front`; each must be SUCCEEDED, by exactly one transition.
+void expect_each_succeeded_once(const Cluster& front, const std::vector<std::string>& ids,
+                                const std::string& conninfo) {
+  const std::vector<v1::Job> done = front.wait_terminal(ids, 300);
+  ASSERT_EQ(done.size(), ids.size());
+  for (const v1::Job& job : done) {
+    EXPECT_EQ(job.state(), v1::JOB_STATE_SUCCEEDED)
+        << job.job_id() << ": " << job.error().message();
+  }
+  service::PgJobStore store;
+  ASSERT_TRUE(store.open(conninfo).ok());
+  for (const std::string& id : ids) EXPECT_EQ(succeeded_once(store, id), 1) << id;
+}
+
 // 40 jobs submitted alternately through two front ends, run by two workers on each: every one
 // SUCCEEDED exactly once, and artifacts accepted through one are fetched through the other.
 TEST(ServicePostgres, TwoFrontEndsFourWorkersFortyJobsEachSucceedOnce) {
@@ -70,15 +84,7 @@ TEST(ServicePostgres, TwoFrontEndsFourWorkersFortyJobsEachSucceedOnce) {
     ASSERT_EQ(r.exit_code, 0) << r.err;
     ids.push_back(first_line(r.out));
   }
-  const std::vector<v1::Job> done = a.wait_terminal(ids, 300);
-  ASSERT_EQ(done.size(), ids.size());
-  for (const v1::Job& job : done) {
-    EXPECT_EQ(job.state(), v1::JOB_STATE_SUCCEEDED)
-        << job.job_id() << ": " << job.error().message();
-  }
-  service::PgJobStore store;
-  ASSERT_TRUE(store.open(q.conninfo).ok());
-  for (const std::string& id : ids) EXPECT_EQ(succeeded_once(store, id), 1) << id;
+  expect_each_succeeded_once(a, ids, q.conninfo);
   for (int i = 0; i < 4; ++i) {
     Cluster& other = i % 2 == 0 ? b : a;  // the front end that did not accept it
     const std::string out = other.dir() + "/fetched-" + ids[static_cast<size_t>(i)];
@@ -121,15 +127,7 @@ TEST(ServicePostgres, AFrontEndKilledMidRunLosesAndDoublesNothing) {
   a.start_server();
   a.start_worker(0);
   submit(a);
-  const std::vector<v1::Job> done = b.wait_terminal(ids, 300);
-  ASSERT_EQ(done.size(), ids.size());
-  for (const v1::Job& job : done) {
-    EXPECT_EQ(job.state(), v1::JOB_STATE_SUCCEEDED)
-        << job.job_id() << ": " << job.error().message();
-  }
-  service::PgJobStore store;
-  ASSERT_TRUE(store.open(q.conninfo).ok());
-  for (const std::string& id : ids) EXPECT_EQ(succeeded_once(store, id), 1) << id;
+  expect_each_succeeded_once(b, ids, q.conninfo);
   std::error_code ec;
   fs::remove_all(q.blobs, ec);
 }
