@@ -190,9 +190,7 @@ StatusOr<std::string> draco_scan_path(const std::string& path, std::string* temp
   if (fd < 0) return absl::InternalError("cannot create a temporary file for the Draco scan");
   ::close(fd);
   *temporary = name;  // removed by the caller whatever happens next
-  std::ofstream out(name, std::ios::binary | std::ios::trunc);
-  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-  if (!out.flush()) return absl::InternalError("cannot write the Draco scan to " + name);
+  SCANRIG_RETURN_IF_ERROR(write_file(name, bytes));
   return name;
 }
 

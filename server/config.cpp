@@ -4,7 +4,6 @@
 
 #include <cstdlib>
 #include <filesystem>
-#include <fstream>
 #include <nlohmann/json.hpp>
 
 #include "core/file_io.h"
@@ -33,12 +32,9 @@ std::string resolve(const std::string& base, const std::string& p) {
 }
 
 Status write_private(const std::string& path, const std::string& content) {
-  std::ofstream out(path, std::ios::trunc);
-  if (!out) return absl::FailedPreconditionError("cannot write " + path);
-  out << content;
-  out.close();
+  SCANRIG_RETURN_IF_ERROR(write_file(path, content));
   chmod(path.c_str(), 0600);
-  return out ? absl::OkStatus() : absl::InternalError("error writing " + path);
+  return absl::OkStatus();
 }
 
 }  // namespace

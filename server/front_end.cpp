@@ -7,7 +7,6 @@
 
 #include <condition_variable>
 #include <filesystem>
-#include <fstream>
 #include <thread>
 
 #include "core/file_io.h"
@@ -67,11 +66,11 @@ StatusOr<std::unique_ptr<grpc::Server>> build_server(
   return server;
 }
 
+// Whole or not at all: the launch script and the tests poll for the file and read it at once.
 void write_address(const fs::path& file, const std::string& address) {
-  const fs::path tmp = file.string() + ".tmp";
-  std::ofstream(tmp) << address << "\n";
-  std::error_code ec;
-  fs::rename(tmp, file, ec);
+  if (Status s = write_file_atomically(file.string(), address + "\n"); !s.ok()) {
+    spdlog::warn("{}", std::string(s.message()));
+  }
 }
 
 }  // namespace

@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "core/file_io.h"
 #include "io/mesh_file.h"
 #include "mesh/primitives.h"
 #include "support/test_data.h"
@@ -34,7 +35,7 @@ void row(const std::string& what, int64_t v, int64_t f, double bytes, double ms)
 }
 
 void bench_file(const std::filesystem::path& path) {
-  auto bytes = scanrig::read_file_bytes(path, int64_t{1} << 31);
+  auto bytes = scanrig::read_file(path.string());
   if (!bytes.ok()) {
     std::printf("skip %s: %s\n", path.c_str(), std::string(bytes.status().message()).c_str());
     return;
@@ -85,7 +86,7 @@ int main(int argc, char** argv) {
     const double wms = best_ms(3, [&] { (void)scanrig::write_mesh(path, torus, v.settings); });
     const double size = static_cast<double>(std::filesystem::file_size(path));
     row(std::string("write ") + v.name, torus.vertex_count(), torus.face_count(), size, wms);
-    const std::string bytes = *scanrig::read_file_bytes(path, int64_t{1} << 31);
+    const std::string bytes = *scanrig::read_file(path.string());
     const auto format = *scanrig::format_from_path(path);
     Scan scan;
     const double mem = best_ms(5, [&] { scan = *scanrig::read_scan_bytes(bytes, format); });

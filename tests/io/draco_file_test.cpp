@@ -6,6 +6,7 @@
 #include <fstream>
 #include <set>
 
+#include "core/file_io.h"
 #include "io/draco_io.h"
 #include "io/mesh_file.h"
 #include "mesh/measure.h"
@@ -184,7 +185,7 @@ TEST(MeshFile, WritesAndReadsByExtension) {
     ASSERT_TRUE(back.ok()) << ext << ": " << back.status();
     EXPECT_EQ(back->vertex_count(), m.vertex_count()) << ext;
     EXPECT_EQ(back->face_count(), m.face_count()) << ext;
-    auto bytes = read_file_bytes(path, 1 << 30);
+    auto bytes = read_file(path.string());
     ASSERT_TRUE(bytes.ok());
     EXPECT_EQ(*sniff_format(*bytes), *format_from_path(path)) << ext << " sniffed wrongly";
   }
@@ -205,8 +206,8 @@ TEST(MeshFile, WritesAndReadsByExtension) {
   std::filesystem::remove_all(dir);
 }
 
-// Counts from the SOURCES.md files of ../shared/data (vertex and triangle counts after
-// triangulating quads; closedness and component counts as stated there).
+// Counts the data's publishers give for each file of ../shared/data (vertex and triangle counts
+// after triangulating quads; closedness and component counts where they state them).
 TEST(RealData, EveryScanReadsWithTheDocumentedCounts) {
   SCANRIG_SHARED_DATA_OR_SKIP(data);
   struct Expect {
@@ -245,7 +246,7 @@ TEST(RealData, EveryScanReadsWithTheDocumentedCounts) {
        {"scans_fullbody/zenobia_figure.drc", "scans_fullbody/dancing_girl_figure.drc"}) {
     const auto path = data / drc;
     if (!std::filesystem::exists(path)) continue;
-    auto bytes = read_file_bytes(path, 1 << 30);
+    auto bytes = read_file(path.string());
     ASSERT_TRUE(bytes.ok());
     auto info = inspect_draco(*bytes);
     ASSERT_TRUE(info.ok()) << drc << ": " << info.status();

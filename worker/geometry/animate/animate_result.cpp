@@ -2,17 +2,16 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
-#include <chrono>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <nlohmann/json.hpp>
-#include <sstream>
 
 #include "absl/strings/str_cat.h"
 #include "animate/animate_detail.h"
 #include "animate/export_glb.h"
 #include "animate/t_pose.h"
+#include "core/file_io.h"
+#include "core/stopwatch.h"
 #include "io/mesh_file.h"
 #include "map/image_io.h"
 #include "mesh/measure.h"
@@ -59,11 +58,9 @@ StatusOr<std::vector<Vec3>> unpose(const Skeleton& skeleton, const TriangleMesh&
 }
 
 StatusOr<json> read_json(const fs::path& path) {
-  std::ifstream in(path);
-  if (!in) return absl::NotFoundError(absl::StrCat("the result has no ", path.string()));
-  std::stringstream text;
-  text << in.rdbuf();
-  json j = json::parse(text.str(), nullptr, /*allow_exceptions=*/false);
+  const StatusOr<std::string> text = read_file(path.string());
+  if (!text.ok()) return absl::NotFoundError(absl::StrCat("the result has no ", path.string()));
+  json j = json::parse(*text, nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded()) {
     return absl::InvalidArgumentError(absl::StrCat(path.string(), " is not valid JSON"));
   }
@@ -172,7 +169,7 @@ StatusOr<AnimateFilesReport> animate_to_files(const AnimatableResult& result, co
                                               const std::string& out_dir,
                                               const AnimateFilesSettings& settings) {
   SCANRIG_RETURN_IF_ERROR(settings.validate());
-  const auto start = std::chrono::steady_clock::now();
+  const Stopwatch watch;
   RetargetSettings rs = settings.retarget;
   rs.lengths_m = result.lengths_m;
   SCANRIG_ASSIGN_OR_RETURN(RetargetResult motion, retarget(clip, result.skeleton, rs));
@@ -255,7 +252,7 @@ StatusOr<AnimateFilesReport> animate_to_files(const AnimatableResult& result, co
     }
     report.files.push_back("animated.glb");
   }
-  report.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  report.seconds = watch.seconds();
   return report;
 }
 

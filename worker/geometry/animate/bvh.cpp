@@ -3,12 +3,11 @@
 #include <algorithm>
 #include <charconv>
 #include <cmath>
-#include <filesystem>
-#include <fstream>
 #include <sstream>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/string_view.h"
+#include "core/file_io.h"
 
 namespace scanrig {
 namespace {
@@ -259,20 +258,9 @@ StatusOr<BvhClip> parse_bvh(std::string_view text, const BvhReadSettings& settin
 
 StatusOr<BvhClip> read_bvh(const std::string& path, const BvhReadSettings& settings) {
   SCANRIG_RETURN_IF_ERROR(settings.validate());
-  std::error_code ec;
-  const auto size = std::filesystem::file_size(path, ec);
-  if (ec)
-    return absl::NotFoundError(absl::StrCat("cannot read BVH file ", path, ": ", ec.message()));
-  if (static_cast<int64_t>(size) > settings.max_file_bytes) {
-    return absl::ResourceExhaustedError(absl::StrCat(
-        "BVH file ", path, " has ", size, " bytes, above the cap of ", settings.max_file_bytes));
-  }
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return absl::NotFoundError(absl::StrCat("cannot open BVH file ", path));
-  std::string text(size, '\0');
-  in.read(text.data(), static_cast<std::streamsize>(size));
-  if (!in) return absl::DataLossError(absl::StrCat("short read of BVH file ", path));
-  auto clip = parse_bvh(text, settings);
+  StatusOr<std::string> text = read_file(path, settings.max_file_bytes);
+  if (!text.ok()) return annotate(text.status(), "BVH file");
+  auto clip = parse_bvh(*text, settings);
   if (!clip.ok()) return annotate(clip.status(), absl::StrCat("reading ", path));
   return clip;
 }

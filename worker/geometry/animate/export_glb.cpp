@@ -14,8 +14,6 @@
 #include <cmath>
 #include <cstring>
 #include <exception>
-#include <fstream>
-#include <iterator>
 #include <limits>
 #include <map>
 #include <sstream>
@@ -24,6 +22,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "animate/humanoid_names.h"
+#include "core/file_io.h"
 #include "imageio/image_file.h"
 #include "map/image_io.h"
 #include "mesh/measure.h"
@@ -295,8 +294,9 @@ StatusOr<tinygltf::Model> read_glb_model(const std::string& path) {
   tinygltf::TinyGLTF gltf;
   std::string err, warn;
   bool ok = false;
-  std::ifstream in(path, std::ios::binary);
-  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const StatusOr<std::string> read = read_file(path);
+  if (!read.ok()) return annotate(read.status(), "re-reading the glb");
+  const std::string& bytes = *read;
   if (bytes.empty()) return absl::InternalError(absl::StrCat("re-reading '", path, "' failed"));
   try {
     ok = gltf.LoadBinaryFromMemory(&model, &err, &warn,
@@ -322,11 +322,7 @@ Status write_glb_model(tinygltf::Model& model, const std::string& path) {
     return absl::InternalError(absl::StrCat("writing '", path, "': ", e.what()));
   }
   if (!ok) return absl::InternalError(absl::StrCat("cannot serialise '", path, "'"));
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  const std::string data = glb.str();
-  out.write(data.data(), static_cast<std::streamsize>(data.size()));
-  if (!out) return absl::PermissionDeniedError(absl::StrCat("cannot write '", path, "'"));
-  return absl::OkStatus();
+  return write_file(path, glb.str());
 }
 
 // A glTF primitive's vertex data, one entry per glTF vertex (a (position, UV) pair of the mesh,

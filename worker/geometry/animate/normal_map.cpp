@@ -1,10 +1,10 @@
 #include "animate/normal_map.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 
 #include "absl/strings/str_cat.h"
+#include "core/stopwatch.h"
 #include "imageio/image_file.h"
 #include "map/control_surface.h"
 
@@ -50,7 +50,7 @@ Status NormalMapSettings::validate() const {
 StatusOr<Image> bake_normal_map(const TriangleMesh& control, const std::vector<Vec3>& normals,
                                 const CornerTangents& tangents, const DisplacementImage& image,
                                 const NormalMapSettings& settings, NormalMapReport* report) {
-  const auto start = std::chrono::steady_clock::now();
+  const Stopwatch watch;
   SCANRIG_RETURN_IF_ERROR(settings.validate());
   SCANRIG_RETURN_IF_ERROR(validate_control_mesh(control));
   if (image.empty() || image.d_m.size() != size_t(image.width) * image.height) {
@@ -143,7 +143,7 @@ StatusOr<Image> bake_normal_map(const TriangleMesh& control, const std::vector<V
     covered = next;
   }
   rep.mean_tilt_rad = rep.texels_covered ? tilt_sum / rep.texels_covered : 0;
-  rep.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  rep.seconds = watch.seconds();
   if (report) *report = rep;
   return out;
 }

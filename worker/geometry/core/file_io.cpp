@@ -15,6 +15,9 @@ StatusOr<std::string> read_file(const std::string& path, int64_t max_bytes) {
   if (ec || !fs::exists(path, ec)) {
     return absl::NotFoundError("cannot read '" + path + "': it does not exist");
   }
+  if (fs::is_directory(path, ec)) {
+    return absl::NotFoundError("cannot read '" + path + "': it is a directory");
+  }
   std::ifstream in(path, std::ios::binary);
   if (!in) return absl::NotFoundError("cannot read '" + path + "': " + std::strerror(errno));
   std::string bytes;
@@ -40,21 +43,29 @@ StatusOr<std::string> read_file(const std::string& path, int64_t max_bytes) {
   return bytes;
 }
 
-Status write_file_atomically(const std::string& path, const void* data, size_t size) {
-  namespace fs = std::filesystem;
-  const std::string tmp = path + ".partial";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out.write(static_cast<const char*>(data), static_cast<std::streamsize>(size));
-    if (!out.flush()) {
-      return absl::InternalError("cannot write '" + tmp + "': " + std::strerror(errno));
-    }
+Status write_file(const std::string& path, std::string_view bytes) {
+  std::ofstream out(path, std::ios::binary | std::ios::trunc);
+  if (!out) {
+    return absl::PermissionDeniedError("cannot write '" + path + "': " + std::strerror(errno));
   }
+  out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  out.close();
+  if (!out) return absl::DataLossError("writing '" + path + "' failed");
+  return absl::OkStatus();
+}
+
+Status write_file_atomically(const std::string& path, std::string_view bytes) {
+  const std::string tmp = path + ".tmp";
   std::error_code ec;
-  fs::rename(tmp, path, ec);
+  if (Status s = write_file(tmp, bytes); !s.ok()) {
+    std::filesystem::remove(tmp, ec);
+    return s;
+  }
+  std::filesystem::rename(tmp, path, ec);
   if (ec) {
-    fs::remove(tmp, ec);
-    return absl::InternalError("cannot write '" + path + "': " + ec.message());
+    std::filesystem::remove(tmp, ec);
+    return absl::PermissionDeniedError("cannot rename '" + tmp + "' to '" + path +
+                                       "': " + ec.message());
   }
   return absl::OkStatus();
 }

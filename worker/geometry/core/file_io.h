@@ -1,14 +1,15 @@
 #pragma once
-// The one read-whole-file helper: a file's bytes as a string, with a size cap checked before a
-// byte is read, and failures in the project's error model (core/status.h); and its writing
-// counterpart for bytes already encoded in memory.
+// The one read-whole-file helper and the one write-whole-file pair: a file's bytes as a string,
+// with a size cap checked before a byte is read; a string written as a file, in place or through
+// a temporary renamed over it; failures in the project's error model (core/status.h).
 //
 //   SCANRIG_ASSIGN_OR_RETURN(const std::string text, read_file(path, 16 << 20));
-//   SCANRIG_RETURN_IF_ERROR(write_file_atomically("out/map.png", png.data(), png.size()));
+//   SCANRIG_RETURN_IF_ERROR(write_file_atomically(dir + "/report.json", report.dump(1)));
 #include <cstddef>
 #include <cstdint>
 #include <limits>
 #include <string>
+#include <string_view>
 
 #include "core/status.h"
 
@@ -20,8 +21,18 @@ namespace scanrig {
 StatusOr<std::string> read_file(const std::string& path,
                                 int64_t max_bytes = std::numeric_limits<int64_t>::max());
 
-/// Writes `size` bytes to `path` through a temporary name beside it, then renamed, so a reader
-/// sees the whole file or none. InternalError ("cannot write 'PATH': why") on failure.
-Status write_file_atomically(const std::string& path, const void* data, size_t size);
+/// Writes `bytes` as the file at `path`, created or truncated. PermissionDenied when it cannot be
+/// created ("cannot write 'PATH': why"); DataLoss when a write fails (a full disk).
+Status write_file(const std::string& path, std::string_view bytes);
+
+/// The same through 'PATH.tmp', renamed over `path` once complete: a reader (another process, a
+/// later run) finds the old file or the whole new one, never a part. The temporary is removed
+/// when the write fails.
+Status write_file_atomically(const std::string& path, std::string_view bytes);
+
+/// The same for `size` bytes at `data` (an encoded image, a glb buffer).
+inline Status write_file_atomically(const std::string& path, const void* data, size_t size) {
+  return write_file_atomically(path, std::string_view(static_cast<const char*>(data), size));
+}
 
 }  // namespace scanrig

@@ -2,11 +2,10 @@
 
 #include <algorithm>
 #include <cctype>
-#include <cstdio>
-#include <fstream>
 #include <system_error>
 
 #include "absl/strings/str_cat.h"
+#include "core/file_io.h"
 
 namespace scanrig {
 
@@ -33,28 +32,6 @@ StatusOr<MeshFormat> sniff_format(std::string_view bytes) {
   return absl::InvalidArgumentError("bytes are neither Draco, PLY nor OBJ text");
 }
 
-StatusOr<std::string> read_file_bytes(const std::filesystem::path& path, int64_t max_bytes) {
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec)) {
-    return absl::NotFoundError(absl::StrCat(path.string(), ": no such file"));
-  }
-  const auto size = std::filesystem::file_size(path, ec);
-  if (ec) return absl::NotFoundError(absl::StrCat(path.string(), ": ", ec.message()));
-  if (static_cast<int64_t>(size) > max_bytes) {
-    return absl::ResourceExhaustedError(
-        absl::StrCat(path.string(), " is ", size, " bytes, more than the limit of ", max_bytes));
-  }
-  std::string bytes(size, '\0');
-  std::FILE* f = std::fopen(path.c_str(), "rb");
-  if (!f) return absl::NotFoundError(absl::StrCat(path.string(), ": cannot open"));
-  const size_t got = size ? std::fread(bytes.data(), 1, size, f) : 0;
-  std::fclose(f);
-  if (got != size) {
-    return absl::DataLossError(absl::StrCat(path.string(), ": read ", got, " of ", size, " bytes"));
-  }
-  return bytes;
-}
-
 StatusOr<Scan> read_scan_bytes(std::string_view bytes, MeshFormat format, const IoLimits& limits) {
   switch (format) {
     case MeshFormat::kDraco:
@@ -73,7 +50,8 @@ StatusOr<Scan> read_scan_bytes(std::string_view bytes, MeshFormat format, const 
 
 StatusOr<Scan> read_scan(const std::filesystem::path& path, const IoLimits& limits) {
   SCANRIG_ASSIGN_OR_RETURN(const MeshFormat format, format_from_path(path));
-  SCANRIG_ASSIGN_OR_RETURN(const std::string bytes, read_file_bytes(path, limits.max_file_bytes));
+  SCANRIG_ASSIGN_OR_RETURN(const std::string bytes,
+                           read_file(path.string(), limits.max_file_bytes));
   StatusOr<Scan> scan = read_scan_bytes(bytes, format, limits);
   if (!scan.ok()) return annotate(scan.status(), path.string());
   return scan;
@@ -87,25 +65,6 @@ StatusOr<TriangleMesh> read_mesh(const std::filesystem::path& path, const IoLimi
   }
   return std::move(scan.mesh);
 }
-
-namespace {
-
-Status write_atomically(const std::filesystem::path& path, const std::string& bytes) {
-  const std::filesystem::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) return absl::PermissionDeniedError(absl::StrCat(tmp.string(), ": cannot create"));
-    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    out.flush();
-    if (!out) return absl::DataLossError(absl::StrCat(tmp.string(), ": write failed"));
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) return absl::PermissionDeniedError(absl::StrCat(path.string(), ": ", ec.message()));
-  return absl::OkStatus();
-}
-
-}  // namespace
 
 Status write_mesh(const std::filesystem::path& path, const TriangleMesh& mesh,
                   const MeshWriteSettings& settings) {
@@ -123,7 +82,7 @@ Status write_mesh(const std::filesystem::path& path, const TriangleMesh& mesh,
       break;
   }
   if (!bytes.ok()) return annotate(bytes.status(), path.string());
-  return write_atomically(path, *bytes);
+  return write_file_atomically(path.string(), *bytes);
 }
 
 Status write_point_cloud(const std::filesystem::path& path, const PointCloud& cloud,
@@ -142,7 +101,7 @@ Status write_point_cloud(const std::filesystem::path& path, const PointCloud& cl
           absl::StrCat(path.string(), ": OBJ output is for meshes; use .ply or .drc for points"));
   }
   if (!bytes.ok()) return annotate(bytes.status(), path.string());
-  return write_atomically(path, *bytes);
+  return write_file_atomically(path.string(), *bytes);
 }
 
 }  // namespace scanrig

@@ -20,9 +20,6 @@ StatusOr<MeshFormat> format_from_path(const std::filesystem::path& path);
 /// From the first bytes: "DRACO", "ply"; anything else that looks like text is taken as OBJ.
 StatusOr<MeshFormat> sniff_format(std::string_view bytes);
 
-/// Whole file into memory, refusing files larger than max_bytes before reading.
-StatusOr<std::string> read_file_bytes(const std::filesystem::path& path, int64_t max_bytes);
-
 /// Parses bytes of a known format (e.g. received over the network).
 StatusOr<Scan> read_scan_bytes(std::string_view bytes, MeshFormat format,
                                const IoLimits& limits = {});

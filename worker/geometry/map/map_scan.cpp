@@ -4,22 +4,17 @@
 
 #include <algorithm>
 #include <atomic>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <thread>
 
 #include "core/parallel.h"
+#include "core/stopwatch.h"
 #include "map/normal_volume.h"
 #include "mesh/validate.h"
 
 namespace scanrig {
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 // Accumulates d per texel (sum and weight) so that texels two triangles both claim (shared
 // edges, folds) get the average.
@@ -149,7 +144,7 @@ bool uv_connected(const TriangleMesh& control, int32_t f, int32_t g) {
 
 StatusOr<MapResult> map_scan(const TriangleMesh& control, const TriangleMesh& scan,
                              const MapSettings& settings, const StageControl& control_flow) {
-  const auto t_total = Clock::now();
+  const Stopwatch total;
   SCANRIG_RETURN_IF_ERROR(settings.validate());
   SCANRIG_RETURN_IF_ERROR(validate_control_mesh(control));
   SCANRIG_RETURN_IF_ERROR(annotate(validate_mesh(scan), "scan"));
@@ -162,15 +157,15 @@ StatusOr<MapResult> map_scan(const TriangleMesh& control, const TriangleMesh& sc
   report.scan_triangles = scan.face_count();
 
   control_flow.report("map", 0.0, "normal-volume index");
-  auto t = Clock::now();
+  Stopwatch phase;
   SCANRIG_ASSIGN_OR_RETURN(
       NormalVolumeMapper mapper,
       NormalVolumeMapper::build(control, settings.max_distance_m, settings.fold_tolerance_m));
-  report.seconds_index = seconds_since(t);
+  report.seconds_index = phase.seconds();
   const std::vector<Vec3>& normals = mapper.normals();
 
   // 1. Every scan vertex into the normal volume (Eq. 19).
-  t = Clock::now();
+  phase = Stopwatch();
   result.scan_coordinates.resize(scan.positions.size());
   std::vector<uint8_t> solutions(scan.positions.size(), 0);
   constexpr int64_t kChunk = 4096;
@@ -225,11 +220,11 @@ StatusOr<MapResult> map_scan(const TriangleMesh& control, const TriangleMesh& sc
   report.d_min_m = dmin;
   report.d_max_m = dmax;
   report.mean_abs_d_m = sum_abs / static_cast<double>(report.mapped_vertices);
-  report.seconds_mapping = seconds_since(t);
+  report.seconds_mapping = phase.seconds();
   control_flow.report("map", 0.5, "rasterising");
 
   // 2. Rasterise the scan's triangles in the chart (Fig. 9).
-  t = Clock::now();
+  phase = Stopwatch();
   const int W = settings.resolution, H = settings.resolution;
   DisplacementImage& image = result.image;
   image.width = W;
@@ -329,18 +324,18 @@ StatusOr<MapResult> map_scan(const TriangleMesh& control, const TriangleMesh& sc
                                 ? static_cast<double>(report.covered_chart_texels) /
                                       static_cast<double>(report.chart_texels)
                                 : 0.0;
-  report.seconds_raster = seconds_since(t);
+  report.seconds_raster = phase.seconds();
   if (control_flow.cancelled()) return absl::CancelledError("map: cancelled");
 
   // 3. Fill the rest.
-  t = Clock::now();
+  phase = Stopwatch();
   if (settings.fill_holes) push_pull(image.d_m, std::move(acc.weight), W, H);
-  report.seconds_fill = seconds_since(t);
+  report.seconds_fill = phase.seconds();
 
   quantise(image);  // sets offset / scale / e; the float values stay as they are
   report.quantisation_scale_m = image.scale_m;
   report.quantisation_error_m = image.quantisation_error_m;
-  report.seconds_total = seconds_since(t_total);
+  report.seconds_total = total.seconds();
   control_flow.report("map", 1.0);
   spdlog::debug("map: {}", format_map_report(report));
   return result;

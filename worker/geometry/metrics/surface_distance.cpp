@@ -5,7 +5,6 @@
 #include <time.h>
 #include <algorithm>
 #include <atomic>
-#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <limits>
@@ -13,17 +12,13 @@
 #include <thread>
 
 #include "core/parallel.h"
+#include "core/stopwatch.h"
 #include "mesh/regions.h"
 #include "mesh/validate.h"
 #include "metrics/closest_point_index.h"
 
 namespace scanrig {
 namespace {
-
-using Clock = std::chrono::steady_clock;
-double seconds_since(Clock::time_point t0) {
-  return std::chrono::duration<double>(Clock::now() - t0).count();
-}
 
 // CPU time of the calling thread: on a shared machine wall time says little about the cost.
 double thread_cpu_seconds() {
@@ -399,12 +394,12 @@ double SurfaceDistanceEvaluator::build_seconds() const { return impl_->build_sec
 
 StatusOr<SurfaceDistanceEvaluator> SurfaceDistanceEvaluator::create(const TriangleMesh& s2) {
   SCANRIG_RETURN_IF_ERROR(annotate(validate_mesh(s2), "evaluate: second mesh"));
-  const auto t_build = Clock::now();
+  const Stopwatch build_watch;
   SCANRIG_ASSIGN_OR_RETURN(ClosestPointIndex index2, ClosestPointIndex::build(s2));
   SCANRIG_ASSIGN_OR_RETURN(std::optional<std::vector<int32_t>> labels2, face_regions(s2));
   auto impl = std::unique_ptr<Impl>(
       new Impl{&s2, std::move(index2), area_prefix_sums(s2), std::move(labels2), 0});
-  impl->build_seconds = seconds_since(t_build);
+  impl->build_seconds = build_watch.seconds();
   return SurfaceDistanceEvaluator(std::move(impl));
 }
 
@@ -425,15 +420,15 @@ StatusOr<MetricReport> SurfaceDistanceEvaluator::evaluate(const TriangleMesh& s1
   }
 
   control.report("evaluate", 0.0, "building acceleration structures");
-  const auto t_build = Clock::now();
+  const Stopwatch build_watch;
   const std::vector<double> areas1 = area_prefix_sums(s1);
   std::optional<ClosestPointIndex> index1;
   if (settings.both_directions) {
     SCANRIG_ASSIGN_OR_RETURN(index1, ClosestPointIndex::build(s1));
   }
-  report.build_seconds = seconds_since(t_build);
+  report.build_seconds = build_watch.seconds();
 
-  const auto t_query = Clock::now();
+  const Stopwatch query_watch;
   SCANRIG_ASSIGN_OR_RETURN(report.forward,
                            one_direction(s1, areas1, index2, fixed, settings, settings.seed,
                                          report.threads, control, &report.query_cpu_seconds));
@@ -455,7 +450,7 @@ StatusOr<MetricReport> SurfaceDistanceEvaluator::evaluate(const TriangleMesh& s1
   }
   report.samples_per_direction = std::max(report.forward.samples, report.backward.samples);
   report.hausdorff_m = std::max(report.forward.max_m, report.backward.max_m);
-  report.query_seconds = seconds_since(t_query);
+  report.query_seconds = query_watch.seconds();
   report.samples_per_second =
       report.query_seconds > 0 ? static_cast<double>(queries) / report.query_seconds : 0;
 

@@ -3,7 +3,6 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
 #include <set>
 #include <system_error>
 
@@ -276,13 +275,7 @@ std::string landmarks_to_json(const LandmarkSet& landmarks) {
 }
 
 Status write_landmarks_file(const std::string& path, const LandmarkSet& landmarks) {
-  const std::string text = landmarks_to_json(landmarks);
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) return absl::NotFoundError(absl::StrCat("cannot write landmark file ", path));
-  out << text;
-  out.close();
-  if (!out) return absl::InternalError(absl::StrCat("writing landmark file ", path, " failed"));
-  return absl::OkStatus();
+  return write_file(path, landmarks_to_json(landmarks));
 }
 
 }  // namespace scanrig

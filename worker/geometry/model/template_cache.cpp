@@ -7,7 +7,6 @@
 #include <cstdlib>
 #include <cstring>
 #include <filesystem>
-#include <fstream>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -145,14 +144,9 @@ Status write_entry(const Template& tmpl, const fs::path& dir, const std::string&
   const fs::path tmp = dir.parent_path() / absl::StrCat(".tmp-", dir.filename().string(), "-",
                                                         ::getpid(), "-", hex16(rd()));
   SCANRIG_RETURN_IF_ERROR(write_template(tmpl, tmp.string()));
-  {
-    std::ofstream out(tmp / kExactFile, std::ios::binary);
-    const std::string bytes = exact_bytes(tmpl);
-    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    if (!out.flush()) {
-      fs::remove_all(tmp, ec);
-      return absl::PermissionDeniedError(absl::StrCat("cannot write in '", tmp.string(), "'"));
-    }
+  if (Status s = write_file((tmp / kExactFile).string(), exact_bytes(tmpl)); !s.ok()) {
+    fs::remove_all(tmp, ec);
+    return s;
   }
   json files = json::object();
   for (const std::string& file :
@@ -162,13 +156,9 @@ Status write_entry(const Template& tmpl, const fs::path& dir, const std::string&
   }
   const json manifest = {
       {"version", kManifestVersion}, {"name", tmpl.name}, {"key", key}, {"files", files}};
-  {
-    std::ofstream out(tmp / "manifest.json", std::ios::binary);
-    out << manifest.dump(1) << "\n";
-    if (!out.flush()) {
-      fs::remove_all(tmp, ec);
-      return absl::PermissionDeniedError(absl::StrCat("cannot write in '", tmp.string(), "'"));
-    }
+  if (Status s = write_file((tmp / "manifest.json").string(), manifest.dump(1) + "\n"); !s.ok()) {
+    fs::remove_all(tmp, ec);
+    return s;
   }
   if (fs::exists(dir, ec)) {
     // A corrupt entry (a valid one would have been used): move it aside, then drop it.

@@ -8,7 +8,6 @@
 #include <cstring>
 #include <exception>
 #include <filesystem>
-#include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -720,10 +719,7 @@ Status write_template(const Template& tmpl, const std::string& directory) {
                    {"mean_stretch", st.mean_stretch},
                    {"max_stretch", st.max_stretch}};
   const std::string json_path = (fs::path(directory) / (tmpl.name + ".template.json")).string();
-  std::ofstream out(json_path);
-  out << j.dump(1) << "\n";
-  if (!out) return absl::NotFoundError(absl::StrCat("cannot write '", json_path, "'"));
-  return absl::OkStatus();
+  return write_file(json_path, j.dump(1) + "\n");
 }
 
 StatusOr<Template> read_template(const std::string& directory, const std::string& name) {

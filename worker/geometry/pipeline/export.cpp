@@ -3,7 +3,6 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <filesystem>
 
@@ -14,6 +13,7 @@
 #include "animate/t_pose.h"
 #include "core/file_io.h"
 #include "core/percentile.h"
+#include "core/stopwatch.h"
 #include "model/kinematics.h"
 #include "model/template.h"
 #include "reconstruct/reconstruct.h"
@@ -22,10 +22,6 @@ namespace scanrig {
 namespace {
 
 namespace fs = std::filesystem;
-
-double seconds_since(std::chrono::steady_clock::time_point start) {
-  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-}
 
 // An orthographic view of `mesh` in the subject's frame (root orientation R: the template faces
 // +Z with Y up at rest), tight around the mesh's projection with a margin for the detail layer.
@@ -114,7 +110,7 @@ ExportStage::ExportStage(const ExportSettings& settings, const Template& tmpl, c
 
 StatusOr<Image> ExportStage::render_view(const TriangleMesh& mesh, RenderSettings::Shading shading,
                                          double ambient, RenderReport* render_report) {
-  const auto start = std::chrono::steady_clock::now();
+  const Stopwatch watch;
   RenderSettings rs;
   rs.width = report_.view_width;
   rs.height = report_.view_height;
@@ -124,7 +120,7 @@ StatusOr<Image> ExportStage::render_view(const TriangleMesh& mesh, RenderSetting
   SCANRIG_ASSIGN_OR_RETURN(Image image, render_mesh(mesh, camera_, rs, &rr));
   report_.triangles_rendered += rr.triangles_drawn;
   if (render_report) *render_report = rr;
-  report_.seconds_render += seconds_since(start);
+  report_.seconds_render += watch.seconds();
   return image;
 }
 
@@ -151,14 +147,14 @@ StatusOr<ExportReport> ExportStage::finish(const std::string& out_dir,
                                            DisplacementImage* displacement,
                                            const std::vector<uint8_t>* covered,
                                            const std::vector<uint8_t>* displacement_png) {
-  const auto start = std::chrono::steady_clock::now();
+  const Stopwatch watch;
   const double render_before = report_.seconds_render;
   const fs::path dir(out_dir);
   auto write_picture = [&](const std::string& name, const Image& image) -> Status {
-    const auto t = std::chrono::steady_clock::now();
+    const Stopwatch png_watch;
     SCANRIG_RETURN_IF_ERROR(write_png(image, (dir / name).string()));
     report_.files.push_back(name);
-    report_.seconds_png += seconds_since(t);
+    report_.seconds_png += png_watch.seconds();
     return absl::OkStatus();
   };
   if (settings_.pictures) {
@@ -176,17 +172,17 @@ StatusOr<ExportReport> ExportStage::finish(const std::string& out_dir,
           write_picture("preview_heatmap_" + report_.heat_map_level + ".png", heat_map_));
     }
     if (displacement) {
-      const auto t = std::chrono::steady_clock::now();
+      const Stopwatch render_watch;
       SCANRIG_ASSIGN_OR_RETURN(
           const Image map,
           displacement_picture(*displacement, covered, settings_.displacement_picture_size,
                                &report_.displacement_picture_range_m));
-      report_.seconds_render += seconds_since(t);
+      report_.seconds_render += render_watch.seconds();
       SCANRIG_RETURN_IF_ERROR(write_picture("preview_displacement.png", map));
     }
   }
   if (settings_.glb) {
-    auto t = std::chrono::steady_clock::now();
+    Stopwatch laps;
     SCANRIG_ASSIGN_OR_RETURN(
         const AnimatableResult rest,
         make_animatable_result(tmpl_, fitted_, pose_,
@@ -201,8 +197,7 @@ StatusOr<ExportReport> ExportStage::finish(const std::string& out_dir,
       control = &t_pose.control;
       skeleton = &t_pose.skeleton;
     }
-    report_.seconds_unpose = seconds_since(t);
-    t = std::chrono::steady_clock::now();
+    report_.seconds_unpose = laps.lap();
     std::error_code ec;
     GlbExportSettings gs;
     gs.mesh_name = "avatar";
@@ -228,9 +223,8 @@ StatusOr<ExportReport> ExportStage::finish(const std::string& out_dir,
     report_.glb_bytes = static_cast<int64_t>(fs::file_size(path, ec));
     report_.glb_has_displacement = displacement != nullptr;
     report_.files.push_back("avatar.glb");
-    report_.seconds_glb = seconds_since(t);
+    report_.seconds_glb = laps.lap();
     if (displacement && settings_.draco_max_level > 0) {
-      t = std::chrono::steady_clock::now();
       const DracoLevelSettings draco;
       for (int level = 1; level <= settings_.draco_max_level; ++level) {
         SCANRIG_ASSIGN_OR_RETURN(const ReconstructedMesh rec,
@@ -249,11 +243,11 @@ StatusOr<ExportReport> ExportStage::finish(const std::string& out_dir,
           report_.files.push_back(fs::path(file).filename().string());
         }
       }
-      report_.seconds_levels_glb = seconds_since(t);
+      report_.seconds_levels_glb = laps.seconds();
     }
   }
   // Rendering during reconstruct counts too: it is what the stage adds to a run.
-  report_.seconds_total = seconds_since(start) + render_before;
+  report_.seconds_total = watch.seconds() + render_before;
   spdlog::info(
       "export: {} files in {:.3f} s (render {:.3f}, png {:.3f}, glb {:.3f}, Draco levels {:.3f})",
       report_.files.size(), report_.seconds_total, report_.seconds_render, report_.seconds_png,

@@ -7,7 +7,6 @@
 #include <cstdio>
 #include <deque>
 #include <filesystem>
-#include <fstream>
 #include <functional>
 #include <future>
 #include <memory>
@@ -144,15 +143,7 @@ class OutputDir {
   }
 
   Status write_text(const std::string& name, const std::string& text) {
-    const fs::path tmp = path(name + ".tmp");
-    {
-      std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-      out << text;
-      if (!out.flush()) return absl::InternalError("cannot write " + tmp.string());
-    }
-    std::error_code ec;
-    fs::rename(tmp, path(name), ec);
-    if (ec) return absl::InternalError("cannot rename " + tmp.string() + ": " + ec.message());
+    SCANRIG_RETURN_IF_ERROR(write_file_atomically(path(name).string(), text));
     record(name);
     return absl::OkStatus();
   }

@@ -1,7 +1,6 @@
 #include "register/register.h"
 
 #include <algorithm>
-#include <chrono>
 #include <cmath>
 #include <map>
 #include <optional>
@@ -12,6 +11,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/str_join.h"
+#include "core/stopwatch.h"
 #include "mesh/normals.h"
 #include "model/kinematics.h"
 #include "register/face_warp.h"
@@ -19,12 +19,6 @@
 
 namespace scanrig {
 namespace {
-
-using Clock = std::chrono::steady_clock;
-
-double ms_since(Clock::time_point t0) {
-  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
-}
 
 Status invalid(const std::string& m) { return absl::InvalidArgumentError(m); }
 
@@ -682,7 +676,7 @@ StatusOr<RegisterResult> register_to_landmarks(const Template& tmpl, const Landm
                                                const RegisterScan& scan,
                                                const RegisterSettings& settings,
                                                const StageControl& control) {
-  const auto t_start = Clock::now();
+  const Stopwatch t_start;
   SCANRIG_RETURN_IF_ERROR(settings.validate());
   SCANRIG_RETURN_IF_ERROR(annotate(validate_skeleton(tmpl.skeleton), "template skeleton"));
   if (tmpl.mesh.vertex_count() == 0) {
@@ -713,7 +707,7 @@ StatusOr<RegisterResult> register_to_landmarks(const Template& tmpl, const Landm
   LandmarkSet points;
   points.points = landmarks.points;
   if (!landmarks.rays.empty()) {
-    const auto t0 = Clock::now();
+    const Stopwatch t0;
     if (scan.mesh == nullptr && scan.points == nullptr) {
       return absl::FailedPreconditionError(
           absl::StrCat("ray landmark ", landmarks.rays.begin()->first,
@@ -737,7 +731,7 @@ StatusOr<RegisterResult> register_to_landmarks(const Template& tmpl, const Landm
       }
       points.points[name] = hit.point;
     }
-    report.time_rays_ms = ms_since(t0);
+    report.time_rays_ms = 1e3 * t0.seconds();
   }
   if (control.cancelled()) return absl::CancelledError("registration cancelled");
 
@@ -791,12 +785,12 @@ StatusOr<RegisterResult> register_to_landmarks(const Template& tmpl, const Landm
   }
 
   // Section 3.3: analytic start, then bound-constrained least squares.
-  const auto t_init = Clock::now();
+  const Stopwatch t_init;
   SCANRIG_ASSIGN_OR_RETURN(Pose pose, initial_pose(tmpl, points, settings));
-  report.time_init_ms = ms_since(t_init);
+  report.time_init_ms = 1e3 * t_init.seconds();
   control.report("register", 0.2, "analytic initialisation done");
 
-  const auto t_solve = Clock::now();
+  const Stopwatch t_solve;
   std::vector<double> x = pose.to_vector();
   std::vector<double> lower, upper;
   parameter_bounds(tmpl.skeleton, &lower, &upper);
@@ -834,7 +828,7 @@ StatusOr<RegisterResult> register_to_landmarks(const Template& tmpl, const Landm
     report.final_cost = summary.final_cost;
   }
   pose = Pose::from_vector(tmpl.skeleton, x);
-  report.time_solve_ms = ms_since(t_solve);
+  report.time_solve_ms = 1e3 * t_solve.seconds();
   for (size_t i = 0; i < x.size(); ++i) {
     const bool at_lo = x[i] <= lower[i] + 1e-9, at_hi = x[i] >= upper[i] - 1e-9;
     if (!at_lo && !at_hi) continue;
@@ -892,9 +886,9 @@ StatusOr<RegisterResult> register_to_landmarks(const Template& tmpl, const Landm
 
   // Eq. 5: the facial warp, confined to the head.
   if (settings.facial_warp && facial_n > 0) {
-    const auto t_warp = Clock::now();
+    const Stopwatch t_warp;
     apply_face_warp(targets, settings, &result.mesh, &report);
-    report.time_warp_ms = ms_since(t_warp);
+    report.time_warp_ms = 1e3 * t_warp.seconds();
   }
   double facial_max = 0;
   for (size_t i = 0; i < targets.size(); ++i) {
@@ -909,7 +903,7 @@ StatusOr<RegisterResult> register_to_landmarks(const Template& tmpl, const Landm
   }
   report.facial_max_after_warp_mm = facial_max;
   result.pose = pose;
-  report.time_total_ms = ms_since(t_start);
+  report.time_total_ms = 1e3 * t_start.seconds();
   control.report("register", 1.0, "done");
   spdlog::debug("register: {} landmarks, joint RMS {:.3f} mm, {} iterations ({}), {:.1f} ms",
                 targets.size(), report.joint_rms_mm, report.iterations, report.termination,

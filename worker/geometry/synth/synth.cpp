@@ -5,7 +5,6 @@
 #include <array>
 #include <cmath>
 #include <filesystem>
-#include <fstream>
 #include <nlohmann/json.hpp>
 #include <numeric>
 #include <queue>
@@ -14,6 +13,7 @@
 #include <vector>
 
 #include "absl/strings/str_cat.h"
+#include "core/file_io.h"
 #include "core/stopwatch.h"
 #include "io/mesh_file.h"
 #include "mesh/normals.h"
@@ -630,12 +630,7 @@ Status write_subject(const Subject& s, const Skeleton& sk, const std::string& di
         write_landmarks_file((dir / "landmarks_noisy.json").string(), s.noisy_landmarks));
   }
   const std::string truth = truth_to_json(s, sk);
-  std::ofstream out(dir / "truth.json", std::ios::binary);
-  out << truth;
-  if (!out) {
-    return absl::InternalError(absl::StrCat("cannot write ", (dir / "truth.json").string()));
-  }
-  return absl::OkStatus();
+  return write_file((dir / "truth.json").string(), truth);
 }
 
 }  // namespace scanrig
