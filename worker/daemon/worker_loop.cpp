@@ -20,6 +20,7 @@
 
 #include "core/file_io.h"
 #include "core/log.h"
+#include "io/draco_preamble.h"
 #include "proto/contract/job_contract.h"
 #include "proto/contract/level_report_proto.h"
 #include "proto/contract/sha256.h"
@@ -36,13 +37,6 @@ using std::chrono::milliseconds;
 using std::chrono::steady_clock;
 
 namespace {
-
-Status write_text(const fs::path& path, const std::string& text) {
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  out << text;
-  out.close();
-  return out ? absl::OkStatus() : absl::InternalError("cannot write " + path.string());
-}
 
 static_assert(kChildEventFd == kRunnerEventFd,
               "the runner writes its events where the child has the pipe");
@@ -179,7 +173,7 @@ struct Worker::Impl {
 
   // One attempt of a job, from the lease to Complete or Fail.
   void run_job(const v1::LeaseResponse& lease, const std::atomic<bool>& stop);
-  Status fetch_input(const v1::LeaseResponse& lease, const fs::path& dest);
+  Status fetch_input(const v1::LeaseResponse& lease, const fs::path& dest, std::string* head);
   Status upload(const v1::LeaseResponse& lease, const fs::path& file, const std::string& name);
   void fail(const v1::LeaseResponse& lease, const std::string& code, const std::string& message,
             bool retryable);
@@ -320,7 +314,11 @@ void Worker::Impl::fail(const v1::LeaseResponse& lease, const std::string& code,
   }
 }
 
-Status Worker::Impl::fetch_input(const v1::LeaseResponse& lease, const fs::path& dest) {
+// Streams the scan to `dest`, checking its size and SHA-256, and keeps its first
+// kDracoPreambleBytes in `head` for the pre-check.
+Status Worker::Impl::fetch_input(const v1::LeaseResponse& lease, const fs::path& dest,
+                                 std::string* head) {
+  head->clear();
   v1::FetchInputRequest request;
   request.set_job_id(lease.job_id());
   request.set_lease_token(lease.lease_token());
@@ -335,6 +333,9 @@ Status Worker::Impl::fetch_input(const v1::LeaseResponse& lease, const fs::path&
     received += static_cast<int64_t>(piece.chunk().size());
     if (received > lease.scan_size()) break;
     hash.update(piece.chunk());
+    if (head->size() < kDracoPreambleBytes) {
+      head->append(piece.chunk(), 0, kDracoPreambleBytes - head->size());
+    }
     out.write(piece.chunk().data(), static_cast<std::streamsize>(piece.chunk().size()));
   }
   const grpc::Status st = reader->Finish();
@@ -403,7 +404,8 @@ void Worker::Impl::run_job(const v1::LeaseResponse& lease, const std::atomic<boo
   } cleanup{dir, s.keep_work};
 
   const fs::path scan = dir / "scan.drc";
-  if (Status st = fetch_input(lease, scan); !st.ok()) {
+  std::string head;
+  if (Status st = fetch_input(lease, scan, &head); !st.ok()) {
     if (st.code() == absl::StatusCode::kFailedPrecondition) {
       spdlog::warn("lease lost before the input arrived: {}", std::string(st.message()));
       return;
@@ -411,15 +413,15 @@ void Worker::Impl::run_job(const v1::LeaseResponse& lease, const std::atomic<boo
     fail(lease, "UNAVAILABLE", "fetching the scan: " + std::string(st.message()), true);
     return;
   }
-  {
-    // The scan's size was checked as it arrived (fetch_input).
-    const std::string bytes = read_file(scan.string()).value_or("");
-    if (Status st = precheck_draco(bytes); !st.ok()) {
-      fail(lease, absl::StatusCodeToString(st.code()), std::string(st.message()), false);
-      return;
-    }
+  // The scan's size and digest were checked as it arrived (fetch_input).
+  if (Status st = precheck_draco(head, lease.scan_size()); !st.ok()) {
+    fail(lease, absl::StatusCodeToString(st.code()), std::string(st.message()), false);
+    return;
   }
-  (void)write_text(dir / "landmarks.json", lease.landmarks_json());
+  if (Status st = write_file((dir / "landmarks.json").string(), lease.landmarks_json()); !st.ok()) {
+    fail(lease, "UNAVAILABLE", std::string(st.message()), true);
+    return;
+  }
   v1::RunnerRequest request;
   request.set_protocol_version(kRunnerProtocolVersion);
   request.set_scan_path(scan.string());
@@ -429,7 +431,7 @@ void Worker::Impl::run_job(const v1::LeaseResponse& lease, const std::atomic<boo
   request.set_settings_json(lease.settings_json());
   request.set_last_stage(s.pipeline_until);
   const fs::path request_file = dir / "request.frame";
-  if (Status st = write_text(request_file, encode_frame(request)); !st.ok()) {
+  if (Status st = write_file(request_file.string(), encode_frame(request)); !st.ok()) {
     fail(lease, "UNAVAILABLE", std::string(st.message()), true);
     return;
   }
