@@ -149,7 +149,8 @@ TEST(Bvh, CapsBytesAndJoints) {
   EXPECT_FALSE(read_bvh("/nonexistent/clip.bvh").ok()) << "a missing file is an error";
 }
 
-// Every clip in ../shared/data/mocap, with the counts SOURCES.md gives.
+// Every clip in ../shared/data/mocap, with the joint and frame counts and frame times its
+// publishers give for it.
 TEST(Bvh, ReadsEveryRealClip) {
   SCANRIG_SHARED_DATA_OR_SKIP(data);
   struct Expect {

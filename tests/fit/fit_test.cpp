@@ -49,7 +49,7 @@ TEST(FitFig7, SphereToHeadsRpmLowestRmsWithoutFolds) {
   for (const char* name : {"lee_perry_smith_head.obj", "nefertiti_lowres.obj"}) {
     TriangleMesh scan_mesh;
     ASSERT_TRUE(read_any((data / "scans_heads" / name).string(), scan_mesh)) << name;
-    // Nefertiti is in millimetres (about 495 units tall, scans_heads/SOURCES.md); the fit works
+    // Nefertiti is in millimetres (about 495 units tall); the fit works
     // in metres with T_final = (1 mm)^2.
     if (std::string(name).rfind("nefertiti", 0) == 0)
       for (Vec3& p : scan_mesh.positions) p = 0.001 * p;

@@ -79,7 +79,7 @@ TEST(MakeHumanTest, BodyIsInMetresFeetOnTheFloorAndSymmetric) {
   double lo = 1e300, hi = -1e300;
   for (const Vec3& p : t.mesh.positions) lo = std::min(lo, p.y), hi = std::max(hi, p.y);
   EXPECT_NEAR(lo, 0.0, 1e-9) << "feet are not on y = 0";
-  EXPECT_NEAR(hi - lo, 1.66, 0.03) << "height of the MakeHuman default body (SOURCES.md)";
+  EXPECT_NEAR(hi - lo, 1.66, 0.03) << "height of the MakeHuman default body (1.66 m)";
   const auto& j = t.skeleton.joints;
   const std::pair<int, int> pairs[] = {{kLShoulder, kRShoulder},
                                        {kLElbow, kRElbow},
