@@ -19,6 +19,10 @@ std::shared_ptr<grpc::Channel> make_channel(const std::string& address,
   grpc::ChannelArguments args;
   args.SetMaxReceiveMessageSize(4 << 20);
   args.SetMaxSendMessageSize(4 << 20);
+  // A target naming several front ends ("ipv4:10.0.0.2:7443,10.0.0.3:7443", or a DNS name
+  // with several addresses) spreads calls over those that answer; one that is down is
+  // skipped, and with_retry retries the UNAVAILABLE call that hit it.
+  args.SetLoadBalancingPolicyName("round_robin");
   if (tls_ca_file.empty()) {
     return grpc::CreateCustomChannel(address, grpc::InsecureChannelCredentials(), args);
   }

@@ -19,7 +19,9 @@
 
 namespace scanrig::rpc {
 
-/// A channel to `address` ("host:port"); TLS when `tls_ca_file` names a PEM root certificate,
+/// A channel to `address`: "host:port", or a gRPC target naming several front ends that share
+/// one queue ("ipv4:10.0.0.2:7443,10.0.0.3:7443", "dns:///scanrig.internal:7443"), balanced
+/// round robin over those that answer. TLS when `tls_ca_file` names a PEM root certificate,
 /// presenting the client certificate `tls_cert_file` / `tls_key_file` when given (mTLS).
 std::shared_ptr<grpc::Channel> make_channel(const std::string& address,
                                             const std::string& tls_ca_file = "",

@@ -11,6 +11,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
@@ -234,10 +235,12 @@ pid_t Cluster::start_worker(int index, const std::vector<std::string>& extra,
                             const std::string& work_dir) {
   if (static_cast<int>(workers_.size()) <= index)
     workers_.resize(static_cast<size_t>(index) + 1, -1);
+  // `extra` may name the front ends itself (a target naming several).
+  const bool own_server = std::find(extra.begin(), extra.end(), "--server") != extra.end();
   std::vector<std::string> argv = {
       SCANRIG_WORKER_EXE,
       "--server",
-      worker_address_,
+      own_server ? *(std::find(extra.begin(), extra.end(), "--server") + 1) : worker_address_,
       "--runner",
       SCANRIG_RUNNER_EXE,
       "--work-dir",
@@ -257,7 +260,13 @@ pid_t Cluster::start_worker(int index, const std::vector<std::string>& extra,
     argv.push_back("--pipeline-until");
     argv.push_back(options_.pipeline_until);
   }
-  argv.insert(argv.end(), extra.begin(), extra.end());
+  for (size_t i = 0; i < extra.size(); ++i) {
+    if (extra[i] == "--server") {
+      ++i;  // given above
+    } else {
+      argv.push_back(extra[i]);
+    }
+  }
   const std::string log = dir_ + "/worker" + std::to_string(index) + ".log";
   workers_[static_cast<size_t>(index)] = spawn(argv, {"SCANRIG_TOKEN=" + worker_token()}, log, log);
   return workers_[static_cast<size_t>(index)];

@@ -73,7 +73,8 @@ class Cluster {
   void start_server();
   /// SIGTERM (drain) or SIGKILL; waits for the exit.
   int stop_server(int sig = SIGTERM);
-  /// A worker in dir()/work<index>, or in `work_dir` when given.
+  /// A worker in dir()/work<index>, or in `work_dir` when given, on this front end's worker
+  /// port unless `extra` has its own --server.
   pid_t start_worker(int index, const std::vector<std::string>& extra = {},
                      const std::string& work_dir = "");
   void signal_worker(int index, int sig);

@@ -132,5 +132,36 @@ TEST(ServicePostgres, AFrontEndKilledMidRunLosesAndDoublesNothing) {
   fs::remove_all(q.blobs, ec);
 }
 
+// Clients and workers given a target naming both front ends: with one SIGKILLed mid-run,
+// submits, watches and the workers' leases, heartbeats and completions go on through the
+// other, and every job SUCCEEDS once.
+TEST(ServicePostgres, ClientsAndWorkersNamingBothFrontEndsCarryOnWhenOneDies) {
+  SharedQueue q = shared_queue();
+  if (!q.skip.empty()) GTEST_SKIP() << q.skip;
+  const Subject& subject = small_subject();
+  Cluster a(q.options), b(q.options);
+  a.start_server();
+  b.start_server();
+  const std::string clients = "ipv4:" + a.address() + "," + b.address();
+  const std::string workers = "ipv4:" + a.worker_address() + "," + b.worker_address();
+  a.start_worker(0, {"--server", workers});
+  a.start_worker(1, {"--server", workers});
+  std::vector<std::string> ids;
+  auto submit = [&] {
+    const CliResult r =
+        a.cli({"submit", "--server", clients, subject.scan, "--landmarks", subject.landmarks});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    ids.push_back(first_line(r.out));
+  };
+  for (int i = 0; i < 8; ++i) submit();
+  ASSERT_EQ(a.stop_server(SIGKILL), 128 + SIGKILL);
+  for (int i = 0; i < 8; ++i) submit();
+  expect_each_succeeded_once(b, ids, q.conninfo);
+  EXPECT_TRUE(Cluster::process_alive(a.worker_pid(0)) && Cluster::process_alive(a.worker_pid(1)))
+      << "the workers outlived the front end they were started beside";
+  std::error_code ec;
+  fs::remove_all(q.blobs, ec);
+}
+
 }  // namespace
 }  // namespace scanrig::testing
