@@ -36,9 +36,11 @@ int run_fit(const FitOptions& o) {
   if (!source.ok()) return fail(source.status());
   StatusOr<Scan> target = read_scan(o.target);
   if (!target.ok()) return fail(target.status());
-  // A mesh scan: its vertices with area-weighted normals (the file's own normals if any).
-  PointCloud cloud = target->points();
-  if (target->is_mesh() && !cloud.has_normals()) cloud = scan_from_mesh(target->mesh);
+  // A mesh scan: its vertices with area-weighted normals (the file's own normals if any), made
+  // from the mesh directly rather than from a copy of its points.
+  const PointCloud cloud = target->is_mesh() && !target->mesh.has_normals()
+                               ? scan_from_mesh(target->mesh)
+                               : target->points();
 
   StatusOr<FitResult> result = fit(*source, cloud, settings);
   if (!result.ok()) return fail(result.status());

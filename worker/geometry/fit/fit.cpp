@@ -3,6 +3,7 @@
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
+#include <future>
 #include <limits>
 #include <memory>
 #include <string>
@@ -128,7 +129,7 @@ StatusOr<FitResult> fit(const TriangleMesh& model, const PointCloud& scan,
   const double t_final = settings.final_temperature_m2;
   report.initial_temperature_m2 = rpm ? t_init : t_final;
   if (rpm && settings.coarse_to_fine && spacing0 > 0) {
-    fit_detail::add_coarse_levels(levels, t_init, x.size());
+    fit_detail::add_coarse_levels(levels, t_init, x.size(), settings.threads);
   }
   report.scan_levels = static_cast<int>(levels.size());
   report.setup_seconds = watch.seconds();
@@ -138,9 +139,21 @@ StatusOr<FitResult> fit(const TriangleMesh& model, const PointCloud& scan,
       model,   shape,       settings, control, watch,
       levels,  use_normals, t_init,   t_final, constrained ? settings.lambda : 0.0,
       stepper, x,           report};
+  // Surface refinement (RPM only: the ICP baselines of Fig. 7 stay as the paper has them). Its
+  // scan level is voxel-averaged from level 0 while the annealing runs, which leaves the second
+  // core mostly idle; both only read the levels.
+  const bool refining = rpm && settings.surface_refine_iterations > 0;
+  std::future<fit_detail::RefineLevel> refine_level;
+  if (refining) {
+    refine_level =
+        std::async(settings.threads > 1 ? std::launch::async : std::launch::deferred,
+                   [&] { return fit_detail::refine_level_for(levels, stepper.mean_edge_m()); });
+  }
   const bool stopped = fit_detail::anneal(run);
-  // Surface refinement (RPM only: the ICP baselines of Fig. 7 stay as the paper has them).
-  if (rpm && !stopped && settings.surface_refine_iterations > 0) fit_detail::refine_surface(run);
+  if (refining && !stopped) {
+    const fit_detail::RefineLevel refine = refine_level.get();
+    fit_detail::refine_surface(run, *refine.level);
+  }
 
   report.matched_fraction =
       report.temperatures.empty() ? 0 : report.temperatures.back().matched_fraction;

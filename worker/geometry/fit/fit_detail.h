@@ -7,7 +7,7 @@
 //   EulerStepper stepper(model, shape, settings);
 //   FitRun run{model, shape, settings, control, watch, levels, ...};
 //   const bool stopped = anneal(run);
-//   if (!stopped) refine_surface(run);
+//   if (!stopped) refine_surface(run, *refine_level_for(levels, stepper.mean_edge_m()).level);
 #include <memory>
 #include <vector>
 
@@ -79,7 +79,18 @@ bool cancelled_or_out_of_time(FitRun& run);
 /// when the fit was stopped (cancelled, time or iteration limit: report.termination says which).
 bool anneal(FitRun& run);
 
-/// Point-to-surface refinement after annealing (FitSettings::surface_refine_iterations).
-void refine_surface(FitRun& run);
+/// The scan level the surface refinement matches: about 7-28 points per face of a control mesh
+/// of mean edge `mean_edge_m`, the finest existing level with spacing <= mean edge / 4, or a
+/// voxel average of the full scan at that spacing (then held in `own`). Reads `levels` only, so
+/// it may run beside the annealing.
+struct RefineLevel {
+  std::unique_ptr<ScanLevel> own;
+  const ScanLevel* level = nullptr;
+};
+RefineLevel refine_level_for(const std::vector<IndexedLevel>& levels, double mean_edge_m);
+
+/// Point-to-surface refinement after annealing (FitSettings::surface_refine_iterations),
+/// against `level` (refine_level_for's).
+void refine_surface(FitRun& run, const ScanLevel& level);
 
 }  // namespace scanrig::fit_detail

@@ -33,18 +33,23 @@ IndexedLevel full_level(const PointCloud& scan) {
   return level0;
 }
 
-void add_coarse_levels(std::vector<IndexedLevel>& levels, double t_init_m2, size_t vertex_count) {
+void add_coarse_levels(std::vector<IndexedLevel>& levels, double t_init_m2, size_t vertex_count,
+                       int threads) {
   const Vec3 origin = voxel_origin(*levels[0].level);
+  const size_t first = levels.size();
   double voxel = 2 * levels[0].level->spacing_m;
   while (voxel <= kLevelSpacingPerSqrtT * std::sqrt(t_init_m2) &&
          levels.back().level->size() > vertex_count) {
     IndexedLevel next;
     next.level = coarsen(*levels.back().level, voxel, origin);
     if (next.level->size() < 16) break;
-    build_tree(next);
     levels.push_back(std::move(next));
     voxel *= 2;
   }
+  // A level is coarsened from the previous one's points, not its tree: the trees are built
+  // afterwards, side by side.
+  parallel_chunks(static_cast<int64_t>(levels.size() - first), threads,
+                  [&](int64_t c) { build_tree(levels[first + static_cast<size_t>(c)]); });
 }
 
 const IndexedLevel* level_for(const std::vector<IndexedLevel>& levels, double t_m2) {

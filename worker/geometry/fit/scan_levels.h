@@ -82,8 +82,10 @@ inline constexpr double kLevelSpacingPerSqrtT = 1.25;
 /// Level 0: the full scan, its normals (estimated where the scan has none) and its spacing.
 IndexedLevel full_level(const PointCloud& scan);
 /// Appends voxel averages of spacing 2, 4, 8... times level 0's, up to what sqrt(t_init) asks
-/// for, while a level has more points than the model has vertices (and at least 16).
-void add_coarse_levels(std::vector<IndexedLevel>& levels, double t_init_m2, size_t vertex_count);
+/// for, while a level has more points than the model has vertices (and at least 16); their
+/// kd-trees are built on up to `threads` threads.
+void add_coarse_levels(std::vector<IndexedLevel>& levels, double t_init_m2, size_t vertex_count,
+                       int threads);
 /// The coarsest level whose spacing serves temperature t (level 0 when none is fine enough).
 const IndexedLevel* level_for(const std::vector<IndexedLevel>& levels, double t_m2);
 

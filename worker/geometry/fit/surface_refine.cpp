@@ -154,37 +154,32 @@ class SurfaceRefiner {
   VertexCloud cloud_;
 };
 
-// About 7-28 points per face: the finest existing level with spacing <= mean edge / 4, or a
-// voxel average of the full scan at that spacing (kept in `own_level`).
-const ScanLevel* refine_level_for(const std::vector<IndexedLevel>& levels, double mean_edge,
-                                  std::unique_ptr<ScanLevel>& own_level) {
-  const double spacing0 = levels[0].level->spacing_m;
-  const double want = 0.25 * mean_edge;
-  const ScanLevel* refine_level = nullptr;
-  for (const IndexedLevel& l : levels)
-    if (l.level->spacing_m <= want) refine_level = l.level.get();
-  if (refine_level == nullptr || refine_level->spacing_m < 0.5 * want) {
-    if (spacing0 < 0.5 * want) {
-      own_level = coarsen(*levels[0].level, want, voxel_origin(*levels[0].level));
-      refine_level = own_level.get();
-    } else {
-      refine_level = levels[0].level.get();
-    }
-  }
-  return refine_level;
-}
-
 }  // namespace
 
-void refine_surface(FitRun& run) {
+RefineLevel refine_level_for(const std::vector<IndexedLevel>& levels, double mean_edge_m) {
+  const double spacing0 = levels[0].level->spacing_m;
+  const double want = 0.25 * mean_edge_m;
+  RefineLevel out;
+  for (const IndexedLevel& l : levels)
+    if (l.level->spacing_m <= want) out.level = l.level.get();
+  if (out.level == nullptr || out.level->spacing_m < 0.5 * want) {
+    if (spacing0 < 0.5 * want) {
+      out.own = coarsen(*levels[0].level, want, voxel_origin(*levels[0].level));
+      out.level = out.own.get();
+    } else {
+      out.level = levels[0].level.get();
+    }
+  }
+  return out;
+}
+
+void refine_surface(FitRun& run, const ScanLevel& level) {
   const FitSettings& settings = run.settings;
   FitReport& report = run.report;
   std::vector<Vec3>& x = run.x;
   const double t_final = run.t_final_m2;
   const double spacing0 = run.levels[0].level->spacing_m;
-  std::unique_ptr<ScanLevel> own_level;
-  const ScanLevel* refine_level =
-      refine_level_for(run.levels, run.stepper.mean_edge_m(), own_level);
+  const ScanLevel* refine_level = &level;
   const double max_distance =
       settings.slack_distance_factor * std::max(std::sqrt(t_final), spacing0);
   const Stopwatch watch;
