@@ -14,3 +14,8 @@ scanrig_test(animate_export_test SOURCES export_glb_test.cpp animate_result_test
                   scanrig_reconstruct scanrig_mesh TinyGLTF::TinyGLTF nlohmann_json::nlohmann_json
                   draco::draco scanrig_render)
 target_compile_definitions(animate_export_test PRIVATE SCANRIG_BINARY_DIR="${CMAKE_BINARY_DIR}")
+
+# The mannequin's robe variant posed by the walk clips: closed, manifold, the robe outside the
+# body.
+scanrig_test(animate_robe_walk_test SOURCES robe_walk_test.cpp
+             LIBS scanrig_animate scanrig_model scanrig_mesh)

@@ -42,9 +42,9 @@ std::string region_cell(const json& metrics, const char* region) {
 }
 
 void print_header() {
-  std::printf("%-10s %-16s %4s %5s %15s %15s %7s %7s %8s %12s %12s %s\n", "template", "case",
-              "seed", "level", "fwd mean/RMS", "back mean/RMS", "cov1 %", "cov5 %", "unmap %",
-              "garment b.", "prop b.", "verdict");
+  std::printf("%-10s %-16s %4s %5s %15s %15s %7s %7s %8s %8s %12s %12s %-7s %s\n", "template",
+              "case", "seed", "level", "fwd mean/RMS", "back mean/RMS", "cov1 %", "cov5 %",
+              "unmap %", "resid %", "garment b.", "prop b.", "control", "verdict");
 }
 
 void print_row(const std::string& tmpl, const std::string& name, int seed, const json& report,
@@ -55,11 +55,14 @@ void print_row(const std::string& tmpl, const std::string& name, int seed, const
                 mm(m["forward"]["rms_m"]));
   std::snprintf(back, sizeof back, "%.2f/%.2f", mm(m["backward"]["mean_m"]),
                 mm(m["backward"]["rms_m"]));
-  std::printf("%-10s %-16s %4d %5s %15s %15s %7.2f %7.2f %8.2f %12s %12s %s\n", tmpl.c_str(),
-              name.c_str(), seed, row["level"].get<std::string>().c_str(), fwd, back,
+  const std::string control =
+      report.contains("garment") ? report["garment"].value("variant", "-") : "-";
+  std::printf("%-10s %-16s %4d %5s %15s %15s %7.2f %7.2f %8.2f %8.2f %12s %12s %-7s %s\n",
+              tmpl.c_str(), name.c_str(), seed, row["level"].get<std::string>().c_str(), fwd, back,
               pct(row["coverage_1mm"]), pct(row["coverage_5mm"]),
-              pct(row["unmapped_area_fraction"]), region_cell(m, "garment").c_str(),
-              region_cell(m, "prop").c_str(), report.value("poor_fit", false) ? "poor" : "good");
+              pct(row["unmapped_area_fraction"]), pct(row["residual_area_fraction"]),
+              region_cell(m, "garment").c_str(), region_cell(m, "prop").c_str(), control.c_str(),
+              report.value("poor_fit", false) ? "poor" : "good");
 }
 
 // Runs the pipeline to "evaluate"; the report, or a null json on failure.

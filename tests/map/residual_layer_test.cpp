@@ -54,6 +54,8 @@ TEST(ResidualLayer, CarriesWhatNoNormalVolumeHolds) {
   ASSERT_EQ(r->report.patches.size(), 1u) << "one patch";
   EXPECT_EQ(r->report.patches[0].triangles, prop_faces) << "the patch is the prop";
   EXPECT_EQ(r->report.patches[0].bones, std::vector<int32_t>{1}) << "it follows bone 1 only";
+  ASSERT_EQ(r->vertex_patch.size(), r->mesh.positions.size()) << "every vertex has its patch";
+  for (const int32_t p : r->vertex_patch) EXPECT_EQ(p, 0) << "the one patch";
   EXPECT_NEAR(r->report.area_fraction, mapped->report.unmapped_area_fraction, 1e-9)
       << "the cut is what the map left out";
   ASSERT_EQ(r->mesh.skin.size(), r->mesh.positions.size()) << "the layer is skinned";

@@ -298,5 +298,59 @@ TEST(Mannequin, EveryVocabularyLandmarkIsDefinedWhereItBelongs) {
   EXPECT_GT(p["l_toe_tip"].z, 0.15) << "toes should point forward";
 }
 
+// The robe variant: a valid template whose surface closes the gap between the legs down to the
+// hem, on its own implicit surface, skinned so that the cloth between the legs follows both.
+TEST(MannequinRobe, CoversTheGapBetweenTheLegsAndBlendsBothLegs) {
+  MannequinShape shape;
+  shape.robe_hem_height_m = 0.30;
+  const StatusOr<Template> robe = make_mannequin_variant(shape);
+  ASSERT_TRUE(robe.ok()) << robe.status();
+  const Status valid = validate_template(*robe);
+  EXPECT_TRUE(valid.ok()) << valid;  // closed, manifold, genus 0, one UV chart, landmarks
+  EXPECT_EQ(robe->name, "mannequin_robe");
+  EXPECT_EQ(robe->landmarks.size(), mannequin().landmarks.size()) << "the same vocabulary";
+  for (int j = 0; j < kJointCount; ++j) {
+    EXPECT_EQ(robe->skeleton.joints[j].rest_position, mannequin().skeleton.joints[j].rest_position)
+        << "the same skeleton";
+  }
+  double worst = 0;
+  for (const Vec3& p : robe->mesh.positions) {
+    worst = std::max(worst, std::abs(mannequin_signed_distance(p, shape)));
+  }
+  EXPECT_LT(worst, 1e-4) << "the variant lies on its implicit surface (m)";
+  // Between the knees: inside the robe, outside the plain body.
+  const Vec3 between_knees{0, 0.45, 0};
+  EXPECT_LT(mannequin_signed_distance(between_knees, shape), -0.01);
+  EXPECT_GT(mannequin_signed_distance(between_knees), 0.02);
+  EXPECT_GT(mannequin_signed_distance({0, 0.25, 0}, shape), 0) << "below the hem the legs part";
+  // Cloth in the middle of the front follows both legs; cloth over a knee follows its leg.
+  int blended = 0, middle = 0;
+  for (int32_t v = 0; v < robe->mesh.vertex_count(); ++v) {
+    const Vec3 p = robe->mesh.positions[v];
+    if (mannequin_signed_distance(p) < 0.01 || p.y > 0.7 || p.y < 0.35) continue;
+    double left = 0, right = 0;
+    const SkinInfluences& w = robe->mesh.skin[v];
+    for (int k = 0; k < SkinInfluences::kMaxInfluences; ++k) {
+      if (w.bone[k] == kLHip || w.bone[k] == kLKnee) left += w.weight[k];
+      if (w.bone[k] == kRHip || w.bone[k] == kRKnee) right += w.weight[k];
+    }
+    if (std::abs(p.x) < 0.01) {
+      ++middle;
+      blended += left > 0.3 && right > 0.3;
+    }
+    if (p.x > 0.09) {
+      EXPECT_GT(left, 0.99) << "over the left leg at " << p.x << ", " << p.y;
+    }
+    if (p.x < -0.09) {
+      EXPECT_GT(right, 0.99) << "over the right leg at " << p.x << ", " << p.y;
+    }
+  }
+  EXPECT_GT(middle, 0) << "robe surface between the legs";
+  EXPECT_EQ(blended, middle) << "the middle follows both legs";
+  MannequinShape bad;
+  bad.robe_hem_height_m = 1.2;
+  EXPECT_FALSE(bad.validate().ok()) << "a hem above the hips is refused";
+}
+
 }  // namespace
 }  // namespace scanrig

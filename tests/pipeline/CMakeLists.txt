@@ -2,6 +2,10 @@
 scanrig_test(pipeline_report_json_test SOURCES report_json_test.cpp
   LIBS scanrig_pipeline scanrig_register scanrig_model nlohmann_json::nlohmann_json)
 
+# The garment decision (pipeline/garment_choice.h) on hand-made residual layers.
+scanrig_test(pipeline_garment_choice_test SOURCES garment_choice_test.cpp
+  LIBS scanrig_pipeline scanrig_settings scanrig_model)
+
 # The whole run_pipeline on a small synthetic subject and its export stage (every glb checked by
 # the Khronos glTF-Validator, installed by deploy/gltf-validator.sh into this build dir, read by
 # assimp and loaded by three.js in headless Chromium, deploy/threejs-load.sh).

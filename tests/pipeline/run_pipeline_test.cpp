@@ -22,6 +22,8 @@
 #include "pipeline/export.h"
 #include "pipeline/pipeline_support.h"
 #include "pipeline/settings.h"
+#include "synth/garment.h"
+#include "synth/synth.h"
 
 namespace scanrig {
 namespace {
@@ -162,6 +164,10 @@ TEST(RunPipeline, MannequinSubjectGivesAValidAvatarAndPreviewPictures) {
   ASSERT_TRUE(report["stages"].contains("residual")) << "report.json has the residual layer";
   EXPECT_LT(report["stages"]["residual"]["area_fraction"].get<double>(), 0.01)
       << "a plain subject leaves (almost) nothing to the residual layer";
+  ASSERT_TRUE(report.contains("garment")) << "report.json says which control mesh was used";
+  EXPECT_EQ(report["garment"]["variant"], "body") << report["garment"]["evidence"];
+  EXPECT_LT(report["garment"]["leg_bridge_area_fraction"].get<double>(), 0.005)
+      << "nothing joins a plain subject's legs";
   ASSERT_TRUE(report.contains("poor_fit")) << "report.json has the verdict";
   EXPECT_FALSE(report["poor_fit"].get<bool>())
       << "a plain synthetic subject is a good fit: " << report["poor_fit_reason"];
@@ -227,6 +233,70 @@ TEST(RunPipeline, MannequinSubjectGivesAValidAvatarAndPreviewPictures) {
   ASSERT_EQ(glbs.size(), 7u) << "avatar.glb and three levels, plain and Draco";
   const std::string missing = testing::expect_clients_load(glbs);
   if (!missing.empty()) GTEST_SKIP() << "glTF clients not run: " << missing;
+}
+
+// A robe that joins the legs: the body leaves it to the residual layer; the robe variant,
+// chosen from that evidence, carries it on the control surface and its map, and the result
+// still animates (the variant is rebuilt from the report).
+TEST(RunPipeline, RobeSubjectGetsTheRobeVariant) {
+  const StatusOr<Template> tmpl = load_template("mannequin");
+  ASSERT_TRUE(tmpl.ok()) << tmpl.status();
+  const fs::path dir = fs::path(::testing::TempDir()) / "run_pipeline_robe";
+  fs::remove_all(dir);
+  SynthSettings ss;
+  ss.seed = 3;
+  ss.target_triangles = 30'000;
+  ss.garment = GarmentKind::kRobe;
+  const StatusOr<Subject> subject = make_subject(*tmpl, ss);
+  ASSERT_TRUE(subject.ok()) << subject.status();
+  ASSERT_TRUE(write_subject(*subject, tmpl->skeleton, (dir / "subject").string()).ok());
+
+  json settings = json::parse(testing::kFastPipelineSettings);
+  settings["max_level"] = 3;
+  settings["export"]["glb"] = false;
+  settings["export"]["pictures"] = false;
+  const auto run = [&](bool variants, const std::string& name) {
+    PipelineRequest request;
+    request.scan_path = (dir / "subject" / "scan.ply").string();  // with the region labels
+    request.landmarks_path = (dir / "subject" / "landmarks.json").string();
+    request.template_name = "mannequin";
+    request.out_dir = (dir / name).string();
+    json s = settings;
+    s["garment"]["enabled"] = variants;
+    request.settings_json = s.dump();
+    const StatusOr<PipelineOutcome> outcome = run_pipeline(request, {});
+    EXPECT_TRUE(outcome.ok()) << outcome.status();
+    return read_json_file(dir / name / "report.json");
+  };
+  const json body = run(false, "body");
+  const json robe = run(true, "robe");
+  ASSERT_TRUE(body.contains("levels") && robe.contains("levels"));
+
+  EXPECT_EQ(body["garment"]["variant"], "body");
+  EXPECT_GT(body["garment"]["leg_bridge_area_fraction"].get<double>(), 0.1)
+      << "the body leaves the cloth between the legs outside its normal volumes";
+  ASSERT_EQ(robe["garment"]["variant"], "robe") << robe["garment"].dump();
+  EXPECT_EQ(robe["garment"]["robe_template"], "mannequin_robe");
+  const double body_residual = body["stages"]["residual"]["area_fraction"].get<double>();
+  const double robe_residual = robe["stages"]["residual"]["area_fraction"].get<double>();
+  EXPECT_LT(robe_residual, 0.05) << "the robe is carried by the control surface";
+  EXPECT_LT(robe_residual, 0.25 * body_residual) << "the body left " << body_residual;
+
+  const json& b3 = body["levels"][3]["metrics"];
+  const json& r3 = robe["levels"][3]["metrics"];
+  EXPECT_LT(r3["forward"]["mean_m"].get<double>(), b3["forward"]["mean_m"].get<double>())
+      << "no legs hidden inside the robe";
+  EXPECT_LT(r3["backward"]["rms_m"].get<double>(), 1.2 * b3["backward"]["rms_m"].get<double>())
+      << "the map holds the robe about as well as the layer of scan triangles did";
+  EXPECT_GT(robe["levels"][3]["coverage_5mm"].get<double>(), 0.99);
+  ASSERT_TRUE(r3["backward_by_region"].contains("garment")) << "the scan's labels are read";
+  EXPECT_GT(r3["backward_by_region"]["garment"]["within_1mm_fraction"].get<double>(), 0.9)
+      << "the robe's surface (truth labels) within 1 mm of L3";
+
+  const StatusOr<AnimatableResult> animatable = load_animatable_result((dir / "robe").string());
+  ASSERT_TRUE(animatable.ok()) << animatable.status();
+  EXPECT_EQ(animatable->template_name, "mannequin_robe");
+  EXPECT_LT(animatable->unpose_residual_m, 1e-5) << "the variant's skin unposes the fitted mesh";
 }
 
 // The stage on its own, as for a point-cloud scan (no map): the rest-pose avatar without the

@@ -126,7 +126,18 @@ StatusOr<AnimatableResult> load_animatable_result(const std::string& result_dir,
         "report.json has no registered pose: the run stopped before registration");
   }
   const std::string template_name = name->get<std::string>();
-  SCANRIG_ASSIGN_OR_RETURN(const Template tmpl, load_template(template_name, makehuman_dir));
+  // A run that chose the robe variant (pipeline/garment_choice.h) fitted that variant: the same
+  // variant, rebuilt from the hem the report records, is the rest control.
+  const json* garment = report.contains("garment") ? &report["garment"] : nullptr;
+  const bool robe = garment && garment->is_object() && garment->value("variant", "") == "robe";
+  if (robe &&
+      !(garment->contains("hem_rest_height_m") && (*garment)["hem_rest_height_m"].is_number())) {
+    return absl::InvalidArgumentError("report.json garment: the robe variant has no hem height");
+  }
+  SCANRIG_ASSIGN_OR_RETURN(
+      const Template tmpl,
+      robe ? load_robe_variant(template_name, (*garment)["hem_rest_height_m"].get<double>())
+           : load_template(template_name, makehuman_dir));
   std::vector<double> v;
   for (const json& x : report["pose"]["vector"]) {
     if (!x.is_number()) return absl::InvalidArgumentError("report.json pose.vector: not numbers");

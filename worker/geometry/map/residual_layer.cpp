@@ -72,7 +72,9 @@ TriangleMesh cluster(const TriangleMesh& m, double cell) {
 // The patches (connected through shared vertices), largest first, with the bones their skin
 // follows: a patch whose bones span both legs, or an arm and the torso, is surface the control
 // mesh does not cover between limbs (a robe joining the legs, a cape spanning arm and torso).
-std::vector<ResidualPatch> find_patches(const TriangleMesh& m, double scan_area) {
+// `vertex_patch` receives each vertex's patch (an index into the result).
+std::vector<ResidualPatch> find_patches(const TriangleMesh& m, double scan_area,
+                                        std::vector<int32_t>* vertex_patch) {
   std::vector<int32_t> parent(m.positions.size());
   std::iota(parent.begin(), parent.end(), 0);
   const auto find = [&](int32_t x) {
@@ -105,10 +107,23 @@ std::vector<ResidualPatch> find_patches(const TriangleMesh& m, double scan_area)
     }
   }
   for (ResidualPatch& p : patches) std::sort(p.bones.begin(), p.bones.end());
-  std::sort(patches.begin(), patches.end(), [](const ResidualPatch& x, const ResidualPatch& y) {
-    return x.triangles > y.triangles;
+  std::vector<int32_t> order(patches.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](int32_t x, int32_t y) {
+    return patches[x].triangles > patches[y].triangles;
   });
-  return patches;
+  std::vector<int32_t> rank(patches.size());
+  std::vector<ResidualPatch> sorted;
+  for (size_t i = 0; i < order.size(); ++i) {
+    rank[order[i]] = static_cast<int32_t>(i);
+    sorted.push_back(std::move(patches[order[i]]));
+  }
+  vertex_patch->assign(m.positions.size(), -1);
+  for (size_t v = 0; v < m.positions.size(); ++v) {
+    const int32_t p = patch_of[find(static_cast<int32_t>(v))];
+    if (p >= 0) (*vertex_patch)[v] = rank[p];
+  }
+  return sorted;
 }
 
 }  // namespace
@@ -180,7 +195,7 @@ StatusOr<ResidualLayer> extract_residual_layer(
   }
   out.report.triangles = layer.face_count();
   out.report.vertices = layer.vertex_count();
-  out.report.patches = find_patches(layer, total);
+  out.report.patches = find_patches(layer, total, &out.vertex_patch);
   out.report.components = static_cast<int64_t>(out.report.patches.size());
   out.mesh = std::move(layer);
   out.report.seconds = watch.seconds();

@@ -52,6 +52,8 @@ struct ResidualReport {
 
 struct ResidualLayer {
   TriangleMesh mesh;  ///< in the scan's pose, skinned (empty when nothing is unmapped)
+  /// Per vertex of `mesh`: its patch, an index into report.patches.
+  std::vector<int32_t> vertex_patch;
   ResidualReport report;
 };
 

@@ -12,6 +12,7 @@
 #include <utility>
 #include <vector>
 
+#include "absl/strings/str_cat.h"
 #include "core/stopwatch.h"
 #include "model/landmarks.h"
 
@@ -254,11 +255,12 @@ std::vector<LandmarkDefinition> landmark_definitions(const MeshData& m, const Sk
   return defs;
 }
 
-Template build_mannequin() {
+Template build_mannequin(const MannequinShape& shape) {
   Stopwatch watch;
-  const SoupMesh soup = largest_component(marching_tetrahedra(0.015));
+  const SoupMesh soup = largest_component(marching_tetrahedra(shape, 0.015));
   const double polygonise_ms = 1e3 * watch.lap();
-  const MeshData m = remesh(soup, 1250);
+  // The robe variant's tube adds surface: vertices in proportion, so the spacing stays.
+  const MeshData m = remesh(shape, soup, shape.robe_hem_height_m > 0 ? 1450 : 1250);
   const double remesh_ms = 1e3 * watch.lap();
 
   Template t;
@@ -267,9 +269,13 @@ Template build_mannequin() {
   t.mesh.positions = m.positions;
   t.mesh.faces = m.faces;
   t.mesh.normals = vertex_normals(m);
-  t.mesh.skin = skin_weights(m, t.skeleton);
+  t.mesh.skin = skin_weights(shape, m, t.skeleton);
   t.landmarks = landmark_definitions(m, t.skeleton);
   t.provenance = "scanrig make_mannequin (implicit body, marching tetrahedra, isotropic remesh)";
+  if (shape.robe_hem_height_m > 0) {
+    t.name = "mannequin_robe";
+    t.provenance += absl::StrCat("; robe variant, hem at ", shape.robe_hem_height_m, " m");
+  }
   // The single pelt chart (seams from the skeleton's sites, model/template.h).
   if (const StatusOr<PeltReport> uv = apply_humanoid_pelt_uv(&t); uv.ok()) {
     spdlog::debug("mannequin: pelt UV {}, stretch mean {:.3f} max {:.3f}", uv->method,
@@ -287,12 +293,30 @@ Template build_mannequin() {
 
 }  // namespace
 
-double mannequin_signed_distance(Vec3 p) { return body_sdf(p, nullptr); }
+double mannequin_signed_distance(Vec3 p, const MannequinShape& shape) {
+  return body_sdf(shape, p, nullptr);
+}
 
 Template make_mannequin() {
   // Built once per process: every caller gets a copy of the same, deterministic template.
-  static const Template cached = build_mannequin();
+  static const Template cached = build_mannequin(MannequinShape{});
   return cached;
+}
+
+StatusOr<Template> make_mannequin_variant(const MannequinShape& shape) {
+  SCANRIG_RETURN_IF_ERROR(shape.validate());
+  if (shape.robe_hem_height_m == 0) return make_mannequin();
+  return build_mannequin(shape);
+}
+
+Status MannequinShape::validate() const {
+  if (robe_hem_height_m == 0) return absl::OkStatus();
+  if (!(robe_hem_height_m >= kMinRobeHemHeightM && robe_hem_height_m <= kMaxRobeHemHeightM)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "mannequin robe hem at ", robe_hem_height_m, " m: must be 0 (no robe) or within [",
+        kMinRobeHemHeightM, ", ", kMaxRobeHemHeightM, "] m"));
+  }
+  return absl::OkStatus();
 }
 
 }  // namespace scanrig

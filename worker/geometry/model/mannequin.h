@@ -18,17 +18,46 @@
 // influences, sum 1). Every landmark of the vocabulary (model/landmarks.h) is defined: joints
 // as joints, extremities as sites, facial points as surface points. The pelt UV (one chart) is
 // cut by apply_humanoid_pelt_uv (model/template.h).
+//
+// Variants (TEMPLATE_FORMAT.md, "Garment variants"): the robe variant adds to the implicit body
+// one tube around both legs, from the waist to a hem height, so that a robe, dress or long
+// skirt that joins the legs lies over control surface (and inside its normal volumes) instead
+// of between two legs. Its skin is blended as game rigs skin a skirt: pelvis at the waist,
+// then both thighs by the side of the body, then both shanks below the knees.
+#include "core/status.h"
 #include "core/vec.h"
 #include "model/template.h"
 
 namespace scanrig {
 
+/// The robe hem's range in the rest pose (m above the soles): from above the knees (a short
+/// skirt is held by the thighs' own volumes) down to just above the ankles. The tube's floor
+/// (between the hem and the legs) is surface no scanner sees; a floor lower down, over the
+/// feet, measured worse both ways on robes to the feet, so the feet stay the body's.
+inline constexpr double kMinRobeHemHeightM = 0.14;
+inline constexpr double kMaxRobeHemHeightM = 0.70;
+
+/// What the generator builds: the plain body (all zero) or a variant.
+struct MannequinShape {
+  /// > 0: the robe variant, its hem this high in the rest pose (m, within [kMinRobeHemHeightM,
+  /// kMaxRobeHemHeightM]); 0: no robe.
+  double robe_hem_height_m = 0;
+
+  Status validate() const;
+};
+
 /// Builds the mannequin template. Deterministic; the first call takes ~0.3 s and later calls
 /// return a copy of the cached result.
 Template make_mannequin();
 
-/// Approximate signed distance (m, negative inside) of the mannequin's implicit body in the
-/// rest pose. The template mesh lies on its zero level set; tests use it to check that.
-double mannequin_signed_distance(Vec3 p);
+/// The mannequin for `shape`: make_mannequin() for the plain body, else the variant, built anew
+/// (named "mannequin_robe"; same skeleton, sites and landmark vocabulary, its own mesh, skin
+/// and pelt UV). InvalidArgument for a shape out of range.
+StatusOr<Template> make_mannequin_variant(const MannequinShape& shape);
+
+/// Approximate signed distance (m, negative inside) of the mannequin's implicit body (or of a
+/// variant's) in the rest pose. The template mesh lies on its zero level set; tests use it to
+/// check that.
+double mannequin_signed_distance(Vec3 p, const MannequinShape& shape = {});
 
 }  // namespace scanrig

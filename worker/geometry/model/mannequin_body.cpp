@@ -6,6 +6,7 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <numeric>
 #include <unordered_map>
 #include <utility>
@@ -149,11 +150,36 @@ const Box kLegBoxL{{-0.03, -0.05, -0.13}, {0.22, 1.05, 0.25}};
 constexpr double kLimbBlend = 0.03;  // smooth-union radius where the limbs join the trunk
 constexpr double kBoxMargin = 0.03;  // the boxes are padded by this much for the blends
 
-Vec3 sdf_gradient(Vec3 p) {
+// The robe variant's tube (MannequinShape): one elliptic cross-section around both legs, from
+// inside the abdomen (where the smooth union hides its top) widening over the hips and thighs
+// to a flat hem, as a robe or dress hangs. The widths hold the thighs and knees with a few
+// centimetres of ease, so the fit moves the tube outwards onto the cloth rather than the cloth
+// onto the legs. Cross-section distance: the ellipse's normalised radius times its smaller
+// semi-axis (a distance estimate, exact on the axes; the remesher's projection only needs a
+// consistent zero set and gradient).
+constexpr double kRobeTopY = 1.02;  // inside the abdomen
+constexpr double kRobeHipY = 0.86;  // full width from here down
+constexpr double kRobeCentreZ = -0.01;
+double robe_sdf(const MannequinShape& shape, Vec3 p) {
+  if (shape.robe_hem_height_m <= 0) return std::numeric_limits<double>::infinity();
+  const double hem = shape.robe_hem_height_m;
+  const double up = std::clamp((p.y - kRobeHipY) / (kRobeTopY - kRobeHipY), 0.0, 1.0);
+  const double down = std::clamp((kRobeHipY - p.y) / std::max(kRobeHipY - hem, 1e-3), 0.0, 1.0);
+  const double rx = 0.195 + 0.015 * down - 0.055 * up * up;
+  const double rz = 0.125 + 0.010 * down - 0.030 * up * up;
+  const double qx = p.x / rx, qz = (p.z - kRobeCentreZ) / rz;
+  const double lateral = (std::sqrt(qx * qx + qz * qz) - 1.0) * std::min(rx, rz);
+  return smax(smax(lateral, p.y - kRobeTopY, 0.02), hem - p.y, 0.015);
+}
+
+Vec3 sdf_gradient(const MannequinShape& shape, Vec3 p) {
   constexpr double h = 1e-5;
-  return Vec3{body_sdf(p + Vec3{h, 0, 0}, nullptr) - body_sdf(p - Vec3{h, 0, 0}, nullptr),
-              body_sdf(p + Vec3{0, h, 0}, nullptr) - body_sdf(p - Vec3{0, h, 0}, nullptr),
-              body_sdf(p + Vec3{0, 0, h}, nullptr) - body_sdf(p - Vec3{0, 0, h}, nullptr)} /
+  return Vec3{body_sdf(shape, p + Vec3{h, 0, 0}, nullptr) -
+                  body_sdf(shape, p - Vec3{h, 0, 0}, nullptr),
+              body_sdf(shape, p + Vec3{0, h, 0}, nullptr) -
+                  body_sdf(shape, p - Vec3{0, h, 0}, nullptr),
+              body_sdf(shape, p + Vec3{0, 0, h}, nullptr) -
+                  body_sdf(shape, p - Vec3{0, 0, h}, nullptr)} /
          (2 * h);
 }
 
@@ -172,6 +198,8 @@ double part_edge_length(int part, Vec3 p) {
       return 0.028;
     case kPartTorso:
       return 0.050;
+    case kPartRobe:
+      return 0.045;
     default:
       break;
   }
@@ -194,7 +222,7 @@ double part_edge_length(int part, Vec3 p) {
 }  // namespace
 
 // The whole body. `parts`, when given, receives every part's own distance (no culling).
-double body_sdf(Vec3 p, PartDistances* parts) {
+double body_sdf(const MannequinShape& shape, Vec3 p, PartDistances* parts) {
   const Vec3 pm = mirror(p);
   if (parts != nullptr) {
     PartDistances& q = *parts;
@@ -205,6 +233,7 @@ double body_sdf(Vec3 p, PartDistances* parts) {
     leg_parts(p, &q[kPartThighL], &q[kPartShankL], &q[kPartFootL]);
     arm_parts(pm, &q[kPartUpperArmR], &q[kPartForearmR], &q[kPartHandR]);
     leg_parts(pm, &q[kPartThighR], &q[kPartShankR], &q[kPartFootR]);
+    q[kPartRobe] = robe_sdf(shape, p);
   }
   double d = torso_sdf(p);
   d = smin(d, neck_sdf(p), 0.03);
@@ -229,15 +258,16 @@ double body_sdf(Vec3 p, PartDistances* parts) {
   add_arm(pm);
   add_leg(p);
   add_leg(pm);
+  if (shape.robe_hem_height_m > 0) d = smin(d, robe_sdf(shape, p), kLimbBlend);
   return d;
 }
 
 // Newton steps onto the zero level set along the gradient.
-Vec3 project_to_surface(Vec3 p) {
+Vec3 project_to_surface(const MannequinShape& shape, Vec3 p) {
   for (int it = 0; it < 8; ++it) {
-    const double d = body_sdf(p, nullptr);
+    const double d = body_sdf(shape, p, nullptr);
     if (std::abs(d) < 1e-7) break;
-    const Vec3 g = sdf_gradient(p);
+    const Vec3 g = sdf_gradient(shape, p);
     const double g2 = squared_norm(g);
     if (g2 < 1e-12) break;
     p -= (d / g2) * g;
@@ -247,9 +277,9 @@ Vec3 project_to_surface(Vec3 p) {
 
 // Blends the parts' lengths with soft-min weights of their distances, so the field is smooth
 // across the joints.
-double edge_length_field(Vec3 p) {
+double edge_length_field(const MannequinShape& shape, Vec3 p) {
   PartDistances parts;
-  body_sdf(p, &parts);
+  body_sdf(shape, p, &parts);
   const double dmin = *std::min_element(parts.begin(), parts.end());
   double sum_w = 0, sum = 0;
   for (int i = 0; i < kPartCount; ++i) {
@@ -262,7 +292,7 @@ double edge_length_field(Vec3 p) {
 
 // The zero set of the piecewise-linear interpolant of body_sdf on the Kuhn (6-tetrahedra per
 // cube) triangulation of a regular grid: closed and 2-manifold since no sample is exactly 0.
-SoupMesh marching_tetrahedra(double h) {
+SoupMesh marching_tetrahedra(const MannequinShape& shape, double h) {
   const Vec3 lo{-0.86, -0.03, -0.17};
   const Vec3 hi{0.86, 1.78, 0.27};
   const int nx = static_cast<int>(std::ceil((hi.x - lo.x) / h)) + 1;
@@ -281,7 +311,7 @@ SoupMesh marching_tetrahedra(double h) {
   for (int k = 0; k < nz; ++k) {
     for (int j = 0; j < ny; ++j) {
       for (int i = 0; i < nx; ++i) {
-        double v = body_sdf(Vec3{lo.x + i * h, lo.y + j * h, lo.z + k * h}, nullptr);
+        double v = body_sdf(shape, Vec3{lo.x + i * h, lo.y + j * h, lo.z + k * h}, nullptr);
         // No sample exactly on the surface: the isosurface then stays a manifold.
         if (std::abs(v) < 1e-9) v = 1e-9;
         value[index(i, j, k)] = static_cast<float>(v);

@@ -9,6 +9,7 @@
 
 #include "core/vec.h"
 #include "mesh/triangle_mesh.h"
+#include "model/mannequin.h"
 #include "model/skeleton.h"
 
 namespace scanrig::mannequin_detail {
@@ -60,20 +61,22 @@ enum Part : int {
   kPartThighR,
   kPartShankR,
   kPartFootR,
+  kPartRobe,  // the robe variant's tube around both legs (MannequinShape)
   kPartCount
 };
 inline constexpr int kSidePartCount = 6;  // upper arm .. foot
 
 using PartDistances = std::array<double, kPartCount>;
 
-/// The whole body's signed distance. `parts`, when given, receives every part's own distance
-/// (no culling).
-double body_sdf(Vec3 p, PartDistances* parts);
+/// The whole body's signed distance (with the variant's garment, if `shape` has one). `parts`,
+/// when given, receives every part's own distance (no culling; +infinity for a garment the
+/// shape does not have).
+double body_sdf(const MannequinShape& shape, Vec3 p, PartDistances* parts);
 /// Newton steps onto the zero level set along the gradient.
-Vec3 project_to_surface(Vec3 p);
+Vec3 project_to_surface(const MannequinShape& shape, Vec3 p);
 /// The remesher's target edge length at p: the parts' lengths blended with soft-min weights of
 /// their distances, so the field is smooth across the joints.
-double edge_length_field(Vec3 p);
+double edge_length_field(const MannequinShape& shape, Vec3 p);
 
 struct SoupMesh {
   std::vector<Vec3> positions;
@@ -82,7 +85,7 @@ struct SoupMesh {
 
 /// The zero set of the piecewise-linear interpolant of body_sdf on the Kuhn triangulation of a
 /// regular grid of spacing h: closed and 2-manifold.
-SoupMesh marching_tetrahedra(double h);
+SoupMesh marching_tetrahedra(const MannequinShape& shape, double h);
 /// Keeps the faces of the largest vertex-connected component and drops unused vertices.
 SoupMesh largest_component(const SoupMesh& in);
 
@@ -93,9 +96,11 @@ struct MeshData {
 
 /// Isotropic remeshing of the soup to about `target_vertices`, edge lengths from
 /// edge_length_field, vertices kept on the implicit surface.
-MeshData remesh(const SoupMesh& soup, int target_vertices);
+MeshData remesh(const MannequinShape& shape, const SoupMesh& soup, int target_vertices);
 
-/// One-hot part labels diffused over the mesh graph, the 4 largest kept.
-std::vector<SkinInfluences> skin_weights(const MeshData& m, const Skeleton& s);
+/// One-hot part labels diffused over the mesh graph, the 4 largest kept; a variant's garment
+/// has its own blended weights, kept out of the diffusion.
+std::vector<SkinInfluences> skin_weights(const MannequinShape& shape, const MeshData& m,
+                                         const Skeleton& s);
 
 }  // namespace scanrig::mannequin_detail

@@ -31,12 +31,13 @@ OpenMesh::Vec3d to_om(Vec3 p) { return {p.x, p.y, p.z}; }
 
 class Remesher {
  public:
-  Remesher(OMesh* mesh, double scale) : mesh_(*mesh), scale_(scale) {
+  Remesher(const MannequinShape& shape, OMesh* mesh, double scale)
+      : shape_(shape), mesh_(*mesh), scale_(scale) {
     mesh_.add_property(size_);
     update_sizes();
   }
 
-  double target(Vec3 p) const { return scale_ * edge_length_field(p); }
+  double target(Vec3 p) const { return scale_ * edge_length_field(shape_, p); }
   // The edge's target length: the mean of its ends' cached sizes (the field is smooth, and
   // evaluating it costs every part's distance).
   double target(OMesh::VertexHandle a, OMesh::VertexHandle b) const {
@@ -54,7 +55,7 @@ class Remesher {
       const auto h = mesh_.halfedge_handle(e, 0);
       const auto a = mesh_.from_vertex_handle(h), b = mesh_.to_vertex_handle(h);
       if (distance(pos(a), pos(b)) > 4.0 / 3.0 * target(a, b)) {
-        const Vec3 m = project_to_surface(0.5 * (pos(a) + pos(b)));
+        const Vec3 m = project_to_surface(shape_, 0.5 * (pos(a) + pos(b)));
         const auto v = mesh_.split(e, to_om(m));
         mesh_.property(size_, v) = target(m);
       }
@@ -141,7 +142,7 @@ class Remesher {
       c = c / n;
       const Vec3 nv = to_vec(mesh_.normal(v));
       const Vec3 delta = c - p;
-      next[v.idx()] = project_to_surface(p + delta - dot(delta, nv) * nv);
+      next[v.idx()] = project_to_surface(shape_, p + delta - dot(delta, nv) * nv);
     }
     for (const auto v : mesh_.vertices()) mesh_.set_point(v, to_om(next[v.idx()]));
     update_sizes();
@@ -196,6 +197,7 @@ class Remesher {
     return dot(normalized(g0), n_old) > 0.2 && dot(normalized(g1), n_old) > 0.2;
   }
 
+  const MannequinShape& shape_;
   OMesh& mesh_;
   double scale_;
   OpenMesh::VPropHandleT<double> size_;
@@ -203,7 +205,7 @@ class Remesher {
 
 }  // namespace
 
-MeshData remesh(const SoupMesh& soup, int target_vertices) {
+MeshData remesh(const MannequinShape& shape, const SoupMesh& soup, int target_vertices) {
   OMesh mesh;
   std::vector<OMesh::VertexHandle> vh(soup.positions.size());
   for (size_t i = 0; i < soup.positions.size(); ++i)
@@ -224,14 +226,14 @@ MeshData remesh(const SoupMesh& soup, int target_vertices) {
     int k = 0;
     for (const auto v : mesh.fv_range(f)) t[k++] = to_vec(mesh.point(v));
     const double area = 0.5 * norm(cross(t[1] - t[0], t[2] - t[0]));
-    const double s = edge_length_field((t[0] + t[1] + t[2]) / 3.0);
+    const double s = edge_length_field(shape, (t[0] + t[1] + t[2]) / 3.0);
     density += 8.0 * area / (s * s);
   }
   const double predicted = 0.5 * 4.0 / std::sqrt(3.0) * density;
   const double scale = std::sqrt(predicted / target_vertices);
   spdlog::debug("mannequin: sizing scale {:.3f}", scale);
 
-  Remesher r(&mesh, scale);
+  Remesher r(shape, &mesh, scale);
   for (int it = 0; it < 12; ++it) {
     r.split_long_edges();
     r.collapse_short_edges();

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cstdint>
 #include <numeric>
 #include <utility>
 #include <vector>
@@ -20,10 +21,7 @@ double point_segment_distance(Vec3 p, Vec3 a, Vec3 b) {
 
 // The bone whose segment a surface point belongs to: the part with the smallest distance,
 // refined by the nearest bone segment on the trunk and neck.
-int bone_of(Vec3 p, const Skeleton& s) {
-  PartDistances parts;
-  body_sdf(p, &parts);
-  const int part = static_cast<int>(std::min_element(parts.begin(), parts.end()) - parts.begin());
+int bone_of(int part, Vec3 p, const Skeleton& s) {
   const auto seg = [&](int j, Vec3 end) {
     return point_segment_distance(p, s.joints[j].rest_position, end);
   };
@@ -45,6 +43,7 @@ int bone_of(Vec3 p, const Skeleton& s) {
     default:
       break;
   }
+  if (part == kPartRobe) return kRoot;  // robe_weights() blends it
   const bool left = part < kPartUpperArmR;
   static constexpr int kLeft[kSidePartCount] = {kLShoulder, kLElbow, kLWrist,
                                                 kLHip,      kLKnee,  kLAnkle};
@@ -54,16 +53,52 @@ int bone_of(Vec3 p, const Skeleton& s) {
   return left ? kLeft[i] : kRight[i];
 }
 
+// The robe's weights (kept out of the diffusion), as game rigs skin a skirt: the waist follows the
+// pelvis, lower down the thighs take over and below the knees the shanks; across the front and back
+// the left leg's share rises smoothly from the right hip to the left hip, so the cloth between
+// the legs follows both of them half and half and the sides follow their own leg. Everything
+// in front of, behind or beside a leg follows that leg alone (else a knee swinging forward
+// would pass through cloth that lags behind it); only the cloth between the hip joints blends.
+std::array<double, kJointCount> robe_weights(Vec3 p) {
+  const auto smoothstep = [](double t) {
+    t = std::clamp(t, 0.0, 1.0);
+    return t * t * (3 - 2 * t);
+  };
+  const double legs = smoothstep((kRootPos.y - p.y) / (kRootPos.y - kHipPos.y + 0.10));
+  const double shank = smoothstep((kKneePos.y + 0.05 - p.y) / 0.20);
+  const double left = smoothstep(0.5 + p.x / (2 * kHipPos.x));
+  std::array<double, kJointCount> w{};
+  w[kRoot] = 1 - legs;
+  w[kLHip] = legs * left * (1 - shank);
+  w[kLKnee] = legs * left * shank;
+  w[kRHip] = legs * (1 - left) * (1 - shank);
+  w[kRKnee] = legs * (1 - left) * shank;
+  return w;
+}
+
 }  // namespace
 
 // One-hot part labels diffused over the mesh graph: smooth, and unlike Euclidean falloffs they
 // never leak between limbs that are close in space (the thighs, an arm and the chest).
-std::vector<SkinInfluences> skin_weights(const MeshData& m, const Skeleton& s) {
+std::vector<SkinInfluences> skin_weights(const MannequinShape& shape, const MeshData& m,
+                                         const Skeleton& s) {
   const size_t n = m.positions.size();
   std::vector<std::array<double, kJointCount>> w(n);
+  // The robe's weights are smooth by construction and meet the body's where they join (pelvis
+  // at the waist, one shank each where the legs leave the hem); diffusing them would leak one
+  // leg's weight onto cloth over the other.
+  std::vector<uint8_t> fixed(n, 0);
   for (size_t i = 0; i < n; ++i) {
-    w[i].fill(0.0);
-    w[i][bone_of(m.positions[i], s)] = 1.0;
+    PartDistances parts;
+    body_sdf(shape, m.positions[i], &parts);
+    const int part = static_cast<int>(std::min_element(parts.begin(), parts.end()) - parts.begin());
+    if (part == kPartRobe) {
+      w[i] = robe_weights(m.positions[i]);
+      fixed[i] = 1;
+    } else {
+      w[i].fill(0.0);
+      w[i][bone_of(part, m.positions[i], s)] = 1.0;
+    }
   }
   std::vector<std::vector<int32_t>> nbr(n);
   for (const Face& f : m.faces) {
@@ -79,7 +114,9 @@ std::vector<SkinInfluences> skin_weights(const MeshData& m, const Skeleton& s) {
         for (int b = 0; b < kJointCount; ++b) avg[b] += w[j][b];
       }
       const double inv = nbr[i].empty() ? 0.0 : 1.0 / static_cast<double>(nbr[i].size());
-      for (int b = 0; b < kJointCount; ++b) next[i][b] = 0.5 * w[i][b] + 0.5 * avg[b] * inv;
+      for (int b = 0; b < kJointCount; ++b) {
+        next[i][b] = fixed[i] ? w[i][b] : 0.5 * w[i][b] + 0.5 * avg[b] * inv;
+      }
     }
     std::swap(w, next);
   }

@@ -72,4 +72,11 @@ StatusOr<Template> load_template(const std::string& name_or_path,
                                  const std::string& makehuman_dir = "",
                                  TemplateCacheReport* cache = nullptr);
 
+/// The robe variant of a template (TEMPLATE_FORMAT.md, "Garment variants"): a tube around both
+/// legs down to `hem_rest_height_m` (rest-pose y), rounded to the centimetre and clamped to the
+/// variant's range, through the template cache. Only the generated `mannequin` has one;
+/// FailedPrecondition for the others.
+StatusOr<Template> load_robe_variant(const std::string& name_or_path, double hem_rest_height_m,
+                                     TemplateCacheReport* cache = nullptr);
+
 }  // namespace scanrig

@@ -863,11 +863,20 @@ namespace {
 // Bump when the mannequin generator, the humanoid pelt or the makehuman importer would produce
 // a different template from the same parameters: the cache keys include it.
 constexpr int kGeneratedTemplateVersion = 1;
+// The robe variant's own generator version (its tube and skin), part of its cache key.
+constexpr int kRobeVariantVersion = 2;
 
 std::string pelt_key(const PeltSettings& p) {
   return absl::StrCat("pelt ", p.arap_iterations, " ", p.arap_relative_tolerance, " ", p.min_step,
                       " ", p.refine_iterations, " ", p.refine_relative_tolerance, " ",
                       p.boundary_barrier_fraction, " ", p.margin);
+}
+
+StatusOr<Template> validated_variant(const MannequinShape& shape) {
+  SCANRIG_ASSIGN_OR_RETURN(Template tmpl, make_mannequin_variant(shape));
+  if (const Status s = validate_template(tmpl); !s.ok())
+    return annotate(s, absl::StrCat("the generated ", tmpl.name, " is invalid"));
+  return tmpl;
 }
 
 StatusOr<Template> build_mannequin() {
@@ -934,6 +943,25 @@ StatusOr<Template> load_template(const std::string& name_or_path, const std::str
         "': expected 'mannequin', 'makehuman' or a path to a NAME.glb written by write_template"));
   return read_template(path.parent_path().empty() ? "." : path.parent_path().string(),
                        path.stem().string());
+}
+
+StatusOr<Template> load_robe_variant(const std::string& name_or_path, double hem_rest_height_m,
+                                     TemplateCacheReport* cache) {
+  if (name_or_path != "mannequin") {
+    return absl::FailedPreconditionError(
+        absl::StrCat("template '", name_or_path, "' has no robe variant (the mannequin has one)"));
+  }
+  if (!std::isfinite(hem_rest_height_m)) {
+    return absl::InvalidArgumentError("robe variant: the hem height is not finite");
+  }
+  MannequinShape shape;
+  shape.robe_hem_height_m =
+      std::clamp(std::round(100 * hem_rest_height_m) / 100, kMinRobeHemHeightM, kMaxRobeHemHeightM);
+  return cached_template(
+      "mannequin_robe",
+      absl::StrCat("mannequin_robe v", kGeneratedTemplateVersion, ".", kRobeVariantVersion, " hem ",
+                   shape.robe_hem_height_m, " ", pelt_key(PeltSettings{})),
+      [&] { return validated_variant(shape); }, template_cache_dir(), cache);
 }
 
 }  // namespace scanrig

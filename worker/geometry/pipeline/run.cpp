@@ -32,6 +32,7 @@
 #include "model/template.h"
 #include "model/template_cache.h"
 #include "pipeline/export.h"
+#include "pipeline/garment_choice.h"
 #include "pipeline/report_json.h"
 #include "pipeline/settings.h"
 #include "pipeline/verdict.h"
@@ -234,6 +235,42 @@ TriangleMesh with_layer(const TriangleMesh& level, const TriangleMesh& layer) {
   return out;
 }
 
+// The control model through register, fit and map once more: the garment variant's pass.
+struct ControlPass {
+  RegisterResult registered;
+  FitResult fitted;
+  MapResult mapped;
+  ResidualLayer residual;
+};
+
+// The fold guard keeps at least a fraction of the template's smallest angle (the registered
+// mesh's can be lower where a bent joint squeezed triangles), unless the request says otherwise.
+FitSettings fit_settings_for(const Template& tmpl, const FitSettings& requested) {
+  FitSettings s = requested;
+  if (s.reference_min_angle_deg == 0) {
+    s.reference_min_angle_deg = measure_mesh_quality(tmpl.mesh, tmpl.mesh).min_angle_deg;
+  }
+  return s;
+}
+
+StatusOr<ControlPass> register_fit_and_map(const Template& tmpl, const LandmarkSet& landmarks,
+                                           const TriangleMesh& scan, const PointCloud& points,
+                                           const PipelineSettings& settings,
+                                           const StageControl& control) {
+  ControlPass pass;
+  RegisterScan register_scan;
+  register_scan.mesh = &scan;
+  SCANRIG_ASSIGN_OR_RETURN(pass.registered, register_to_landmarks(tmpl, landmarks, register_scan,
+                                                                  settings.registration, control));
+  SCANRIG_ASSIGN_OR_RETURN(pass.fitted, fit(pass.registered.mesh, points,
+                                            fit_settings_for(tmpl, settings.fit), control));
+  SCANRIG_ASSIGN_OR_RETURN(pass.mapped, map_scan(pass.fitted.mesh, scan, settings.map, control));
+  SCANRIG_ASSIGN_OR_RETURN(
+      pass.residual, extract_residual_layer(scan, pass.mapped.scan_coordinates, pass.fitted.mesh,
+                                            settings.residual));
+  return pass;
+}
+
 bool stops_after(const PipelineRequest& request, const std::string& stage) {
   return request.last_stage == stage;
 }
@@ -322,8 +359,7 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
                            read_landmarks_file(request.landmarks_path));
   TemplateCacheReport template_cache;
   SCANRIG_ASSIGN_OR_RETURN(
-      const Template tmpl,
-      load_template(request.template_name, request.makehuman_dir, &template_cache));
+      Template tmpl, load_template(request.template_name, request.makehuman_dir, &template_cache));
   report["stages"]["decode"] = {
       {"kind", scan.is_mesh() ? "mesh" : "point_cloud"},
       {"vertices", scan.vertex_count()},
@@ -371,7 +407,7 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
     register_scan.points = &scan.cloud;
   }
   SCANRIG_ASSIGN_OR_RETURN(
-      const RegisterResult registered,
+      RegisterResult registered,
       register_to_landmarks(tmpl, landmarks, register_scan, settings.registration, control));
   report["stages"]["register"] = to_json(registered.report);
   report["pose"] = to_json(registered.pose, tmpl.skeleton);
@@ -387,15 +423,8 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
   // ---- fit (section 4) ---------------------------------------------------------------------
   control.report("fit", 0);
   const PointCloud scan_points = scan.is_mesh() ? scan_from_mesh(scan.mesh) : scan.cloud;
-  // The fold guard keeps at least a fraction of the template's smallest angle (the registered
-  // mesh's can be lower where a bent joint squeezed triangles), unless the request says
-  // otherwise.
-  FitSettings fit_settings = settings.fit;
-  if (fit_settings.reference_min_angle_deg == 0) {
-    fit_settings.reference_min_angle_deg = measure_mesh_quality(tmpl.mesh, tmpl.mesh).min_angle_deg;
-  }
-  SCANRIG_ASSIGN_OR_RETURN(FitResult fitted,
-                           fit(registered.mesh, scan_points, fit_settings, control));
+  SCANRIG_ASSIGN_OR_RETURN(FitResult fitted, fit(registered.mesh, scan_points,
+                                                 fit_settings_for(tmpl, settings.fit), control));
   report["stages"]["fit"] = to_json(fitted.report);
   // The fit's own report measures against its input (the registered mesh); against the template
   // it says what registration and fit together did to the mesh and its UV chart.
@@ -456,6 +485,80 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
                            map_scan(fitted.mesh, scan.mesh, settings.map, control));
   report["stages"]["map"] = to_json(mapped.report);
   judged_map = &mapped.report;
+  summary += absl::StrCat("map       ", format_map_report(mapped.report), "\n");
+  // The residual layer: what no normal volume holds is carried beside the map, not dropped.
+  SCANRIG_ASSIGN_OR_RETURN(
+      ResidualLayer residual,
+      extract_residual_layer(scan.mesh, mapped.scan_coordinates, fitted.mesh, settings.residual));
+  report["stages"]["residual"] = to_json(residual.report);
+
+  // ---- garment: a control mesh over cloth that joins the legs --------------------------------
+  const GarmentEvidence evidence =
+      measure_garment_evidence(tmpl.skeleton, registered.pose, residual, settings.garment);
+  json garment = {{"variant", "body"},
+                  {"leg_bridge_area_fraction", evidence.leg_bridge_area_fraction},
+                  {"leg_bridge_patches", evidence.leg_bridge_patches},
+                  {"hem_leg_position", evidence.hem_leg_position},
+                  {"body_residual_area_fraction", residual.report.area_fraction},
+                  {"evidence", evidence.reason}};
+  if (evidence.robe_indicated) {
+    control.report("map", 0.5, "robe variant");
+    const Stopwatch variant_time;
+    TemplateCacheReport variant_cache;
+    StatusOr<Template> variant =
+        load_robe_variant(request.template_name, evidence.hem_rest_height_m, &variant_cache);
+    if (!variant.ok()) {
+      garment["reason"] = absl::StrCat("kept the body: ", variant.status().message());
+    } else {
+      SCANRIG_ASSIGN_OR_RETURN(
+          ControlPass pass,
+          register_fit_and_map(*variant, landmarks, scan.mesh, scan_points, settings, control));
+      if (control.cancelled()) return cancelled();
+      const GarmentChoice choice = choose_garment_variant(
+          residual.report.area_fraction, pass.residual.report.area_fraction, settings.garment);
+      garment["robe_template"] = variant->name;
+      garment["hem_rest_height_m"] = evidence.hem_rest_height_m;
+      garment["robe_provenance"] = variant->provenance;
+      garment["robe_template_vertices"] = variant->mesh.vertex_count();
+      garment["robe_template_cache"] = to_json(variant_cache);
+      garment["robe_residual_area_fraction"] = pass.residual.report.area_fraction;
+      garment["robe_fit_mean_m"] = pass.fitted.report.final_distances.mean_m;
+      garment["seconds"] = variant_time.seconds();
+      garment["reason"] =
+          absl::StrCat(choice.use_variant ? "chose the robe: " : "kept the body: ", choice.reason);
+      if (choice.use_variant) {
+        garment["variant"] = "robe";
+        tmpl = *std::move(variant);
+        registered = std::move(pass.registered);
+        fitted = std::move(pass.fitted);
+        mapped = std::move(pass.mapped);
+        residual = std::move(pass.residual);
+        report["pose"] = to_json(registered.pose, tmpl.skeleton);
+        report["stages"]["register"] = to_json(registered.report);
+        report["stages"]["fit"] = to_json(fitted.report);
+        report["stages"]["fit"]["quality_against_template"] =
+            to_json(measure_mesh_quality(fitted.mesh, tmpl.mesh));
+        report["stages"]["map"] = to_json(mapped.report);
+        report["stages"]["residual"] = to_json(residual.report);
+        SCANRIG_RETURN_IF_ERROR(out.write_mesh_artifact("registered.obj", registered.mesh));
+        SCANRIG_RETURN_IF_ERROR(out.write_mesh_artifact("fitted.obj", fitted.mesh));
+        if (exporting) {
+          export_stage.emplace(settings.export_settings, tmpl, registered.pose, fitted.mesh);
+        }
+        summary += absl::StrCat("garment   ", tmpl.name, " (", tmpl.mesh.vertex_count(),
+                                " vertices; ", tmpl.provenance, "): fit mean ",
+                                1e3 * fitted.report.final_distances.mean_m, " mm; map ",
+                                format_map_report(mapped.report), "\n");
+      }
+    }
+  }
+  report["garment"] = garment;
+  summary += absl::StrCat(
+      "garment   ", garment["variant"].get<std::string>(), ": ", evidence.reason,
+      garment.contains("reason") ? "; " + garment["reason"].get<std::string>() : std::string(),
+      "\n");
+  if (control.cancelled()) return cancelled();
+
   // Compressed while the levels are reconstructed and measured (from a copy the task owns).
   // The PNG is encoded once: its bytes are written and handed to the export, which embeds them.
   out.record("displacement.png");
@@ -473,12 +576,6 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
     SCANRIG_RETURN_IF_ERROR(written);
     return write_displacement_image(exr, *image);
   });
-  summary += absl::StrCat("map       ", format_map_report(mapped.report), "\n");
-  // The residual layer: what no normal volume holds is carried beside the map, not dropped.
-  SCANRIG_ASSIGN_OR_RETURN(
-      const ResidualLayer residual,
-      extract_residual_layer(scan.mesh, mapped.scan_coordinates, fitted.mesh, settings.residual));
-  report["stages"]["residual"] = to_json(residual.report);
   if (!residual.mesh.faces.empty()) {
     SCANRIG_RETURN_IF_ERROR(out.write_mesh_artifact("residual.ply", residual.mesh));
     summary += absl::StrCat("residual  ", residual.report.triangles, " triangles in ",

@@ -182,6 +182,15 @@ FieldTable extent_fields(ScanExtentSettings& s) {
   return t;
 }
 
+FieldTable garment_fields(GarmentChoiceSettings& s) {
+  FieldTable t;
+  t.number("enabled", &s.enabled)
+      .number("min_leg_bridge_area_fraction", &s.min_leg_bridge_area_fraction)
+      .number("hem_quantile", &s.hem_quantile)
+      .number("max_residual_ratio", &s.max_residual_ratio);
+  return t;
+}
+
 FieldTable verdict_fields(VerdictSettings& s) {
   FieldTable t;
   t.number("level", &s.level)
@@ -225,6 +234,7 @@ std::map<std::string, FieldTable> sections(PipelineSettings& p) {
   out.emplace("export", export_fields(p.export_settings));
   out.emplace("verdict", verdict_fields(p.verdict));
   out.emplace("residual", residual_fields(p.residual));
+  out.emplace("garment", garment_fields(p.garment));
   return out;
 }
 
@@ -241,6 +251,7 @@ Status PipelineSettings::validate() const {
   SCANRIG_RETURN_IF_ERROR(export_settings.validate());
   SCANRIG_RETURN_IF_ERROR(verdict.validate());
   SCANRIG_RETURN_IF_ERROR(residual.validate());
+  SCANRIG_RETURN_IF_ERROR(garment.validate());
   if (max_level < 0 || max_level > kMaxUniformLevel) {
     return absl::InvalidArgumentError(
         absl::StrCat("max_level must be in [0, ", kMaxUniformLevel, "], got ", max_level));
@@ -267,8 +278,8 @@ Status apply_settings_json(std::string_view text, PipelineSettings* settings) {
     if (it == tables.end()) {
       return absl::InvalidArgumentError(
           absl::StrCat("unknown settings section '", key,
-                       "' (known: extent, register, fit, map, residual, adaptive, metrics, export, "
-                       "verdict, max_level)"));
+                       "' (known: extent, register, fit, map, residual, garment, adaptive, "
+                       "metrics, export, verdict, max_level)"));
     }
     SCANRIG_RETURN_IF_ERROR(it->second.apply(key, value));
   }

@@ -12,6 +12,7 @@
 #include "map/residual_layer.h"
 #include "metrics/surface_distance.h"
 #include "pipeline/export.h"
+#include "pipeline/garment_choice.h"
 #include "pipeline/verdict.h"
 #include "reconstruct/reconstruct.h"
 #include "register/register.h"
@@ -23,7 +24,8 @@ struct PipelineSettings {
   RegisterSettings registration;
   FitSettings fit;
   MapSettings map;
-  ResidualSettings residual;  ///< the scan surface outside every normal volume
+  ResidualSettings residual;      ///< the scan surface outside every normal volume
+  GarmentChoiceSettings garment;  ///< when a garment variant of the template is tried
   /// Uniform levels reconstructed and evaluated: 0..max_level (the paper's tables: 0-4).
   int max_level = 4;
   AdaptiveSettings adaptive;

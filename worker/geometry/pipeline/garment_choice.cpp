@@ -1,0 +1,137 @@
+#include "pipeline/garment_choice.h"
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <vector>
+
+#include "absl/strings/str_cat.h"
+#include "model/kinematics.h"
+
+namespace scanrig {
+namespace {
+
+constexpr std::array<int, 3> kLeftLeg = {kLHip, kLKnee, kLAnkle};
+constexpr std::array<int, 3> kRightLeg = {kRHip, kRKnee, kRAnkle};
+
+bool has_any(const std::vector<int32_t>& bones, const std::array<int, 3>& of) {
+  return std::any_of(of.begin(), of.end(), [&](int b) {
+    return std::find(bones.begin(), bones.end(), b) != bones.end();
+  });
+}
+
+// A leg as a polyline: hip, knee, ankle, toe tip.
+using LegPoints = std::array<Vec3, 4>;
+
+// The two legs' polylines, posed by `pose` (or at rest for the rest pose). A skeleton without
+// toe-tip sites ends its legs at the ankles (the last segment has zero length).
+std::array<LegPoints, 2> leg_polylines(const Skeleton& skeleton, const Pose& pose) {
+  const SkeletonState state = forward_kinematics(skeleton, pose);
+  std::array<LegPoints, 2> legs;
+  const std::array<const char*, 2> toes = {"l_toe_tip", "r_toe_tip"};
+  for (int side = 0; side < 2; ++side) {
+    const auto& joints = side == 0 ? kLeftLeg : kRightLeg;
+    for (int k = 0; k < 3; ++k) legs[side][k] = state.joint_world[joints[k]].translation;
+    legs[side][3] = legs[side][2];
+    for (const SiteSpec& site : skeleton.sites) {
+      if (site.name == toes[side]) {
+        legs[side][3] = bone_point(skeleton, state, site.joint, site.rest_position);
+      }
+    }
+  }
+  return legs;
+}
+
+// Position of `q` along the nearer leg (0 hip, 1 knee, 2 ankle, 3 toe tip).
+double leg_position(Vec3 q, const std::array<LegPoints, 2>& legs) {
+  double best = std::numeric_limits<double>::infinity(), position = 0;
+  for (const LegPoints& leg : legs) {
+    for (int s = 0; s < 3; ++s) {
+      const Vec3 a = leg[s], b = leg[s + 1];
+      const Vec3 ab = b - a;
+      const double t = std::clamp(dot(q - a, ab) / std::max(dot(ab, ab), 1e-12), 0.0, 1.0);
+      const double d = squared_norm(q - (a + t * ab));
+      if (d < best) {
+        best = d;
+        position = s + t;
+      }
+    }
+  }
+  return position;
+}
+
+// Height of leg position `u` on the rest pose's legs, the mean of left and right.
+double rest_height(const Skeleton& skeleton, double u) {
+  const int s = std::clamp(static_cast<int>(u), 0, 2);
+  const double t = u - s;
+  double y = 0;
+  for (const LegPoints& leg : leg_polylines(skeleton, Pose::rest(skeleton))) {
+    y += 0.5 * (leg[s].y + t * (leg[s + 1].y - leg[s].y));
+  }
+  return y;
+}
+
+}  // namespace
+
+GarmentEvidence measure_garment_evidence(const Skeleton& skeleton, const Pose& pose,
+                                         const ResidualLayer& residual,
+                                         const GarmentChoiceSettings& settings) {
+  GarmentEvidence e;
+  const std::vector<ResidualPatch>& patches = residual.report.patches;
+  std::vector<uint8_t> bridging(patches.size(), 0);
+  for (size_t p = 0; p < patches.size(); ++p) {
+    if (has_any(patches[p].bones, kLeftLeg) && has_any(patches[p].bones, kRightLeg)) {
+      bridging[p] = 1;
+      e.leg_bridge_area_fraction += patches[p].area_fraction;
+      ++e.leg_bridge_patches;
+    }
+  }
+  if (e.leg_bridge_patches > 0 && residual.vertex_patch.size() == residual.mesh.positions.size()) {
+    const std::array<LegPoints, 2> legs = leg_polylines(skeleton, pose);
+    std::vector<double> positions;
+    for (size_t v = 0; v < residual.mesh.positions.size(); ++v) {
+      const int32_t p = residual.vertex_patch[v];
+      if (p >= 0 && bridging[p]) {
+        positions.push_back(leg_position(residual.mesh.positions[v], legs));
+      }
+    }
+    if (!positions.empty()) {
+      const size_t k = std::min(
+          positions.size() - 1,
+          static_cast<size_t>(settings.hem_quantile * static_cast<double>(positions.size())));
+      std::nth_element(positions.begin(), positions.begin() + k, positions.end());
+      e.hem_leg_position = positions[k];
+      e.hem_rest_height_m = rest_height(skeleton, e.hem_leg_position);
+    }
+  }
+  e.robe_indicated = settings.enabled && e.hem_leg_position > 0 &&
+                     e.leg_bridge_area_fraction >= settings.min_leg_bridge_area_fraction;
+  e.reason = absl::StrCat(absl::SixDigits(100 * e.leg_bridge_area_fraction),
+                          " % of the scan's area is outside the body's "
+                          "normal volumes in ",
+                          e.leg_bridge_patches, " patches spanning both legs (threshold ",
+                          absl::SixDigits(100 * settings.min_leg_bridge_area_fraction), " %)");
+  if (e.leg_bridge_patches > 0) {
+    absl::StrAppend(&e.reason, "; they reach ", absl::SixDigits(e.hem_leg_position),
+                    " along the legs (0 hips, 1 knees, 2 ankles, 3 toe tips)");
+  }
+  if (!settings.enabled) absl::StrAppend(&e.reason, "; garment variants are disabled");
+  return e;
+}
+
+GarmentChoice choose_garment_variant(double body_residual_area_fraction,
+                                     double variant_residual_area_fraction,
+                                     const GarmentChoiceSettings& settings) {
+  GarmentChoice c;
+  c.use_variant =
+      variant_residual_area_fraction <= settings.max_residual_ratio * body_residual_area_fraction;
+  c.reason = absl::StrCat("residual layer ", absl::SixDigits(100 * variant_residual_area_fraction),
+                          " % of the scan's area with the variant against ",
+                          absl::SixDigits(100 * body_residual_area_fraction),
+                          " % with the body (kept if at most ",
+                          absl::SixDigits(100 * settings.max_residual_ratio), " % of it)");
+  return c;
+}
+
+}  // namespace scanrig

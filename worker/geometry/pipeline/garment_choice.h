@@ -1,0 +1,73 @@
+#pragma once
+// Which control mesh a scan gets (docs/pipeline.md, "Garment variants"): the body, or a
+// template variant whose surface covers a garment that joins the legs. The evidence is measured
+// on the scan after the body's fit and map: the scan surface outside every normal volume of the
+// body (the residual layer) in patches that span both legs is cloth between the legs that no
+// surface over the body can hold -- a robe, a dress, a long skirt. Its lowest reach along the
+// posed legs gives the hem, which is carried to the rest pose along the same legs, so the
+// variant is built for the template's proportions whatever the subject's.
+//
+//   const GarmentEvidence e = measure_garment_evidence(tmpl.skeleton, registered.pose,
+//                                                      residual, settings.garment);
+//   if (e.robe_indicated) ... build the variant at e.hem_rest_height_m, fit, map, then
+//   const GarmentChoice c = choose_garment_variant(e, body_residual, variant_residual, s);
+#include <string>
+
+#include "core/status.h"
+#include "map/residual_layer.h"
+#include "model/skeleton.h"
+
+namespace scanrig {
+
+/// JSON section "garment".
+struct GarmentChoiceSettings {
+  /// Try the garment variants at all (else every scan gets the body).
+  bool enabled = true;
+  /// The robe variant is tried when residual patches that span both legs hold at least this
+  /// share of the scan's area. A plain body leaves almost nothing there (a few tenths of a
+  /// percent at the crotch of a noisy scan); cloth joining the legs leaves several percent.
+  double min_leg_bridge_area_fraction = 0.02;
+  /// The hem: this quantile of the bridging patches' vertices' positions along the legs (0 at
+  /// the hips, 1 at the knees, 2 at the ankles, 3 at the toe tips: cloth over the feet). Below 1, a
+  /// few stray vertices (a fold or a foot) do not drag the hem down.
+  double hem_quantile = 0.97;
+  /// The variant is kept only if its residual layer is at most this share of the body's
+  /// (measured, not assumed: a scan the variant does not suit keeps the body).
+  double max_residual_ratio = 0.8;
+
+  Status validate() const;
+};
+
+struct GarmentEvidence {
+  /// Share of the scan's area in residual patches whose vertices follow both a left-leg and a
+  /// right-leg bone (hip, knee or ankle).
+  double leg_bridge_area_fraction = 0;
+  int leg_bridge_patches = 0;
+  /// The hem's position along the posed legs (0 hips, 1 knees, 2 ankles, 3 toe tips); 0
+  /// without evidence.
+  double hem_leg_position = 0;
+  /// The same position on the rest pose's legs: its height (rest-pose y, m; the mean of both
+  /// legs), what the variant is built with.
+  double hem_rest_height_m = 0;
+  bool robe_indicated = false;
+  std::string reason;  ///< the measurement and the threshold, in words
+};
+
+/// Measures the evidence on the body's residual layer (with its skin and vertex_patch) for the
+/// skeleton posed by `pose` (registration's).
+GarmentEvidence measure_garment_evidence(const Skeleton& skeleton, const Pose& pose,
+                                         const ResidualLayer& residual,
+                                         const GarmentChoiceSettings& settings);
+
+struct GarmentChoice {
+  bool use_variant = false;
+  std::string reason;
+};
+
+/// After both were fitted and mapped: the variant if its residual layer is small enough
+/// against the body's.
+GarmentChoice choose_garment_variant(double body_residual_area_fraction,
+                                     double variant_residual_area_fraction,
+                                     const GarmentChoiceSettings& settings);
+
+}  // namespace scanrig

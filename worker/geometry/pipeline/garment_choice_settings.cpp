@@ -1,0 +1,25 @@
+// GarmentChoiceSettings::validate, apart from the choice so that a front end can check a job's
+// settings without linking the stages (the scanrig_settings library).
+#include "absl/strings/str_cat.h"
+#include "pipeline/garment_choice.h"
+
+namespace scanrig {
+
+Status GarmentChoiceSettings::validate() const {
+  if (!(min_leg_bridge_area_fraction >= 0 && min_leg_bridge_area_fraction <= 1)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("garment settings: min_leg_bridge_area_fraction must be in [0, 1], got ",
+                     min_leg_bridge_area_fraction));
+  }
+  if (!(hem_quantile >= 0.5 && hem_quantile <= 1)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("garment settings: hem_quantile must be in [0.5, 1], got ", hem_quantile));
+  }
+  if (!(max_residual_ratio > 0 && max_residual_ratio <= 1)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "garment settings: max_residual_ratio must be in (0, 1], got ", max_residual_ratio));
+  }
+  return absl::OkStatus();
+}
+
+}  // namespace scanrig
