@@ -67,14 +67,54 @@ TEST(GarmentChoice, ClothBetweenTheLegsIndicatesTheRobeWithItsHem) {
       << "nothing unmapped, no robe";
 }
 
-TEST(GarmentChoice, TheVariantIsKeptOnlyIfItsResidualLayerIsSmaller) {
-  const GarmentChoiceSettings s;  // at most 0.8 of the body's
-  EXPECT_TRUE(choose_garment_variant(0.25, 0.01, s).use_variant);
-  EXPECT_FALSE(choose_garment_variant(0.25, 0.22, s).use_variant);
+TEST(GarmentChoice, TheVariantIsKeptOnlyIfItsResidualLayerIsSmallerAndItFits) {
+  const GarmentChoiceSettings s;  // residual at most 0.8 of the body's, fit at most 1.4x
+  const ControlMeasures body{0.25, 0.005};
+  EXPECT_TRUE(choose_garment_variant(body, {0.01, 0.004}, s).use_variant);
+  EXPECT_FALSE(choose_garment_variant(body, {0.22, 0.004}, s).use_variant);
   GarmentChoiceSettings half = s;
   half.max_residual_ratio = 0.5;
-  EXPECT_FALSE(choose_garment_variant(0.25, 0.15, half).use_variant) << "0.6 of it is too much";
-  EXPECT_NE(choose_garment_variant(0.25, 0.22, s).reason.find("22 %"), std::string::npos);
+  EXPECT_FALSE(choose_garment_variant(body, {0.15, 0.004}, half).use_variant)
+      << "0.6 of it is too much";
+  EXPECT_NE(choose_garment_variant(body, {0.22, 0.004}, s).reason.find("22 %"), std::string::npos);
+  // A smaller residual layer does not make up for a surface the fit left off the scan.
+  const GarmentChoice off = choose_garment_variant(body, {0.01, 0.008}, s);
+  EXPECT_FALSE(off.use_variant);
+  EXPECT_NE(off.reason.find("fit RMS 8 mm against 5 mm"), std::string::npos) << off.reason;
+  EXPECT_TRUE(choose_garment_variant(body, {0.01, 0.0069}, s).use_variant) << "1.38x fits";
+}
+
+TEST(GarmentChoice, TheRobeIsRegisteredWithTheKneesItCoversOnTheHipAnkleLines) {
+  const Template body = make_mannequin();
+  const Skeleton& s = body.skeleton;
+  LandmarkSet landmarks;
+  landmarks.points["l_hip"] = {0.1, 0.9, 0.0};
+  landmarks.points["l_ankle"] = {0.1, 0.1, -0.02};
+  landmarks.points["l_knee"] = {0.1, 0.5, 0.08};  // on the cloth, 8 cm in front
+  landmarks.points["r_hip"] = {-0.1, 0.9, 0.0};
+  landmarks.points["r_ankle"] = {-0.1, 0.1, 0.0};
+  landmarks.rays["r_knee"] = {{-0.1, 0.5, 1.0}, {0, 0, -1}};  // a ray is kept as it is
+  GarmentEvidence e;
+  e.hem_leg_position = 2.2;  // below the ankles: the knees are covered
+  const GarmentChoiceSettings settings;
+  std::vector<std::string> moved;
+  const LandmarkSet out = robe_landmarks(landmarks, s, e, settings, &moved);
+  ASSERT_EQ(moved, std::vector<std::string>{"l_knee"});
+  const double thigh = distance(s.joints[kLHip].rest_position, s.joints[kLKnee].rest_position);
+  const double shank = distance(s.joints[kLKnee].rest_position, s.joints[kLAnkle].rest_position);
+  const double t = thigh / (thigh + shank);
+  const Vec3 knee = out.points.at("l_knee");
+  EXPECT_NEAR(knee.y, 0.9 - 0.8 * t, 1e-12);
+  EXPECT_NEAR(knee.z, -0.02 * t, 1e-12) << "on the hip-ankle line, not on the cloth";
+  EXPECT_EQ(out.rays.count("r_knee"), 1u);
+  EXPECT_EQ(out.points.at("l_hip").x, 0.1) << "the other landmarks are the scan's";
+
+  GarmentEvidence skirt = e;
+  skirt.hem_leg_position = 0.8;  // above the knees: they are seen
+  EXPECT_EQ(robe_landmarks(landmarks, s, skirt, settings).points.at("l_knee").z, 0.08);
+  GarmentChoiceSettings off = settings;
+  off.straighten_covered_knees = false;
+  EXPECT_EQ(robe_landmarks(landmarks, s, e, off).points.at("l_knee").z, 0.08);
 }
 
 TEST(GarmentChoice, SettingsAreValidatedAndOverridable) {
@@ -86,7 +126,8 @@ TEST(GarmentChoice, SettingsAreValidatedAndOverridable) {
   EXPECT_FALSE(p.garment.enabled);
   for (const char* bad :
        {R"({"garment": {"hem_quantile": 0.2}})", R"({"garment": {"max_residual_ratio": 0}})",
-        R"({"garment": {"min_leg_bridge_area_fraction": 2}})"}) {
+        R"({"garment": {"min_leg_bridge_area_fraction": 2}})",
+        R"({"garment": {"max_fit_distance_ratio": 0}})"}) {
     const Status s = apply_settings_json(bad, &p);
     EXPECT_FALSE(s.ok()) << bad;
     EXPECT_NE(std::string(s.message()).find("garment settings"), std::string::npos) << s;

@@ -266,7 +266,7 @@ TEST(RunPipeline, RobeSubjectGetsTheRobeVariant) {
     request.settings_json = s.dump();
     const StatusOr<PipelineOutcome> outcome = run_pipeline(request, {});
     EXPECT_TRUE(outcome.ok()) << outcome.status();
-    return read_json_file(dir / name / "report.json");
+    return testing::read_json_file(dir / name / "report.json");
   };
   const json body = run(false, "body");
   const json robe = run(true, "robe");

@@ -120,17 +120,54 @@ GarmentEvidence measure_garment_evidence(const Skeleton& skeleton, const Pose& p
   return e;
 }
 
-GarmentChoice choose_garment_variant(double body_residual_area_fraction,
-                                     double variant_residual_area_fraction,
+LandmarkSet robe_landmarks(const LandmarkSet& landmarks, const Skeleton& skeleton,
+                           const GarmentEvidence& evidence, const GarmentChoiceSettings& settings,
+                           std::vector<std::string>* moved) {
+  LandmarkSet out = landmarks;
+  if (!settings.straighten_covered_knees || evidence.hem_leg_position <= 1) return out;
+  struct Side {
+    const char* hip;
+    const char* knee;
+    const char* ankle;
+    int hip_joint, knee_joint, ankle_joint;
+  };
+  static constexpr std::array<Side, 2> kSides = {
+      {{"l_hip", "l_knee", "l_ankle", kLHip, kLKnee, kLAnkle},
+       {"r_hip", "r_knee", "r_ankle", kRHip, kRKnee, kRAnkle}}};
+  for (const Side& side : kSides) {
+    const auto knee = out.points.find(side.knee);
+    const auto hip = landmarks.points.find(side.hip);
+    const auto ankle = landmarks.points.find(side.ankle);
+    if (knee == out.points.end() || hip == landmarks.points.end() ||
+        ankle == landmarks.points.end()) {
+      continue;
+    }
+    const double thigh = distance(skeleton.joints[side.hip_joint].rest_position,
+                                  skeleton.joints[side.knee_joint].rest_position);
+    const double shank = distance(skeleton.joints[side.knee_joint].rest_position,
+                                  skeleton.joints[side.ankle_joint].rest_position);
+    const double t = thigh / std::max(thigh + shank, 1e-9);
+    knee->second = hip->second + t * (ankle->second - hip->second);
+    if (moved != nullptr) moved->push_back(side.knee);
+  }
+  return out;
+}
+
+GarmentChoice choose_garment_variant(const ControlMeasures& body, const ControlMeasures& variant,
                                      const GarmentChoiceSettings& settings) {
   GarmentChoice c;
-  c.use_variant =
-      variant_residual_area_fraction <= settings.max_residual_ratio * body_residual_area_fraction;
-  c.reason = absl::StrCat("residual layer ", absl::SixDigits(100 * variant_residual_area_fraction),
+  const bool smaller_residual =
+      variant.residual_area_fraction <= settings.max_residual_ratio * body.residual_area_fraction;
+  const bool fits = variant.fit_rms_m <= settings.max_fit_distance_ratio * body.fit_rms_m;
+  c.use_variant = smaller_residual && fits;
+  c.reason = absl::StrCat("residual layer ", absl::SixDigits(100 * variant.residual_area_fraction),
                           " % of the scan's area with the variant against ",
-                          absl::SixDigits(100 * body_residual_area_fraction),
+                          absl::SixDigits(100 * body.residual_area_fraction),
                           " % with the body (kept if at most ",
-                          absl::SixDigits(100 * settings.max_residual_ratio), " % of it)");
+                          absl::SixDigits(100 * settings.max_residual_ratio), " % of it); fit RMS ",
+                          absl::SixDigits(1e3 * variant.fit_rms_m), " mm against ",
+                          absl::SixDigits(1e3 * body.fit_rms_m), " mm (kept if at most ",
+                          absl::SixDigits(settings.max_fit_distance_ratio), " times it)");
   return c;
 }
 

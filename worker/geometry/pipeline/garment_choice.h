@@ -11,10 +11,19 @@
 //                                                      residual, settings.garment);
 //   if (e.robe_indicated) ... build the variant at e.hem_rest_height_m, fit, map, then
 //   const GarmentChoice c = choose_garment_variant(e, body_residual, variant_residual, s);
+//
+// The variant is registered with robe_landmarks(): a knee the robe covers is put on the
+// straight line from its hip to its ankle, as a robe hangs. Under cloth a knee landmark marks
+// the cloth over the knee (a few centimetres in front of the joint, further where the cloth
+// drapes over it), and the variant's tube below the hips follows the legs' bones, so a knee
+// bent by that offset tilts the cloth away from the scan (the back panel forward of a robe
+// that hangs straight, its floor under the front) where the fit cannot bring it back.
 #include <string>
+#include <vector>
 
 #include "core/status.h"
 #include "map/residual_layer.h"
+#include "model/landmarks.h"
 #include "model/skeleton.h"
 
 namespace scanrig {
@@ -34,6 +43,17 @@ struct GarmentChoiceSettings {
   /// The variant is kept only if its residual layer is at most this share of the body's
   /// (measured, not assumed: a scan the variant does not suit keeps the body).
   double max_residual_ratio = 0.8;
+  /// ... and only if its fit's RMS vertex-to-scan distance is at most this multiple of the
+  /// body's. A robe the tube does not follow (one that flares far beyond the tube's ease, or
+  /// hangs straight past a leg swung forward) leaves the tube's panels and floor inside the
+  /// cloth where the fit cannot bring them out: its residual layer can still be smaller, but
+  /// the avatar carries surface far from the scan. Measured (RMS against the body's): 1.51 for
+  /// such a synthetic robe, whose level-3 error doubled; 0.44-1.34 for the robes, skirts and
+  /// statues the variant fits better.
+  double max_fit_distance_ratio = 1.4;
+  /// Register the variant with the knees it covers on the hip-ankle lines (robe_landmarks);
+  /// else with the scan's own knee landmarks.
+  bool straighten_covered_knees = true;
 
   Status validate() const;
 };
@@ -59,15 +79,29 @@ GarmentEvidence measure_garment_evidence(const Skeleton& skeleton, const Pose& p
                                          const ResidualLayer& residual,
                                          const GarmentChoiceSettings& settings);
 
+/// The landmarks the robe variant is registered with: `landmarks`, where the robe covers the
+/// knees (evidence.hem_leg_position > 1, below the knees) and the setting is on, with each
+/// knee given as a point replaced by the point on its side's hip-ankle segment at the
+/// skeleton's rest ratio |hip knee| / (|hip knee| + |knee ankle|); a knee given as a ray, or whose
+/// hip or ankle is not a point, is kept. `moved` (optional) receives the names replaced.
+LandmarkSet robe_landmarks(const LandmarkSet& landmarks, const Skeleton& skeleton,
+                           const GarmentEvidence& evidence, const GarmentChoiceSettings& settings,
+                           std::vector<std::string>* moved = nullptr);
+
 struct GarmentChoice {
   bool use_variant = false;
   std::string reason;
 };
 
+/// What the choice compares of one fitted and mapped control mesh.
+struct ControlMeasures {
+  double residual_area_fraction = 0;  ///< the residual layer's share of the scan's area
+  double fit_rms_m = 0;               ///< the fit's RMS vertex-to-scan distance
+};
+
 /// After both were fitted and mapped: the variant if its residual layer is small enough
-/// against the body's.
-GarmentChoice choose_garment_variant(double body_residual_area_fraction,
-                                     double variant_residual_area_fraction,
+/// against the body's and its fitted surface lies on the scan about as well.
+GarmentChoice choose_garment_variant(const ControlMeasures& body, const ControlMeasures& variant,
                                      const GarmentChoiceSettings& settings);
 
 }  // namespace scanrig

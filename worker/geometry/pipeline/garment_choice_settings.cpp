@@ -1,5 +1,7 @@
 // GarmentChoiceSettings::validate, apart from the choice so that a front end can check a job's
 // settings without linking the stages (the scanrig_settings library).
+#include <cmath>
+
 #include "absl/strings/str_cat.h"
 #include "pipeline/garment_choice.h"
 
@@ -18,6 +20,10 @@ Status GarmentChoiceSettings::validate() const {
   if (!(max_residual_ratio > 0 && max_residual_ratio <= 1)) {
     return absl::InvalidArgumentError(absl::StrCat(
         "garment settings: max_residual_ratio must be in (0, 1], got ", max_residual_ratio));
+  }
+  if (!(max_fit_distance_ratio > 0 && std::isfinite(max_fit_distance_ratio))) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "garment settings: max_fit_distance_ratio must be positive, got ", max_fit_distance_ratio));
   }
   return absl::OkStatus();
 }

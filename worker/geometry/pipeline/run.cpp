@@ -510,19 +510,27 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
     if (!variant.ok()) {
       garment["reason"] = absl::StrCat("kept the body: ", variant.status().message());
     } else {
-      SCANRIG_ASSIGN_OR_RETURN(
-          ControlPass pass,
-          register_fit_and_map(*variant, landmarks, scan.mesh, scan_points, settings, control));
+      std::vector<std::string> straightened;
+      const LandmarkSet variant_landmarks =
+          robe_landmarks(landmarks, variant->skeleton, evidence, settings.garment, &straightened);
+      SCANRIG_ASSIGN_OR_RETURN(ControlPass pass,
+                               register_fit_and_map(*variant, variant_landmarks, scan.mesh,
+                                                    scan_points, settings, control));
       if (control.cancelled()) return cancelled();
       const GarmentChoice choice = choose_garment_variant(
-          residual.report.area_fraction, pass.residual.report.area_fraction, settings.garment);
+          {residual.report.area_fraction, fitted.report.final_distances.rms_m},
+          {pass.residual.report.area_fraction, pass.fitted.report.final_distances.rms_m},
+          settings.garment);
       garment["robe_template"] = variant->name;
       garment["hem_rest_height_m"] = evidence.hem_rest_height_m;
       garment["robe_provenance"] = variant->provenance;
       garment["robe_template_vertices"] = variant->mesh.vertex_count();
       garment["robe_template_cache"] = to_json(variant_cache);
       garment["robe_residual_area_fraction"] = pass.residual.report.area_fraction;
+      garment["robe_straightened_knees"] = straightened;
       garment["robe_fit_mean_m"] = pass.fitted.report.final_distances.mean_m;
+      garment["robe_fit_rms_m"] = pass.fitted.report.final_distances.rms_m;
+      garment["body_fit_rms_m"] = fitted.report.final_distances.rms_m;
       garment["seconds"] = variant_time.seconds();
       garment["reason"] =
           absl::StrCat(choice.use_variant ? "chose the robe: " : "kept the body: ", choice.reason);

@@ -187,7 +187,9 @@ FieldTable garment_fields(GarmentChoiceSettings& s) {
   t.number("enabled", &s.enabled)
       .number("min_leg_bridge_area_fraction", &s.min_leg_bridge_area_fraction)
       .number("hem_quantile", &s.hem_quantile)
-      .number("max_residual_ratio", &s.max_residual_ratio);
+      .number("max_residual_ratio", &s.max_residual_ratio)
+      .number("max_fit_distance_ratio", &s.max_fit_distance_ratio)
+      .number("straighten_covered_knees", &s.straighten_covered_knees);
   return t;
 }
 
