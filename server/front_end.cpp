@@ -93,7 +93,8 @@ struct FrontEnd::Impl {
   std::unique_ptr<grpc::Server> server;         ///< clients: JobService
   std::unique_ptr<grpc::Server> worker_server;  ///< workers: WorkerService, its own threads
   std::string address, worker_address;
-  std::thread sweeper, storage_sweeper;
+  std::thread sweeper, storage_sweeper, health_checker;
+  bool serving = true;  // what grpc.health.v1 says (health_checker only)
 
   std::mutex mutex;
   std::condition_variable cv;
@@ -119,6 +120,22 @@ struct FrontEnd::Impl {
       spdlog::error("lease sweep failed: {}", std::string(n.status().message()));
     } else if (*n > 0) {
       spdlog::info("lease sweep: {} expired lease(s) ended", *n);
+    }
+  }
+
+  // grpc.health.v1 follows the job store: NOT_SERVING while it does not answer (a database
+  // that is down), so that load balancers and probes send calls elsewhere.
+  void check_health() {
+    const Status ping = store->ping();
+    if (ping.ok() == serving || draining.load()) return;
+    serving = ping.ok();
+    server->GetHealthCheckService()->SetServingStatus(serving);
+    worker_server->GetHealthCheckService()->SetServingStatus(serving);
+    if (serving) {
+      spdlog::info("health: the job store answers again; SERVING");
+    } else {
+      spdlog::error("health: the job store does not answer ({}); NOT_SERVING",
+                    std::string(ping.message()));
     }
   }
 
@@ -195,6 +212,7 @@ StatusOr<std::unique_ptr<FrontEnd>> FrontEnd::start(const ServerConfig& config) 
       std::thread([&m] { m.every(m.config.queue.sweep_interval_ms, [&m] { m.sweep_leases(); }); });
   m.storage_sweeper = std::thread(
       [&m] { m.every(m.config.retention.sweep_interval_ms, [&m] { m.sweep_storage_once(); }); });
+  m.health_checker = std::thread([&m] { m.every(1000, [&m] { m.check_health(); }); });
   // worker.addr first: whoever waits for server.addr finds both.
   write_address(fs::path(config.data_dir) / "worker.addr", m.worker_address);
   write_address(fs::path(config.data_dir) / "server.addr", m.address);
@@ -230,6 +248,7 @@ void FrontEnd::drain() {
   m.cv.notify_all();
   if (m.sweeper.joinable()) m.sweeper.join();
   if (m.storage_sweeper.joinable()) m.storage_sweeper.join();
+  if (m.health_checker.joinable()) m.health_checker.join();
   {
     std::lock_guard lock(m.mutex);
     m.stopped = true;

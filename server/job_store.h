@@ -84,6 +84,9 @@ class JobStore {
   /// The transitions log of one job, oldest first.
   virtual StatusOr<std::vector<TransitionRecord>> transitions(const JobId& id) = 0;
 
+  /// OK when the store answers (the front end's health: NOT_SERVING while it does not).
+  virtual Status ping() = 0;
+
   // ---- storage (server/retention.h, server/storage_budget.h) ----
   /// Terminal jobs that finished before page.finished_before_ms, ordered by (finished_ms,
   /// seq) from just after the page's cursor, at most page.limit.

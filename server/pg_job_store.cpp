@@ -551,4 +551,9 @@ StatusOr<int64_t> PgJobStore::tenant_bytes(const TenantId& tenant) {
   return r.rows() == 0 ? int64_t{0} : r.i64(0, 0);
 }
 
+Status PgJobStore::ping() {
+  std::lock_guard lock(mutex_);
+  return impl_->exec("SELECT 1").status();
+}
+
 }  // namespace scanrig::service

@@ -52,6 +52,7 @@ class PgJobStore final : public JobStore {
   Status delete_job(const JobId& id) override;
   StatusOr<std::vector<BlobDigest>> referenced_blobs() override;
   StatusOr<int64_t> tenant_bytes(const TenantId& tenant) override;
+  Status ping() override;
 
   /// The schema version the database is at.
   StatusOr<int> schema_version();

@@ -617,6 +617,13 @@ StatusOr<int64_t> SqliteJobStore::tenant_bytes(const TenantId& tenant) {
   return row ? s.i64(0) : int64_t{0};
 }
 
+Status SqliteJobStore::ping() {
+  std::lock_guard lock(mutex_);
+  Stmt s(impl_->db, "SELECT 1");
+  SCANRIG_RETURN_IF_ERROR(s.prepared());
+  return s.step().status();
+}
+
 Status SqliteJobStore::check_integrity() {
   std::lock_guard lock(mutex_);
   Stmt s(impl_->db, "PRAGMA integrity_check");

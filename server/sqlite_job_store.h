@@ -51,6 +51,7 @@ class SqliteJobStore final : public JobStore {
   Status delete_job(const JobId& id) override;
   StatusOr<std::vector<BlobDigest>> referenced_blobs() override;
   StatusOr<int64_t> tenant_bytes(const TenantId& tenant) override;
+  Status ping() override;
 
   /// PRAGMA integrity_check == "ok".
   Status check_integrity();

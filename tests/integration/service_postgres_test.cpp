@@ -4,7 +4,13 @@
 #include <gtest/gtest.h>
 #include <signal.h>
 
+#include <grpcpp/generic/generic_stub.h>
+#include <grpcpp/grpcpp.h>
+
+#include <chrono>
+#include <condition_variable>
 #include <filesystem>
+#include <mutex>
 #include <thread>
 
 #include "integration/service_cluster.h"
@@ -40,6 +46,46 @@ SharedQueue shared_queue() {
   q.options.database = q.conninfo;
   q.options.blob_dir = q.blobs.string();
   return q;
+}
+
+// grpc.health.v1.Health/Check of the whole server, by hand (an empty request; the response's
+// field 1 is the status: 1 SERVING, 2 NOT_SERVING); -1 if the call failed.
+int health_status(const std::string& address) {
+  auto channel = grpc::CreateChannel(address, grpc::InsecureChannelCredentials());
+  grpc::GenericStub stub(channel);
+  grpc::ClientContext ctx;
+  ctx.set_deadline(std::chrono::system_clock::now() + std::chrono::seconds(5));
+  grpc::ByteBuffer request, response;
+  grpc::Slice empty;
+  request = grpc::ByteBuffer(&empty, 1);
+  std::mutex mutex;
+  std::condition_variable done_cv;
+  bool done = false;
+  grpc::Status status;
+  stub.UnaryCall(&ctx, "/grpc.health.v1.Health/Check", grpc::StubOptions(), &request, &response,
+                 [&](grpc::Status s) {
+                   std::lock_guard lock(mutex);
+                   status = s;
+                   done = true;
+                   done_cv.notify_all();
+                 });
+  std::unique_lock lock(mutex);
+  done_cv.wait(lock, [&] { return done; });
+  if (!status.ok()) return -1;
+  std::vector<grpc::Slice> slices;
+  if (!response.Dump(&slices).ok()) return -1;
+  std::string bytes;
+  for (const auto& sl : slices) bytes.append(reinterpret_cast<const char*>(sl.begin()), sl.size());
+  return bytes.size() == 2 && bytes[0] == 0x08 ? bytes[1] : 0;
+}
+
+// Polls the health of `address` until it is `want` or about 10 s pass.
+bool health_becomes(const std::string& address, int want) {
+  for (int i = 0; i < 100; ++i) {
+    if (health_status(address) == want) return true;
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  }
+  return false;
 }
 
 int succeeded_once(service::PgJobStore& store, const std::string& id) {
@@ -159,6 +205,38 @@ TEST(ServicePostgres, ClientsAndWorkersNamingBothFrontEndsCarryOnWhenOneDies) {
   expect_each_succeeded_once(b, ids, q.conninfo);
   EXPECT_TRUE(Cluster::process_alive(a.worker_pid(0)) && Cluster::process_alive(a.worker_pid(1)))
       << "the workers outlived the front end they were started beside";
+  std::error_code ec;
+  fs::remove_all(q.blobs, ec);
+}
+
+// PostgreSQL stopped with `pg_ctl stop -m immediate` mid-run and started again: the front end
+// reports NOT_SERVING while it is down and calls fail with UNAVAILABLE (no crash, no wrong
+// answer); after the restart it serves again and every acknowledged job completes.
+TEST(ServicePostgres, DatabaseDownMeansNotServingThenEveryAcknowledgedJobCompletes) {
+  SharedQueue q = shared_queue();
+  if (!q.skip.empty()) GTEST_SKIP() << q.skip;
+  const Subject& subject = small_subject();
+  Cluster a(q.options);
+  a.start_server();
+  a.start_worker(0);
+  EXPECT_TRUE(health_becomes(a.address(), 1)) << "SERVING at start";
+  std::vector<std::string> ids;
+  for (int i = 0; i < 6; ++i) {
+    const CliResult r = a.cli({"submit", subject.scan, "--landmarks", subject.landmarks});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    ids.push_back(first_line(r.out));
+  }
+  auto& pg = ThrowawayPostgres::shared();
+  ASSERT_TRUE(pg.stop("immediate"));
+  EXPECT_TRUE(health_becomes(a.address(), 2)) << "NOT_SERVING while the database is down";
+  EXPECT_TRUE(health_becomes(a.worker_address(), 2)) << "on the worker port too";
+  const CliResult down = a.cli({"status", ids.front()});
+  EXPECT_NE(down.exit_code, 0);
+  EXPECT_NE(down.err.find("UNAVAILABLE"), std::string::npos) << down.out << down.err;
+  EXPECT_TRUE(Cluster::process_alive(a.server_pid()));
+  ASSERT_TRUE(pg.start());
+  EXPECT_TRUE(health_becomes(a.address(), 1)) << "SERVING again after the restart";
+  expect_each_succeeded_once(a, ids, q.conninfo);
   std::error_code ec;
   fs::remove_all(q.blobs, ec);
 }
