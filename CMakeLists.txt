@@ -7,6 +7,9 @@ option(SCANRIG_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSaniti
 option(SCANRIG_BUILD_TESTS "Build the unit and integration tests" ON)
 option(SCANRIG_BUILD_BENCHMARKS "Build the benchmark executables (tests/bench)" ON)
 option(SCANRIG_FUZZ "Build the libFuzzer targets of tests/fuzz (needs clang; deploy/fuzz.sh)" OFF)
+option(SCANRIG_UNITY_BUILD
+       "Compile each module's sources in batches (CMake unity builds): a first build in far less CPU, an incremental one recompiles a whole batch (deploy/demo.sh turns it on for a new build folder)"
+       OFF)
 set(SCANRIG_SHARED_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data"
     CACHE PATH "Real test data (statue scans, MakeHuman base model, BVH); tests skip where absent")
 
@@ -85,9 +88,20 @@ function(scanrig_library name)
 endfunction()
 
 add_subdirectory(proto)
+# A first build spends most of its time parsing the same headers (CLI11, nlohmann/json, Eigen,
+# spdlog, gRPC) in every source file; a unity build parses them once per batch of a module's
+# files. Not for the generated protos (their own file-level names) nor the tests.
+set(CMAKE_UNITY_BUILD ${SCANRIG_UNITY_BUILD})
+set(CMAKE_UNITY_BUILD_BATCH_SIZE 8)
+if(SCANRIG_UNITY_BUILD AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+  # A source file included into a batch counts as a header to GCC, which then flags a class of
+  # that file whose member's type is in its anonymous namespace (the pimpl classes' Impl).
+  add_compile_options(-Wno-subobject-linkage)
+endif()
 add_subdirectory(worker)
 add_subdirectory(server)
 add_subdirectory(client)
+set(CMAKE_UNITY_BUILD OFF)
 
 # What deploy/demo.sh runs: the CLI (with its command modules), the front end and the worker.
 add_custom_target(demo DEPENDS scanrig scanrig-server scanrig-worker scanrig-runner)

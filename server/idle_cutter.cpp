@@ -4,7 +4,7 @@
 
 namespace scanrig::service {
 
-using Clock = std::chrono::steady_clock;
+using SteadyClock = std::chrono::steady_clock;
 
 struct IdleCutter::Entry {
   std::chrono::milliseconds idle{0};
@@ -15,7 +15,7 @@ struct IdleCutter::Entry {
 
 namespace {
 int64_t now_ns() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch())
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(SteadyClock::now().time_since_epoch())
       .count();
 }
 }  // namespace

@@ -58,7 +58,7 @@ RayHit cast_ray(const MeshData& m, Vec3 origin, Vec3 dir) {
 }
 
 // ---- Skeleton --------------------------------------------------------------------------------
-DofSpec dof(std::string name, Vec3 axis, double lo_deg, double hi_deg) {
+DofSpec skeleton_dof(std::string name, Vec3 axis, double lo_deg, double hi_deg) {
   return DofSpec{std::move(name), normalized(axis), deg(lo_deg), deg(hi_deg)};
 }
 
@@ -74,14 +74,15 @@ Skeleton build_skeleton(const MeshData& m) {
   set(kVl1, kRoot, kVl1Pos, kSpine);
   set(kSkullbase, kVl1, kSkullbasePos, kHead);
   // Flexion bends forward (+Z); lateral bending about +Z tilts the top to the subject's left.
-  J[kRoot].dofs = {dof("humanoid_root.rx", {1, 0, 0}, -180, 180),
-                   dof("humanoid_root.ry", {0, 1, 0}, -180, 180),
-                   dof("humanoid_root.rz", {0, 0, 1}, -180, 180)};
-  J[kVl1].dofs = {dof("vl1.flexion", {1, 0, 0}, -30, 70), dof("vl1.lateral", {0, 0, -1}, -35, 35),
-                  dof("vl1.twist", {0, 1, 0}, -45, 45)};
-  J[kSkullbase].dofs = {dof("skullbase.flexion", {1, 0, 0}, -50, 60),
-                        dof("skullbase.lateral", {0, 0, -1}, -40, 40),
-                        dof("skullbase.twist", {0, 1, 0}, -70, 70)};
+  J[kRoot].dofs = {skeleton_dof("humanoid_root.rx", {1, 0, 0}, -180, 180),
+                   skeleton_dof("humanoid_root.ry", {0, 1, 0}, -180, 180),
+                   skeleton_dof("humanoid_root.rz", {0, 0, 1}, -180, 180)};
+  J[kVl1].dofs = {skeleton_dof("vl1.flexion", {1, 0, 0}, -30, 70),
+                  skeleton_dof("vl1.lateral", {0, 0, -1}, -35, 35),
+                  skeleton_dof("vl1.twist", {0, 1, 0}, -45, 45)};
+  J[kSkullbase].dofs = {skeleton_dof("skullbase.flexion", {1, 0, 0}, -50, 60),
+                        skeleton_dof("skullbase.lateral", {0, 0, -1}, -40, 40),
+                        skeleton_dof("skullbase.twist", {0, 1, 0}, -70, 70)};
 
   // Limb axes for the left side; the right side mirrors them (mirror_axis).
   const Vec3 elbow_axis = normalized(cross(kArmDir, {0, 0, 1}));  // flexion brings the hand forward
@@ -105,21 +106,21 @@ Skeleton build_skeleton(const MeshData& m) {
     set(hip, kRoot, P(kHipPos), kThigh);
     set(kn, hip, P(kKneePos), kShank);
     set(an, kn, P(kAnklePos), kFoot);
-    J[sc].dofs = {dof(pre + "sternoclavicular.elevation", A({0, 0, 1}), -10, 30),
-                  dof(pre + "sternoclavicular.protraction", A({0, -1, 0}), -20, 25)};
+    J[sc].dofs = {skeleton_dof(pre + "sternoclavicular.elevation", A({0, 0, 1}), -10, 30),
+                  skeleton_dof(pre + "sternoclavicular.protraction", A({0, -1, 0}), -20, 25)};
     // Rest: arm 50 degrees abducted from hanging, so adduction to hanging is -50.
-    J[sh].dofs = {dof(pre + "shoulder.flexion", A({-1, 0, 0}), -50, 150),
-                  dof(pre + "shoulder.abduction", A({0, 0, 1}), -55, 120),
-                  dof(pre + "shoulder.twist", A(kArmDir), -70, 70)};
-    J[el].dofs = {dof(pre + "elbow.flexion", A(elbow_axis), 0, 150)};
-    J[wr].dofs = {dof(pre + "wrist.flexion", A(wrist_flex_axis), -70, 80),
-                  dof(pre + "wrist.deviation", A(kPalmNormal), -25, 35)};
+    J[sh].dofs = {skeleton_dof(pre + "shoulder.flexion", A({-1, 0, 0}), -50, 150),
+                  skeleton_dof(pre + "shoulder.abduction", A({0, 0, 1}), -55, 120),
+                  skeleton_dof(pre + "shoulder.twist", A(kArmDir), -70, 70)};
+    J[el].dofs = {skeleton_dof(pre + "elbow.flexion", A(elbow_axis), 0, 150)};
+    J[wr].dofs = {skeleton_dof(pre + "wrist.flexion", A(wrist_flex_axis), -70, 80),
+                  skeleton_dof(pre + "wrist.deviation", A(kPalmNormal), -25, 35)};
     // Hip flexion swings the thigh forward; knee flexion the shank backward.
-    J[hip].dofs = {dof(pre + "hip.flexion", A({-1, 0, 0}), -25, 120),
-                   dof(pre + "hip.abduction", A({0, 0, 1}), -25, 45),
-                   dof(pre + "hip.twist", A({0, -1, 0}), -40, 40)};
-    J[kn].dofs = {dof(pre + "knee.flexion", A({1, 0, 0}), 0, 150)};
-    J[an].dofs = {dof(pre + "ankle.flexion", A({-1, 0, 0}), -50, 20)};  // + = dorsiflexion
+    J[hip].dofs = {skeleton_dof(pre + "hip.flexion", A({-1, 0, 0}), -25, 120),
+                   skeleton_dof(pre + "hip.abduction", A({0, 0, 1}), -25, 45),
+                   skeleton_dof(pre + "hip.twist", A({0, -1, 0}), -40, 40)};
+    J[kn].dofs = {skeleton_dof(pre + "knee.flexion", A({1, 0, 0}), 0, 150)};
+    J[an].dofs = {skeleton_dof(pre + "ankle.flexion", A({-1, 0, 0}), -50, 20)};  // + = dorsiflexion
   }
 
   // Sites on the surface: first hit along the limb from inside.

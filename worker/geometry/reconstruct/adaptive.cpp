@@ -11,7 +11,7 @@
 namespace scanrig {
 namespace {
 
-uint64_t edge_key(int32_t a, int32_t b) {
+uint64_t refinement_edge_key(int32_t a, int32_t b) {
   if (a > b) std::swap(a, b);
   return (static_cast<uint64_t>(static_cast<uint32_t>(a)) << 32) | static_cast<uint32_t>(b);
 }
@@ -85,13 +85,13 @@ class Refiner {
 
   void link(int32_t t) {
     for (int k = 0; k < 3; ++k) {
-      EdgeTris& e = edges_[edge_key(tris_[t].v[k], tris_[t].v[(k + 1) % 3])];
+      EdgeTris& e = edges_[refinement_edge_key(tris_[t].v[k], tris_[t].v[(k + 1) % 3])];
       (e.t[0] < 0 ? e.t[0] : e.t[1]) = t;
     }
   }
   void unlink(int32_t t) {
     for (int k = 0; k < 3; ++k) {
-      EdgeTris& e = edges_[edge_key(tris_[t].v[k], tris_[t].v[(k + 1) % 3])];
+      EdgeTris& e = edges_[refinement_edge_key(tris_[t].v[k], tris_[t].v[(k + 1) % 3])];
       if (e.t[0] == t)
         e.t[0] = e.t[1], e.t[1] = -1;
       else if (e.t[1] == t)
@@ -99,7 +99,7 @@ class Refiner {
     }
   }
   int32_t neighbour(int32_t t, int32_t a, int32_t b) const {
-    const auto it = edges_.find(edge_key(a, b));
+    const auto it = edges_.find(refinement_edge_key(a, b));
     if (it == edges_.end()) return -1;
     return it->second.t[0] == t ? it->second.t[1] : it->second.t[0];
   }
@@ -130,7 +130,7 @@ class Refiner {
       for (int k = 0; k < 3; ++k) {
         const int32_t a = control_.faces[f][k], b = control_.faces[f][(k + 1) % 3];
         const double len = squared_norm(control_.positions[a] - control_.positions[b]);
-        const uint64_t key = edge_key(a, b);
+        const uint64_t key = refinement_edge_key(a, b);
         if (len > best_len || (len == best_len && key > best_key)) {
           best = k, best_len = len, best_key = key;
         }
@@ -175,7 +175,7 @@ class Refiner {
         split_pair(t, -1);
         return absl::OkStatus();
       }
-      if (edge_key(tris_[n].v[0], tris_[n].v[1]) == edge_key(a, b)) {
+      if (refinement_edge_key(tris_[n].v[0], tris_[n].v[1]) == refinement_edge_key(a, b)) {
         split_pair(t, n);
         return absl::OkStatus();
       }
