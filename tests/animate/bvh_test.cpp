@@ -7,6 +7,7 @@
 #include <sstream>
 #include <string>
 
+#include "core/file_io.h"
 #include "support/test_data.h"
 #include "support/tiny_bvh.h"
 
@@ -192,10 +193,8 @@ TEST(Bvh, ReadsEveryRealClip) {
 
 TEST(Bvh, RealClipTruncatedOrCorruptedIsRejected) {
   SCANRIG_SHARED_DATA_OR_SKIP(data);
-  std::ifstream in(data / "mocap" / "cmu_12_03.bvh");
-  std::stringstream ss;
-  ss << in.rdbuf();
-  const std::string text = ss.str();
+  const std::string text = read_file((data / "mocap" / "cmu_12_03.bvh").string()).value_or("");
+  ASSERT_FALSE(text.empty());
   auto truncated = parse_bvh(text.substr(0, text.size() - 200));
   EXPECT_FALSE(truncated.ok()) << "a truncated clip must not parse";
   EXPECT_NE(std::string(truncated.status().message()).find("incomplete"), std::string::npos)

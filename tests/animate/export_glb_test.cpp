@@ -19,6 +19,7 @@
 #include "animate/standard_gltf.h"
 #include "animate/t_pose.h"
 #include "animate/test_pelt.h"
+#include "core/file_io.h"
 #include "map/image_io.h"
 #include "mesh/measure.h"
 #include "mesh/normals.h"
@@ -287,10 +288,9 @@ TEST(GltfClients, RefuseATruncatedFile) {
   const fs::path dir = fs::path(::testing::TempDir());
   const fs::path whole = dir / "clients_whole.glb", cut = dir / "clients_truncated.glb";
   ASSERT_TRUE(export_rigged_glb(t.mesh, t.skeleton, nullptr, nullptr, whole.string()).ok());
-  std::ifstream in(whole, std::ios::binary);
-  std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string bytes = read_file(whole.string()).value_or("");
   ASSERT_GT(bytes.size(), 20000u);
-  std::ofstream(cut, std::ios::binary) << bytes.substr(0, 20000);
+  ASSERT_TRUE(write_file(cut.string(), bytes.substr(0, 20000)).ok());
   const std::string no_assimp = testing::assimp_missing();
   if (no_assimp.empty()) {
     testing::AssimpInfo info;
@@ -312,9 +312,8 @@ TEST(ExportGlb, EmbedsAGivenDisplacementPngAndChecksItsSize) {
   const fs::path dir = fs::path(::testing::TempDir());
   const fs::path png = dir / "existing_displacement.png";
   ASSERT_TRUE(write_displacement_image(png.string(), map).ok());
-  std::ifstream in(png, std::ios::binary);
-  const std::vector<unsigned char> png_bytes((std::istreambuf_iterator<char>(in)),
-                                             std::istreambuf_iterator<char>());
+  const std::string file = read_file(png.string()).value_or("");
+  const std::vector<unsigned char> png_bytes(file.begin(), file.end());
   const StatusOr<std::vector<uint8_t>> encoded = encode_displacement_png(map);
   ASSERT_TRUE(encoded.ok()) << encoded.status();
   EXPECT_TRUE(*encoded == png_bytes) << "encoded in memory, the bytes of the file";

@@ -14,16 +14,15 @@
 #include <string>
 #include <utility>
 
+#include "core/file_io.h"
+
 namespace scanrig::testing {
 
 int run_logged(const std::string& cmd, const std::string& log_name, std::string* output) {
   const std::filesystem::path log = std::filesystem::path(::testing::TempDir()) /
                                     (log_name + "." + std::to_string(getpid()) + ".log");
   const int rc = std::system((cmd + " > '" + log.string() + "' 2>&1").c_str());
-  std::ifstream in(log);
-  std::stringstream text;
-  text << in.rdbuf();
-  *output = text.str();
+  *output = read_file(log.string()).value_or("");
   return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
 }
 
@@ -57,8 +56,7 @@ namespace {
 
 // The glb's chunks: (JSON text, binary bytes); both empty if the file is not a glb.
 std::pair<std::string, std::string> glb_chunks(const std::filesystem::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  const std::string bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const std::string bytes = read_file(path.string()).value_or("");
   if (bytes.size() < 20 || bytes.compare(0, 4, "glTF") != 0 || bytes.compare(16, 4, "JSON") != 0) {
     return {};
   }

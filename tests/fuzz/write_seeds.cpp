@@ -7,6 +7,7 @@
 #include <fstream>
 #include <string>
 
+#include "core/file_io.h"
 #include "io/draco_io.h"
 #include "io/obj_io.h"
 #include "io/ply_io.h"
@@ -40,10 +41,7 @@ bool put_or_report(const fs::path& dir, const std::string& name, const StatusOr<
   return put(dir, name, *bytes);
 }
 
-std::string file_bytes(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  return {std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>()};
-}
+std::string file_bytes(const fs::path& path) { return read_file(path.string()).value_or(""); }
 
 LandmarkSet some_landmarks() {
   LandmarkSet set;

@@ -13,6 +13,7 @@
 #include <sstream>
 #include <thread>
 
+#include "core/file_io.h"
 #include "integration/service_cluster.h"
 #include "proto/contract/sha256.h"
 
@@ -435,10 +436,8 @@ TEST(ServiceIntegration, CorruptDracoFailsTheJobAndTheWorkerServesOn) {
   // (in the child) rejects the rest.
   const std::string corrupt = c.dir() + "/corrupt.drc";
   {
-    std::ifstream in(subject.scan, std::ios::binary);
-    std::stringstream s;
-    s << in.rdbuf();
-    std::string bytes = s.str();
+    std::string bytes = read_file(subject.scan).value_or("");
+    ASSERT_GT(bytes.size(), 16u);
     std::mt19937 rng(7);
     for (size_t i = 16; i < bytes.size(); ++i) bytes[i] = static_cast<char>(rng());
     std::ofstream(corrupt, std::ios::binary) << bytes;

@@ -12,6 +12,7 @@
 #include <sstream>
 #include <string>
 
+#include "core/file_io.h"
 #include "model/landmarks.h"
 #include "model/template_io.h"
 
@@ -37,12 +38,7 @@ fs::path temp_dir(const std::string& name) {
   return dir;
 }
 
-std::string read_text(const fs::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+std::string read_text(const fs::path& p) { return read_file(p.string()).value_or(""); }
 void write_text(const fs::path& p, const std::string& s) {
   std::ofstream out(p, std::ios::binary);
   out << s;

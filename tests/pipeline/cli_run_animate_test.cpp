@@ -14,6 +14,7 @@
 
 #include "animate/gltf_clients.h"
 #include "animate/gltf_validator.h"
+#include "core/file_io.h"
 #include "io/mesh_file.h"
 #include "mesh/topology.h"
 #include "model/template.h"
@@ -34,12 +35,7 @@ int run_cli(const std::string& args, const fs::path& log) {
   return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
 }
 
-std::string text_of(const fs::path& path) {
-  std::ifstream in(path);
-  std::stringstream text;
-  text << in.rdbuf();
-  return text.str();
-}
+std::string text_of(const fs::path& path) { return read_file(path.string()).value_or(""); }
 
 // Single-quoted for the shell. (Built by appending: "'" + s + "'" trips GCC 12's -Wrestrict.)
 std::string in_quotes(const fs::path& p) {

@@ -10,6 +10,7 @@
 #include <sstream>
 #include <string>
 
+#include "core/file_io.h"
 #include "model/template.h"
 #include "render/render.h"
 #include "synth/synth.h"
@@ -36,10 +37,7 @@ inline void write_small_subject(const Template& tmpl, const std::filesystem::pat
 
 /// A JSON file (report.json) parsed; a discarded value if it is missing or not JSON.
 inline nlohmann::json read_json_file(const std::filesystem::path& path) {
-  std::ifstream in(path);
-  std::stringstream text;
-  text << in.rdbuf();
-  return nlohmann::json::parse(text.str(), nullptr, false);
+  return nlohmann::json::parse(read_file(path.string()).value_or(""), nullptr, false);
 }
 
 /// Fraction of the pixels of columns [x0, x1) that differ from `background`.

@@ -9,6 +9,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "core/file_io.h"
 #include "mesh/measure.h"
 #include "mesh/topology.h"
 #include "model/kinematics.h"
@@ -22,10 +23,7 @@ using testing::mannequin;
 using testing::small;
 
 std::string file_bytes(const std::filesystem::path& p) {
-  std::ifstream in(p, std::ios::binary);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
+  return read_file(p.string()).value_or("");
 }
 
 TEST(SynthSettings, DefaultsAreValidAndBadValuesNamed) {
