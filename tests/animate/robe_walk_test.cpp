@@ -1,13 +1,14 @@
 // The mannequin's robe variant through the walk clips: the posed control mesh stays closed and
 // manifold, and no robe vertex passes far inside the equally posed body (the robe's skin
 // follows the legs: pelvis at the waist, the thighs by side, the shanks below the knees).
-// The bound is what the blended skin achieves today (11.2 mm deepest, at the middle of the
-// front and back panels where a knee swings forward of cloth that follows both legs half and
-// half), not yet the 5 mm a garment should keep: a narrower blend keeps the walk within 8 mm
-// but fits robes worse, with straighter legs.
+// The bound is what the blended skin achieves today (6.3 mm deepest, cmu_02_02, where a knee
+// swings forward of cloth that follows both legs in part), not yet the 5 mm a garment should
+// keep: the full hip spacing as the blend's width went to 11.2 mm, a much narrower one (0.4 of
+// it) to 14 mm, shearing the middle panels.
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstdio>
 #include <string>
 
 #include "animate/bvh.h"
@@ -91,7 +92,9 @@ TEST(RobeWalk, TheRobeFollowsTheLegsWithoutTearingOrPassingIntoTheBody) {
         }
       }
     }
-    EXPECT_LE(deepest_m, 0.012) << name << ": a robe vertex is " << 1e3 * deepest_m
+    std::printf("%s: deepest robe vertex %.2f mm inside the body (frame %d)\n", name,
+                1e3 * deepest_m, deepest_frame);
+    EXPECT_LE(deepest_m, 0.007) << name << ": a robe vertex is " << 1e3 * deepest_m
                                 << " mm inside the body at frame " << deepest_frame;
   }
 }

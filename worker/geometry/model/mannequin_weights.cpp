@@ -55,10 +55,11 @@ int bone_of(int part, Vec3 p, const Skeleton& s) {
 
 // The robe's weights (kept out of the diffusion), as game rigs skin a skirt: the waist follows the
 // pelvis, lower down the thighs take over and below the knees the shanks; across the front and back
-// the left leg's share rises smoothly from the right hip to the left hip, so the cloth between
-// the legs follows both of them half and half and the sides follow their own leg. Everything
-// in front of, behind or beside a leg follows that leg alone (else a knee swinging forward
-// would pass through cloth that lags behind it); only the cloth between the hip joints blends.
+// the left leg's share rises smoothly from near the right hip to near the left hip, so the cloth
+// between the legs follows both of them half and half and the sides follow their own leg.
+// Everything in front of, behind or beside a leg follows that leg alone (else a knee swinging
+// forward would pass through cloth that lags behind it); only the cloth between the hip joints
+// blends.
 std::array<double, kJointCount> robe_weights(Vec3 p) {
   const auto smoothstep = [](double t) {
     t = std::clamp(t, 0.0, 1.0);
@@ -66,7 +67,11 @@ std::array<double, kJointCount> robe_weights(Vec3 p) {
   };
   const double legs = smoothstep((kRootPos.y - p.y) / (kRootPos.y - kHipPos.y + 0.10));
   const double shank = smoothstep((kKneePos.y + 0.05 - p.y) / 0.20);
-  const double left = smoothstep(0.5 + p.x / (2 * kHipPos.x));
+  // The blend spans 0.8 of the hip joints' spacing: narrower keeps more of the cloth in front
+  // of a knee on that knee (the walk clips' deepest pass 11.2 mm inside a knee with the full
+  // spacing, 6.3 mm with 0.8); much narrower (0.4) shears the middle panels between the legs.
+  constexpr double kBlendHalfWidthM = 0.8 * kHipPos.x;
+  const double left = smoothstep(0.5 + p.x / (2 * kBlendHalfWidthM));
   std::array<double, kJointCount> w{};
   w[kRoot] = 1 - legs;
   w[kLHip] = legs * left * (1 - shank);

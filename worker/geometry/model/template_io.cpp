@@ -864,7 +864,7 @@ namespace {
 // a different template from the same parameters: the cache keys include it.
 constexpr int kGeneratedTemplateVersion = 1;
 // The robe variant's own generator version (its tube and skin), part of its cache key.
-constexpr int kRobeVariantVersion = 2;
+constexpr int kRobeVariantVersion = 3;
 
 std::string pelt_key(const PeltSettings& p) {
   return absl::StrCat("pelt ", p.arap_iterations, " ", p.arap_relative_tolerance, " ", p.min_step,
