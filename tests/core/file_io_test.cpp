@@ -37,6 +37,13 @@ TEST(FileIo, TheCapIsCheckedBeforeReading) {
   EXPECT_NE(over.status().message().find("1000 bytes"), std::string::npos) << over.status();
 }
 
+TEST(FileIo, FilesThatReportNoSizeAreReadToTheEnd) {
+  // /proc files are regular files of size 0 to stat(); their bytes come when read.
+  const StatusOr<std::string> stat = read_file("/proc/self/stat");
+  ASSERT_TRUE(stat.ok()) << stat.status();
+  EXPECT_NE(stat->find(std::to_string(::getpid()) + " ("), std::string::npos) << *stat;
+}
+
 TEST(FileIo, MissingFilesAndUnwritablePathsAreClearErrors) {
   const std::string missing = scratch("missing.txt").string();
   const StatusOr<std::string> read = read_file(missing);

@@ -32,12 +32,13 @@ StatusOr<std::string> read_file(const std::string& path, int64_t max_bytes) {
     bytes.resize(static_cast<size_t>(size));
     in.read(bytes.data(), static_cast<std::streamsize>(size));
     bytes.resize(static_cast<size_t>(in.gcount()));
-  } else {  // a pipe or a device: no size to check before reading
-    bytes.assign(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
-    if (static_cast<int64_t>(bytes.size()) > max_bytes) {
-      return absl::ResourceExhaustedError("'" + path + "' is over the cap of " +
-                                          std::to_string(max_bytes) + " bytes");
-    }
+  }
+  // The rest: all of a pipe or a device (no size to check before reading), and the bytes of
+  // /proc and /sys files, which report a size of 0.
+  if (in) bytes.append(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>());
+  if (static_cast<int64_t>(bytes.size()) > max_bytes) {
+    return absl::ResourceExhaustedError("'" + path + "' is over the cap of " +
+                                        std::to_string(max_bytes) + " bytes");
   }
   if (in.bad()) return absl::NotFoundError("cannot read '" + path + "'");
   return bytes;
