@@ -74,14 +74,14 @@ CREATE INDEX transitions_job ON transitions (job_id, id);
 // pg_advisory_xact_lock key of the migration step ("scanrig" in ASCII, as a number).
 constexpr const char* kMigrationLock = "SELECT pg_advisory_xact_lock(32199700764985703)";
 
-constexpr const char* kColumns =
+constexpr const char* kPgColumns =
     "seq, id, tenant, idem_key, request_digest, state, template, settings, landmarks, "
     "scan_digest, scan_size, attempt, max_attempts, lease_token, lease_worker, "
     "lease_expires_ms, not_before_ms, stage, fraction, progress_message, progress_ms, "
     "error_code, error_message, error_retryable, artifacts_json, levels_json, created_ms, "
     "updated_ms, finished_ms, files_deleted_ms";
 
-constexpr const char* kInsertSql =
+constexpr const char* kPgInsertSql =
     "INSERT INTO jobs(id, tenant, idem_key, request_digest, state, template, settings, "
     "landmarks, scan_digest, scan_size, attempt, max_attempts, lease_token, lease_worker, "
     "lease_expires_ms, not_before_ms, stage, fraction, progress_message, progress_ms, "
@@ -90,7 +90,7 @@ constexpr const char* kInsertSql =
     "$11, $12, $13, $14, $15, $16, $17, $18, $19, $20, $21, $22, $23, $24, $25, $26, $27, $28, "
     "$29)";
 
-constexpr const char* kUpdateSql =
+constexpr const char* kPgUpdateSql =
     "UPDATE jobs SET tenant = $2, idem_key = $3, request_digest = $4, state = $5, template = $6, "
     "settings = $7, landmarks = $8, scan_digest = $9, scan_size = $10, attempt = $11, "
     "max_attempts = $12, lease_token = $13, lease_worker = $14, lease_expires_ms = $15, "
@@ -100,7 +100,7 @@ constexpr const char* kUpdateSql =
     "finished_ms = $28, files_deleted_ms = $29 WHERE id = $1";
 
 // The blobs a job keeps, as in the SQLite store: its scan, and its current attempt's artifacts.
-constexpr const char* kKeptBlobsSql =
+constexpr const char* kPgKeptBlobsSql =
     "SELECT scan_digest AS digest, scan_size AS size FROM jobs WHERE files_deleted_ms = 0 AND "
     "($1 = '' OR tenant = $1) "
     "UNION ALL SELECT a.digest, a.size FROM attempt_artifacts a JOIN jobs j ON a.job_id = j.id "
@@ -297,7 +297,7 @@ struct PgJobStore::Impl {
   StatusOr<std::optional<JobRecord>> select_one(const std::string& where,
                                                 const std::vector<Param>& params) {
     SCANRIG_ASSIGN_OR_RETURN(
-        Result r, exec(std::string("SELECT ") + kColumns + " FROM jobs WHERE " + where, params));
+        Result r, exec(std::string("SELECT ") + kPgColumns + " FROM jobs WHERE " + where, params));
     if (r.rows() == 0) return std::optional<JobRecord>();
     return std::optional<JobRecord>(read_row(r, 0));
   }
@@ -314,7 +314,7 @@ struct PgJobStore::Impl {
   }
 
   Status write_back(const JobRecord& before, const JobRecord& after) {
-    SCANRIG_RETURN_IF_ERROR(exec(kUpdateSql, row_params(after)).status());
+    SCANRIG_RETURN_IF_ERROR(exec(kPgUpdateSql, row_params(after)).status());
     if (before.state != after.state || before.attempt != after.attempt) {
       SCANRIG_RETURN_IF_ERROR(log_transition(after, before.state));
     }
@@ -374,7 +374,7 @@ StatusOr<InsertOutcome> PgJobStore::insert_job(const JobRecord& job) {
     // the second waits for the first's commit and inserts nothing.
     SCANRIG_ASSIGN_OR_RETURN(
         Result inserted,
-        impl_->exec(std::string(kInsertSql) +
+        impl_->exec(std::string(kPgInsertSql) +
                         " ON CONFLICT (tenant, idem_key) WHERE idem_key IS NOT NULL DO NOTHING "
                         "RETURNING seq",
                     row_params(job)));
@@ -405,7 +405,7 @@ StatusOr<std::optional<JobRecord>> PgJobStore::find_by_key(const TenantId& tenan
 
 StatusOr<std::vector<JobRecord>> PgJobStore::list_jobs(const ListQuery& query) {
   std::lock_guard lock(mutex_);
-  std::string sql = std::string("SELECT ") + kColumns + " FROM jobs WHERE TRUE";
+  std::string sql = std::string("SELECT ") + kPgColumns + " FROM jobs WHERE TRUE";
   std::vector<Param> params;
   // Appended piece by piece: "x" + std::string trips GCC 12's -Wrestrict here.
   auto where = [&](const char* clause, std::string value) {
@@ -512,7 +512,7 @@ StatusOr<std::vector<TransitionRecord>> PgJobStore::transitions(const JobId& id)
 StatusOr<std::vector<JobRecord>> PgJobStore::finished_jobs(const FinishedPage& page) {
   std::lock_guard lock(mutex_);
   SCANRIG_ASSIGN_OR_RETURN(
-      Result r, impl_->exec(std::string("SELECT ") + kColumns +
+      Result r, impl_->exec(std::string("SELECT ") + kPgColumns +
                                 " FROM jobs WHERE finished_ms > 0 AND finished_ms < $1 AND "
                                 "(finished_ms > $2 OR (finished_ms = $2 AND seq > $3)) "
                                 "ORDER BY finished_ms, seq LIMIT $4",
@@ -536,7 +536,7 @@ Status PgJobStore::delete_job(const JobId& id) {
 
 StatusOr<std::vector<BlobDigest>> PgJobStore::referenced_blobs() {
   std::lock_guard lock(mutex_);
-  SCANRIG_ASSIGN_OR_RETURN(Result r, impl_->exec(kKeptBlobsSql, {std::string()}));
+  SCANRIG_ASSIGN_OR_RETURN(Result r, impl_->exec(kPgKeptBlobsSql, {std::string()}));
   std::vector<BlobDigest> out;
   for (int i = 0; i < r.rows(); ++i) out.emplace_back(r.text(i, 0));
   return out;
@@ -546,7 +546,7 @@ StatusOr<int64_t> PgJobStore::tenant_bytes(const TenantId& tenant) {
   std::lock_guard lock(mutex_);
   SCANRIG_ASSIGN_OR_RETURN(
       Result r,
-      impl_->exec(std::string("SELECT COALESCE(SUM(size), 0) FROM (") + kKeptBlobsSql + ") kept",
+      impl_->exec(std::string("SELECT COALESCE(SUM(size), 0) FROM (") + kPgKeptBlobsSql + ") kept",
                   {tenant.value()}));
   return r.rows() == 0 ? int64_t{0} : r.i64(0, 0);
 }
