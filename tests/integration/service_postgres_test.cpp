@@ -26,27 +26,33 @@ namespace v1 = scanrig::v1;
 
 std::string first_line(const std::string& s) { return s.substr(0, s.find('\n')); }
 
+// A fresh database on the test process's PostgreSQL server and a blob folder for front ends
+// to share; the folder is removed with it, however the test ends.
 struct SharedQueue {
+  SharedQueue() {
+    auto& pg = ThrowawayPostgres::shared();
+    if (!pg.ok()) {
+      skip = pg.why();
+      return;
+    }
+    conninfo = pg.conninfo(pg.create_database());
+    blobs = fs::temp_directory_path() / ("scanrig-shared-blobs-" + service::random_hex(4));
+    options.pipeline_until = "decode";
+    options.database = conninfo;
+    options.blob_dir = blobs.string();
+  }
+  ~SharedQueue() {
+    std::error_code ec;
+    if (!blobs.empty()) fs::remove_all(blobs, ec);
+  }
+  SharedQueue(const SharedQueue&) = delete;
+  SharedQueue& operator=(const SharedQueue&) = delete;
+
   std::string skip;
   ClusterOptions options;
   fs::path blobs;
   std::string conninfo;
 };
-
-SharedQueue shared_queue() {
-  SharedQueue q;
-  auto& pg = ThrowawayPostgres::shared();
-  if (!pg.ok()) {
-    q.skip = pg.why();
-    return q;
-  }
-  q.conninfo = pg.conninfo(pg.create_database());
-  q.blobs = fs::temp_directory_path() / ("scanrig-shared-blobs-" + service::random_hex(4));
-  q.options.pipeline_until = "decode";
-  q.options.database = q.conninfo;
-  q.options.blob_dir = q.blobs.string();
-  return q;
-}
 
 // grpc.health.v1.Health/Check of the whole server, by hand (an empty request; the response's
 // field 1 is the status: 1 SERVING, 2 NOT_SERVING); -1 if the call failed.
@@ -113,7 +119,7 @@ void expect_each_succeeded_once(const Cluster& front, const std::vector<std::str
 // 40 jobs submitted alternately through two front ends, run by two workers on each: every one
 // SUCCEEDED exactly once, and artifacts accepted through one are fetched through the other.
 TEST(ServicePostgres, TwoFrontEndsFourWorkersFortyJobsEachSucceedOnce) {
-  SharedQueue q = shared_queue();
+  SharedQueue q;
   if (!q.skip.empty()) GTEST_SKIP() << q.skip;
   const Subject& subject = small_subject();
   Cluster a(q.options), b(q.options);
@@ -144,15 +150,13 @@ TEST(ServicePostgres, TwoFrontEndsFourWorkersFortyJobsEachSucceedOnce) {
       EXPECT_EQ(digest->value(), artifact.sha256()) << artifact.name() << " verifies";
     }
   }
-  std::error_code ec;
-  fs::remove_all(q.blobs, ec);
 }
 
 // One front end SIGKILLed mid-run: the other goes on taking and running jobs, the jobs the
 // dead one's workers held are rescued by the survivor's lease sweep, nothing acknowledged is
 // lost or doubled, and the killed one restarts and serves.
 TEST(ServicePostgres, AFrontEndKilledMidRunLosesAndDoublesNothing) {
-  SharedQueue q = shared_queue();
+  SharedQueue q;
   if (!q.skip.empty()) GTEST_SKIP() << q.skip;
   const Subject& subject = small_subject();
   Cluster a(q.options), b(q.options);
@@ -174,15 +178,13 @@ TEST(ServicePostgres, AFrontEndKilledMidRunLosesAndDoublesNothing) {
   a.start_worker(0);
   submit(a);
   expect_each_succeeded_once(b, ids, q.conninfo);
-  std::error_code ec;
-  fs::remove_all(q.blobs, ec);
 }
 
 // Clients and workers given a target naming both front ends: with one SIGKILLed mid-run,
 // submits, watches and the workers' leases, heartbeats and completions go on through the
 // other, and every job SUCCEEDS once.
 TEST(ServicePostgres, ClientsAndWorkersNamingBothFrontEndsCarryOnWhenOneDies) {
-  SharedQueue q = shared_queue();
+  SharedQueue q;
   if (!q.skip.empty()) GTEST_SKIP() << q.skip;
   const Subject& subject = small_subject();
   Cluster a(q.options), b(q.options);
@@ -205,15 +207,13 @@ TEST(ServicePostgres, ClientsAndWorkersNamingBothFrontEndsCarryOnWhenOneDies) {
   expect_each_succeeded_once(b, ids, q.conninfo);
   EXPECT_TRUE(Cluster::process_alive(a.worker_pid(0)) && Cluster::process_alive(a.worker_pid(1)))
       << "the workers outlived the front end they were started beside";
-  std::error_code ec;
-  fs::remove_all(q.blobs, ec);
 }
 
 // PostgreSQL stopped with `pg_ctl stop -m immediate` mid-run and started again: the front end
 // reports NOT_SERVING while it is down and calls fail with UNAVAILABLE (no crash, no wrong
 // answer); after the restart it serves again and every acknowledged job completes.
 TEST(ServicePostgres, DatabaseDownMeansNotServingThenEveryAcknowledgedJobCompletes) {
-  SharedQueue q = shared_queue();
+  SharedQueue q;
   if (!q.skip.empty()) GTEST_SKIP() << q.skip;
   const Subject& subject = small_subject();
   Cluster a(q.options);
@@ -237,8 +237,6 @@ TEST(ServicePostgres, DatabaseDownMeansNotServingThenEveryAcknowledgedJobComplet
   ASSERT_TRUE(pg.start());
   EXPECT_TRUE(health_becomes(a.address(), 1)) << "SERVING again after the restart";
   expect_each_succeeded_once(a, ids, q.conninfo);
-  std::error_code ec;
-  fs::remove_all(q.blobs, ec);
 }
 
 }  // namespace
