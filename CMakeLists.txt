@@ -68,6 +68,9 @@ find_package(Threads REQUIRED)
 find_package(PkgConfig REQUIRED)
 # OpenImageIO's CMake config is broken on Debian 12 (missing tools, opencv4 include): pkg-config.
 pkg_check_modules(OIIO REQUIRED IMPORTED_TARGET OpenImageIO)
+# cpp-httplib ships no CMake config on Debian; its pkg-config file carries the feature macros
+# (OpenSSL, zlib, brotli) the compiled library was built with, which every includer must share.
+pkg_check_modules(HTTPLIB REQUIRED IMPORTED_TARGET cpp-httplib)
 
 # ---- Per-target conventions ----------------------------------------------------------------
 # Warnings are per target so that third-party code and generated protos keep their own.

@@ -11,7 +11,7 @@ packages=(
   libgrpc++-dev protobuf-compiler-grpc libprotobuf-dev protobuf-compiler
   libeigen3-dev libopenmesh-dev libdraco-dev libopenimageio-dev libspdlog-dev
   libceres-dev libnanoflann-dev libembree-dev libtinygltf-dev libsqlite3-dev
-  libpq-dev postgresql-15 libcli11-dev nlohmann-json3-dev
+  libpq-dev postgresql-15 libcli11-dev nlohmann-json3-dev libcpp-httplib-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   chromium assimp-utils
   clang libclang-rt-14-dev

@@ -20,6 +20,10 @@ target_link_libraries(scanrig_service_core
   PRIVATE scanrig_settings SQLite::SQLite3 PostgreSQL::PostgreSQL nlohmann_json::nlohmann_json spdlog::spdlog)
 scanrig_warnings(scanrig_service_core)
 
+# The HTTP server wrapper (server/http/): routes, CORS, JSON errors; generic, for the HTTP/JSON
+# gateway and any other HTTP endpoint of the front end.
+add_subdirectory(http)
+
 # The gRPC front end as a library (tests and the benchmark start it in-process) ...
 add_library(scanrig_front_end STATIC services.cpp job_streams.cpp submit_header.cpp front_end.cpp)
 target_link_libraries(scanrig_front_end
