@@ -342,29 +342,19 @@ StatusOr<JobState> JobQueue::fail(const JobId& id, const LeaseToken& token,
 
 StatusOr<int> JobQueue::sweep_expired() {
   const int64_t now = clock_.now_ms();
-  SCANRIG_ASSIGN_OR_RETURN(auto ids, store_.expired_leases(now, 1000));
-  int swept = 0;
-  for (const JobId& id : ids) {
-    auto r = store_.update_job(id, [&](JobRecord& j) -> Status {
-      if (j.state != JobState::kRunning || j.lease_expires_ms >= now) {
-        return absl::AbortedError("lease renewed meanwhile");
-      }
-      const FailureReport why{"ABORTED",
-                              "lease expired: worker '" + j.lease_worker.value() +
-                                  "' stopped heartbeating during attempt " +
-                                  std::to_string(j.attempt),
-                              true};
-      end_attempt(j, why, true, now, backoff_ms(j.attempt));
-      return absl::OkStatus();
-    });
-    if (r.ok()) {
-      ++swept;
-    } else if (r.status().code() != absl::StatusCode::kAborted) {
-      return r.status();
-    }
-  }
-  if (swept > 0) notify();
-  return swept;
+  // One conditional update per expired attempt (JobStore::rescue_expired): front ends
+  // sweeping the same store at once end each attempt once.
+  SCANRIG_ASSIGN_OR_RETURN(auto rescued, store_.rescue_expired(now, 1000, [&](JobRecord& j) {
+    const FailureReport why{"ABORTED",
+                            "lease expired: worker '" + j.lease_worker.value() +
+                                "' stopped heartbeating during attempt " +
+                                std::to_string(j.attempt),
+                            true};
+    end_attempt(j, why, true, now, backoff_ms(j.attempt));
+    return absl::OkStatus();
+  }));
+  if (!rescued.empty()) notify();
+  return static_cast<int>(rescued.size());
 }
 
 uint64_t JobQueue::version() const {

@@ -72,8 +72,13 @@ class JobStore {
   /// (which leases it) and written back. nullopt when no job is eligible.
   virtual StatusOr<std::optional<JobRecord>> claim_next(int64_t now_ms,
                                                         const JobMutation& mutate) = 0;
-  /// RUNNING jobs whose lease expired before now_ms (at most `limit`).
-  virtual StatusOr<std::vector<JobId>> expired_leases(int64_t now_ms, int limit) = 0;
+  /// Rescues expired leases: atomically, every RUNNING job whose lease expired before now_ms
+  /// (at most `limit`, the longest expired first) is passed to `mutate` (which ends the
+  /// attempt) and written back only while it is still that expired attempt: a conditional
+  /// update, so that of several front ends sweeping at once each attempt is ended by one, and
+  /// a job renewed or rescued meanwhile is left alone. Returns the jobs as written.
+  virtual StatusOr<std::vector<JobRecord>> rescue_expired(int64_t now_ms, int limit,
+                                                          const JobMutation& mutate) = 0;
   /// The earliest not_before_ms among QUEUED jobs, nullopt if none is queued.
   virtual StatusOr<std::optional<int64_t>> next_eligible_ms() = 0;
 

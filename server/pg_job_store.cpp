@@ -450,15 +450,38 @@ StatusOr<std::optional<JobRecord>> PgJobStore::claim_next(int64_t now_ms,
   });
 }
 
-StatusOr<std::vector<JobId>> PgJobStore::expired_leases(int64_t now_ms, int limit) {
+StatusOr<std::vector<JobRecord>> PgJobStore::rescue_expired(int64_t now_ms, int limit,
+                                                            const JobMutation& mutate) {
   std::lock_guard lock(mutex_);
-  SCANRIG_ASSIGN_OR_RETURN(
-      Result r,
-      impl_->exec("SELECT id FROM jobs WHERE state = 2 AND lease_expires_ms < $1 LIMIT $2",
-                  {num(now_ms), num(static_cast<int64_t>(limit))}));
-  std::vector<JobId> out;
-  for (int i = 0; i < r.rows(); ++i) out.emplace_back(r.text(i, 0));
-  return out;
+  return impl_->txn([&]() -> StatusOr<std::vector<JobRecord>> {
+    // SKIP LOCKED: a job another front end is rescuing (or a worker renewing) right now is
+    // left to it; FOR UPDATE re-checks the condition on the row's latest version.
+    SCANRIG_ASSIGN_OR_RETURN(
+        Result r, impl_->exec(std::string("SELECT ") + kPgColumns +
+                                  " FROM jobs WHERE state = 2 AND lease_expires_ms < $1 ORDER "
+                                  "BY lease_expires_ms LIMIT $2 FOR UPDATE SKIP LOCKED",
+                              {num(now_ms), num(static_cast<int64_t>(limit))}));
+    std::vector<JobRecord> rescued;
+    for (const JobRecord& job : read_rows(r)) {
+      JobRecord updated = job;
+      SCANRIG_RETURN_IF_ERROR(mutate(updated));
+      // Conditional on the attempt seen expired: written only if no one ended it first.
+      std::vector<Param> params = row_params(updated);
+      params.push_back(num(static_cast<int64_t>(job.attempt)));
+      params.push_back(job.lease_token.value());
+      params.push_back(num(now_ms));
+      SCANRIG_ASSIGN_OR_RETURN(
+          Result written,
+          impl_->exec(std::string(kPgUpdateSql) +
+                          " AND state = 2 AND attempt = $30 AND lease_token = $31 AND "
+                          "lease_expires_ms < $32",
+                      params));
+      if (written.affected() != 1) continue;
+      SCANRIG_RETURN_IF_ERROR(impl_->log_transition(updated, job.state));
+      rescued.push_back(std::move(updated));
+    }
+    return rescued;
+  });
 }
 
 StatusOr<std::optional<int64_t>> PgJobStore::next_eligible_ms() {

@@ -474,19 +474,32 @@ StatusOr<std::optional<JobRecord>> SqliteJobStore::claim_next(int64_t now_ms,
   });
 }
 
-StatusOr<std::vector<JobId>> SqliteJobStore::expired_leases(int64_t now_ms, int limit) {
+StatusOr<std::vector<JobRecord>> SqliteJobStore::rescue_expired(int64_t now_ms, int limit,
+                                                                const JobMutation& mutate) {
   std::lock_guard lock(mutex_);
-  Stmt s(impl_->db, "SELECT id FROM jobs WHERE state = 2 AND lease_expires_ms < ?1 LIMIT ?2");
-  SCANRIG_RETURN_IF_ERROR(s.prepared());
-  s.bind(1, now_ms);
-  s.bind(2, static_cast<int64_t>(limit));
-  std::vector<JobId> out;
-  while (true) {
-    SCANRIG_ASSIGN_OR_RETURN(const bool row, s.step());
-    if (!row) break;
-    out.emplace_back(s.text(0));
-  }
-  return out;
+  // BEGIN IMMEDIATE makes this the only writer until it commits: the jobs read here are
+  // still the expired attempts when they are written back.
+  return impl_->write_txn([&]() -> StatusOr<std::vector<JobRecord>> {
+    std::vector<JobRecord> expired;
+    {
+      const std::string sql = std::string("SELECT ") + kColumns +
+                              " FROM jobs WHERE state = 2 AND lease_expires_ms < ?1 ORDER BY "
+                              "lease_expires_ms LIMIT ?2";
+      Stmt s(impl_->db, sql.c_str());
+      SCANRIG_RETURN_IF_ERROR(s.prepared());
+      s.bind(1, now_ms);
+      s.bind(2, static_cast<int64_t>(limit));
+      SCANRIG_ASSIGN_OR_RETURN(expired, read_rows(s));
+    }
+    std::vector<JobRecord> rescued;
+    for (const JobRecord& job : expired) {
+      JobRecord updated = job;
+      SCANRIG_RETURN_IF_ERROR(mutate(updated));
+      SCANRIG_RETURN_IF_ERROR(impl_->write_back(job, updated));
+      rescued.push_back(std::move(updated));
+    }
+    return rescued;
+  });
 }
 
 StatusOr<std::optional<int64_t>> SqliteJobStore::next_eligible_ms() {

@@ -41,7 +41,8 @@ class SqliteJobStore final : public JobStore {
   StatusOr<std::vector<JobRecord>> list_jobs(const ListQuery& query) override;
   StatusOr<JobRecord> update_job(const JobId& id, const JobMutation& mutate) override;
   StatusOr<std::optional<JobRecord>> claim_next(int64_t now_ms, const JobMutation& mutate) override;
-  StatusOr<std::vector<JobId>> expired_leases(int64_t now_ms, int limit) override;
+  StatusOr<std::vector<JobRecord>> rescue_expired(int64_t now_ms, int limit,
+                                                  const JobMutation& mutate) override;
   StatusOr<std::optional<int64_t>> next_eligible_ms() override;
   Status put_attempt_artifact(const JobId& id, int attempt,
                               const ArtifactRecord& artifact) override;

@@ -4,11 +4,15 @@
 #include <gtest/gtest.h>
 
 #include <atomic>
+#include <chrono>
 #include <filesystem>
+#include <map>
 #include <set>
 #include <string>
 #include <thread>
 
+#include "server/clock.h"
+#include "server/job_queue.h"
 #include "server/pg_job_store.h"
 #include "server/sqlite_job_store.h"
 #include "stores_under_test.h"
@@ -169,12 +173,26 @@ TEST_P(JobStoreContract, ExpiredLeasesAndPaging) {
     return absl::OkStatus();
   });
   ASSERT_TRUE(c.ok() && c->has_value());
-  auto none = store().expired_leases(50, 10);
-  ASSERT_TRUE(none.ok());
+  auto requeue = [](JobRecord& j) {
+    j.state = JobState::kQueued;
+    j.lease_expires_ms = 0;
+    return absl::OkStatus();
+  };
+  auto none = store().rescue_expired(50, 10, requeue);
+  ASSERT_TRUE(none.ok()) << none.status();
   EXPECT_TRUE(none->empty()) << "a lease is not expired before its time";
-  auto one = store().expired_leases(150, 10);
-  ASSERT_TRUE(one.ok());
-  EXPECT_EQ(one->size(), 1u) << "the lease expired at 100";
+  auto one = store().rescue_expired(150, 10, requeue);
+  ASSERT_TRUE(one.ok()) << one.status();
+  ASSERT_EQ(one->size(), 1u) << "the lease expired at 100";
+  EXPECT_EQ(one->front().state, JobState::kQueued) << "returned as written";
+  auto again = store().rescue_expired(150, 10, requeue);
+  ASSERT_TRUE(again.ok());
+  EXPECT_TRUE(again->empty()) << "a rescued lease is not rescued again";
+  auto log = store().transitions(one->front().id);
+  ASSERT_TRUE(log.ok());
+  ASSERT_EQ(log->size(), 3u) << "inserted, claimed, rescued";
+  EXPECT_EQ(log->back().from, JobState::kRunning);
+  EXPECT_EQ(log->back().to, JobState::kQueued);
   ListQuery q;
   q.tenant = TenantId("acme");
   q.limit = 3;
@@ -189,7 +207,7 @@ TEST_P(JobStoreContract, ExpiredLeasesAndPaging) {
   by_state.state = JobState::kQueued;
   auto queued = store().list_jobs(by_state);
   ASSERT_TRUE(queued.ok());
-  EXPECT_EQ(queued->size(), 4u) << "state filter";
+  EXPECT_EQ(queued->size(), 5u) << "state filter (the rescued job is queued again)";
 }
 
 // Several front ends on one PostgreSQL database: each store below is one front end's
@@ -290,6 +308,87 @@ TEST_F(PgFrontEnds, AServerRestartIsUnavailableThenServes) {
   auto up = store->list_jobs({});
   ASSERT_TRUE(up.ok()) << "reconnects on the next call: " << up.status();
   EXPECT_EQ(up->size(), 1u) << "the committed job survived the crash";
+}
+
+// Two front ends (a store and a queue each, on one database) sweeping for expired leases with
+// a lease of 20 ms, while a worker on each leases jobs and never heartbeats: every attempt's
+// lease expires, and both front ends race to rescue it.
+TEST_F(PgFrontEnds, TwoFrontEndsRescuingTheSameExpiredLeasesEndEachAttemptOnce) {
+  constexpr int kJobs = 120;
+  constexpr int kAttempts = 3;
+  constexpr int kLeases = kJobs * kAttempts;
+  QueueSettings settings;
+  settings.lease_ttl_ms = 20;
+  settings.heartbeat_interval_ms = 5;
+  settings.max_attempts = kAttempts;
+  settings.retry_base_ms = 0;  // a rescued job is eligible again at once
+  settings.retry_cap_ms = 0;
+  ASSERT_TRUE(settings.validate().ok());
+  SystemClock clock;
+  std::vector<std::unique_ptr<PgJobStore>> stores;
+  std::vector<std::unique_ptr<JobQueue>> queues;
+  for (int i = 0; i < 2; ++i) {
+    stores.push_back(connect());
+    queues.push_back(std::make_unique<JobQueue>(*stores.back(), clock, settings));
+  }
+  const Principal client{TenantId("acme"), Role::kClient};
+  for (int i = 0; i < kJobs; ++i) {
+    SubmitSpec spec;
+    spec.template_name = "mannequin";
+    spec.scan_digest = BlobDigest(std::string(64, 'a'));
+    spec.scan_size = 10;
+    ASSERT_TRUE(queues[static_cast<size_t>(i % 2)]->submit(client, spec).ok());
+  }
+  std::atomic<int> leased{0}, rescued{0};
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(60);
+  auto running = [&] {
+    return rescued.load() < kLeases && std::chrono::steady_clock::now() < deadline;
+  };
+  std::vector<std::thread> threads;
+  for (auto& queue : queues) {
+    threads.emplace_back([&, q = queue.get()] {
+      while (running()) {
+        auto n = q->sweep_expired();
+        ASSERT_TRUE(n.ok()) << n.status();
+        rescued += *n;
+      }
+    });
+    threads.emplace_back([&, q = queue.get()] {
+      while (running()) {
+        auto l = q->lease(WorkerId("silent"), 0);
+        ASSERT_TRUE(l.ok()) << l.status();
+        if (l->has_value()) {
+          ++leased;
+        } else {
+          std::this_thread::sleep_for(std::chrono::milliseconds(1));
+        }
+      }
+    });
+  }
+  for (auto& t : threads) t.join();
+  EXPECT_EQ(leased.load(), kLeases) << "each attempt of each job leased once";
+  EXPECT_EQ(rescued.load(), kLeases) << "each expired attempt rescued once, by one front end";
+  ListQuery all;
+  all.limit = kJobs + 1;
+  auto jobs = stores[0]->list_jobs(all);
+  ASSERT_TRUE(jobs.ok());
+  ASSERT_EQ(jobs->size(), static_cast<size_t>(kJobs));
+  for (const JobRecord& job : *jobs) {
+    EXPECT_EQ(job.state, JobState::kFailed) << job.id.value() << ": out of attempts";
+    EXPECT_EQ(job.attempt, kAttempts) << job.id.value() << ": attempts counted once";
+    auto log = stores[1]->transitions(job.id);
+    ASSERT_TRUE(log.ok());
+    std::map<int, int> leases, ends;
+    for (const TransitionRecord& t : *log) {
+      if (t.to == JobState::kRunning) ++leases[t.attempt];
+      if (t.from == JobState::kRunning) ++ends[t.attempt];
+    }
+    for (int attempt = 1; attempt <= kAttempts; ++attempt) {
+      EXPECT_EQ(leases[attempt], 1) << job.id.value() << " attempt " << attempt << " leased";
+      EXPECT_EQ(ends[attempt], 1) << job.id.value() << " attempt " << attempt << " rescued";
+    }
+    EXPECT_EQ(log->size(), static_cast<size_t>(1 + 2 * kAttempts)) << job.id.value();
+  }
 }
 
 }  // namespace
