@@ -6,7 +6,9 @@
 add_library(scanrig_service_core STATIC
   job_record.cpp
   sqlite_job_store.cpp
+  pg_connection.cpp
   pg_job_store.cpp
+  pg_listener.cpp
   blob_store.cpp
   job_queue.cpp
   limits.cpp

@@ -190,6 +190,7 @@ StatusOr<ServerConfig> load_config(const std::string& path) {
     SCANRIG_RETURN_IF_ERROR(read_field(q, "retry_base_ms", s.retry_base_ms, "queue"));
     SCANRIG_RETURN_IF_ERROR(read_field(q, "retry_cap_ms", s.retry_cap_ms, "queue"));
     SCANRIG_RETURN_IF_ERROR(read_field(q, "max_lease_wait_ms", s.max_lease_wait_ms, "queue"));
+    SCANRIG_RETURN_IF_ERROR(read_field(q, "poll_interval_ms", s.poll_interval_ms, "queue"));
   }
   if (Status s = c.validate(); !s.ok()) {
     return absl::InvalidArgumentError("config file " + path + ": " + std::string(s.message()));

@@ -13,6 +13,7 @@
 #include "server/blob_store.h"
 #include "server/job_streams.h"
 #include "server/pg_job_store.h"
+#include "server/pg_listener.h"
 #include "server/retention.h"
 #include "server/services.h"
 #include "server/sqlite_job_store.h"
@@ -81,6 +82,8 @@ struct FrontEnd::Impl {
   SystemClock clock;
   std::unique_ptr<BlobStore> blobs;
   std::unique_ptr<JobQueue> queue;
+  /// PostgreSQL only: wakes the queue's waiters when another front end queues a job.
+  std::unique_ptr<PgListener> listener;
   std::unique_ptr<Authenticator> auth;
   std::unique_ptr<StreamSlots> uploads, watches, downloads;
   std::unique_ptr<StorageBudget> storage;
@@ -184,6 +187,11 @@ StatusOr<std::unique_ptr<FrontEnd>> FrontEnd::start(const ServerConfig& config) 
   // cut long before).
   SCANRIG_RETURN_IF_ERROR(m.blobs->init(config.blob_dir.empty() ? 0 : 3'600'000));
   m.queue = std::make_unique<JobQueue>(*m.store, m.clock, config.queue);
+  if (!config.database.empty()) {
+    m.listener = std::make_unique<PgListener>();
+    SCANRIG_RETURN_IF_ERROR(
+        m.listener->start(config.database, [q = m.queue.get()] { q->changed_elsewhere(); }));
+  }
   m.auth = std::make_unique<Authenticator>(config.tokens);
   const ServiceLimits& limits = config.limits;
   m.uploads = std::make_unique<StreamSlots>("uploads", limits.max_concurrent_uploads_per_tenant);
@@ -249,6 +257,7 @@ void FrontEnd::drain() {
   if (m.sweeper.joinable()) m.sweeper.join();
   if (m.storage_sweeper.joinable()) m.storage_sweeper.join();
   if (m.health_checker.joinable()) m.health_checker.join();
+  if (m.listener) m.listener->stop();
   {
     std::lock_guard lock(m.mutex);
     m.stopped = true;

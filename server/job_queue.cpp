@@ -46,6 +46,7 @@ Status QueueSettings::validate() const {
     return absl::InvalidArgumentError("need 0 <= retry_base_ms <= retry_cap_ms");
   }
   if (max_lease_wait_ms < 0) return absl::InvalidArgumentError("max_lease_wait_ms must be >= 0");
+  if (poll_interval_ms <= 0) return absl::InvalidArgumentError("poll_interval_ms must be > 0");
   return absl::OkStatus();
 }
 
@@ -200,7 +201,7 @@ StatusOr<std::optional<Lease>> JobQueue::lease(const WorkerId& worker, int64_t w
                           deadline - std::chrono::steady_clock::now())
                           .count();
     if (left <= 0) return std::optional<Lease>();
-    int64_t wait = std::min<int64_t>(left, 1000);
+    int64_t wait = std::min<int64_t>(left, settings_.poll_interval_ms);
     SCANRIG_ASSIGN_OR_RETURN(auto next, store_.next_eligible_ms());
     if (next && *next > now) wait = std::min<int64_t>(wait, *next - now + 1);
     wait_for_change(seen, wait);

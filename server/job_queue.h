@@ -13,7 +13,8 @@
 //   // a sweeper thread calls queue.sweep_expired() every sweep_interval_ms
 //
 // Thread-safe. Waiters (lease long-polls, watches) are woken by every change made through the
-// queue, and by shutdown().
+// queue, by changed_elsewhere() (another front end's change to a shared store) and by
+// shutdown(); a waiting lease also re-reads the store every poll_interval_ms.
 #include <condition_variable>
 #include <cstdint>
 #include <mutex>
@@ -51,6 +52,10 @@ struct QueueSettings {
   int64_t retry_cap_ms = 60'000;
   /// Upper bound of a Lease long-poll, whatever the worker asks for.
   int64_t max_lease_wait_ms = 30'000;
+  /// How often a waiting Lease re-reads the store for jobs it was not told about: those
+  /// another front end queued when no notification reaches this one (SQLite has one front
+  /// end; on PostgreSQL, server/pg_listener.h wakes it at once and this is the fallback).
+  int64_t poll_interval_ms = 1'000;
 
   Status validate() const;
 };
@@ -147,6 +152,9 @@ class JobQueue {
   /// Waits until version() != seen, the deadline (ms, clock-independent steady wait of at
   /// most `max_wait_ms`) passes, or shutdown. Returns the current version.
   uint64_t wait_for_change(uint64_t seen, int64_t max_wait_ms);
+  /// Wakes every waiter for a change made outside this queue (another front end's, announced
+  /// by the shared store): a waiting lease looks for a job again at once.
+  void changed_elsewhere() { notify(); }
   /// Wakes every waiter; lease() returns nullopt from then on.
   void shutdown();
   bool shutting_down() const;

@@ -1,78 +1,13 @@
 #include "server/pg_job_store.h"
 
-#include <libpq-fe.h>
-
-#include <cstdio>
-#include <cstdlib>
 #include <optional>
 
 #include "server/job_record_json.h"
+#include "server/pg_connection.h"
+#include "server/pg_listener.h"
 
 namespace scanrig::service {
 namespace {
-
-// Each entry brings the schema from its index to its index + 1; entries are never edited once
-// released, only appended (forward-only). Applied at open under the advisory lock below.
-const std::vector<const char*> kMigrations = {
-    // 0 -> 1: the jobs, their attempts' artifacts and their transitions log.
-    R"sql(
-CREATE TABLE jobs (
-  seq BIGSERIAL PRIMARY KEY,
-  id TEXT NOT NULL UNIQUE,
-  tenant TEXT NOT NULL,
-  idem_key TEXT,
-  request_digest TEXT NOT NULL,
-  state INTEGER NOT NULL,
-  template TEXT NOT NULL,
-  settings TEXT NOT NULL,
-  landmarks TEXT NOT NULL,
-  scan_digest TEXT NOT NULL,
-  scan_size BIGINT NOT NULL,
-  attempt INTEGER NOT NULL,
-  max_attempts INTEGER NOT NULL,
-  lease_token TEXT NOT NULL,
-  lease_worker TEXT NOT NULL,
-  lease_expires_ms BIGINT NOT NULL,
-  not_before_ms BIGINT NOT NULL,
-  stage TEXT NOT NULL,
-  fraction DOUBLE PRECISION NOT NULL,
-  progress_message TEXT NOT NULL,
-  progress_ms BIGINT NOT NULL,
-  error_code TEXT NOT NULL,
-  error_message TEXT NOT NULL,
-  error_retryable INTEGER NOT NULL,
-  artifacts_json TEXT NOT NULL,
-  levels_json TEXT NOT NULL,
-  created_ms BIGINT NOT NULL,
-  updated_ms BIGINT NOT NULL,
-  finished_ms BIGINT NOT NULL,
-  files_deleted_ms BIGINT NOT NULL DEFAULT 0);
-CREATE UNIQUE INDEX jobs_idem ON jobs (tenant, idem_key) WHERE idem_key IS NOT NULL;
-CREATE INDEX jobs_queued ON jobs (seq) WHERE state = 1;
-CREATE INDEX jobs_running ON jobs (lease_expires_ms) WHERE state = 2;
-CREATE INDEX jobs_tenant ON jobs (tenant, seq);
-CREATE INDEX jobs_finished ON jobs (finished_ms, seq) WHERE finished_ms > 0;
-CREATE TABLE attempt_artifacts (
-  job_id TEXT NOT NULL,
-  attempt INTEGER NOT NULL,
-  name TEXT NOT NULL,
-  size BIGINT NOT NULL,
-  digest TEXT NOT NULL,
-  PRIMARY KEY (job_id, attempt, name));
-CREATE TABLE transitions (
-  id BIGSERIAL PRIMARY KEY,
-  job_id TEXT NOT NULL,
-  attempt INTEGER NOT NULL,
-  from_state INTEGER NOT NULL,
-  to_state INTEGER NOT NULL,
-  at_ms BIGINT NOT NULL,
-  reason TEXT NOT NULL);
-CREATE INDEX transitions_job ON transitions (job_id, id);
-)sql",
-};
-
-// pg_advisory_xact_lock key of the migration step ("scanrig" in ASCII, as a number).
-constexpr const char* kMigrationLock = "SELECT pg_advisory_xact_lock(32199700764985703)";
 
 constexpr const char* kPgColumns =
     "seq, id, tenant, idem_key, request_digest, state, template, settings, landmarks, "
@@ -106,44 +41,11 @@ constexpr const char* kPgKeptBlobsSql =
     "UNION ALL SELECT a.digest, a.size FROM attempt_artifacts a JOIN jobs j ON a.job_id = j.id "
     "AND a.attempt = j.attempt WHERE j.files_deleted_ms = 0 AND ($1 = '' OR j.tenant = $1)";
 
-using Param = std::optional<std::string>;  // nullopt: SQL NULL
+using Param = PgParam;
+using Result = PgResult;
 
-std::string num(int64_t v) { return std::to_string(v); }
-
-std::string num(double v) {
-  char buf[40];
-  std::snprintf(buf, sizeof buf, "%.17g", v);  // round-trips exactly
-  return buf;
-}
-
-// A PGresult, cleared on scope exit.
-class Result {
- public:
-  explicit Result(PGresult* r = nullptr) : r_(r) {}
-  Result(Result&& o) noexcept : r_(o.r_) { o.r_ = nullptr; }
-  Result& operator=(Result&& o) noexcept {
-    std::swap(r_, o.r_);
-    return *this;
-  }
-  Result(const Result&) = delete;
-  Result& operator=(const Result&) = delete;
-  ~Result() { PQclear(r_); }
-
-  int rows() const { return PQntuples(r_); }
-  bool null(int row, int col) const { return PQgetisnull(r_, row, col) != 0; }
-  std::string text(int row, int col) const {
-    return std::string(PQgetvalue(r_, row, col), static_cast<size_t>(PQgetlength(r_, row, col)));
-  }
-  int64_t i64(int row, int col) const {
-    return std::strtoll(PQgetvalue(r_, row, col), nullptr, 10);
-  }
-  double f64(int row, int col) const { return std::strtod(PQgetvalue(r_, row, col), nullptr); }
-  int64_t affected() const { return std::strtoll(PQcmdTuples(r_), nullptr, 10); }
-  PGresult* raw() const { return r_; }
-
- private:
-  PGresult* r_;
-};
+std::string num(int64_t v) { return pg_num(v); }
+std::string num(double v) { return pg_num(v); }
 
 JobRecord read_row(const Result& r, int row) {
   JobRecord j;
@@ -224,74 +126,16 @@ std::vector<Param> row_params(const JobRecord& j) {
 }  // namespace
 
 struct PgJobStore::Impl {
-  std::string conninfo;
-  PGconn* conn = nullptr;
-  bool broken = false;  // a call failed without a server error: reconnect before the next
-
-  ~Impl() {
-    if (conn) PQfinish(conn);
-  }
-
-  // A connection that works, re-established if it was lost.
-  Status connected() {
-    if (conn == nullptr) {
-      conn = PQconnectdb(conninfo.c_str());
-    } else if (broken || PQstatus(conn) != CONNECTION_OK) {
-      PQreset(conn);
-    }
-    broken = false;
-    if (conn == nullptr || PQstatus(conn) != CONNECTION_OK) {
-      return absl::UnavailableError(std::string("job database unreachable: ") +
-                                    (conn ? PQerrorMessage(conn) : "out of memory"));
-    }
-    return absl::OkStatus();
-  }
-
-  // The error of a failed statement, by SQLSTATE: a unique violation is AlreadyExists, a lost
-  // connection, a shutdown or a serialization conflict UNAVAILABLE (the caller may retry).
-  Status error_of(PGresult* r, const std::string& sql) {
-    const char* state = r ? PQresultErrorField(r, PG_DIAG_SQLSTATE) : nullptr;
-    const std::string code = state ? state : "";
-    const std::string msg =
-        "postgres: " + std::string(PQerrorMessage(conn)) + " in: " + sql.substr(0, 60);
-    if (code == "23505") return absl::AlreadyExistsError(msg);
-    // No SQLSTATE: the error is the client's own (a lost connection, a dead server).
-    if (code.empty() || PQstatus(conn) != CONNECTION_OK) broken = true;
-    if (broken || code.rfind("08", 0) == 0 || code.rfind("57", 0) == 0 || code == "40001" ||
-        code == "40P01") {
-      return absl::UnavailableError(msg);
-    }
-    return absl::InternalError(msg);
-  }
+  std::unique_ptr<PgConnection> db;
 
   StatusOr<Result> exec(const std::string& sql, const std::vector<Param>& params = {}) {
-    SCANRIG_RETURN_IF_ERROR(connected());
-    std::vector<const char*> values;
-    for (const Param& p : params) values.push_back(p ? p->c_str() : nullptr);
-    // Without parameters, the simple protocol: a migration step is several statements.
-    Result r(params.empty() ? PQexec(conn, sql.c_str())
-                            : PQexecParams(conn, sql.c_str(), static_cast<int>(values.size()),
-                                           nullptr, values.data(), nullptr, nullptr, 0));
-    // A null result (out of memory, a lost connection) has the status PGRES_FATAL_ERROR.
-    const ExecStatusType status = PQresultStatus(r.raw());
-    if (status != PGRES_COMMAND_OK && status != PGRES_TUPLES_OK) return error_of(r.raw(), sql);
-    return r;
+    if (!db) return absl::FailedPreconditionError("job store not open");
+    return db->exec(sql, params);
   }
 
-  // Runs `body` in BEGIN ... COMMIT, rolled back on any error.
   template <typename F>
   auto txn(F&& body) -> decltype(body()) {
-    SCANRIG_RETURN_IF_ERROR(exec("BEGIN").status());
-    auto result = body();
-    if (!result.ok()) {
-      (void)exec("ROLLBACK");
-      return result;
-    }
-    if (auto c = exec("COMMIT"); !c.ok()) {
-      (void)exec("ROLLBACK");
-      return c.status();
-    }
-    return result;
+    return db->txn(std::forward<F>(body));
   }
 
   StatusOr<std::optional<JobRecord>> select_one(const std::string& where,
@@ -313,12 +157,21 @@ struct PgJobStore::Impl {
         .status();
   }
 
+  // A job became QUEUED: NOTIFY, delivered to every listening front end when (and only if)
+  // this transaction commits (server/pg_listener.h).
+  Status announce_if_queued(const JobRecord& before, const JobRecord& after) {
+    if (after.state != JobState::kQueued || before.state == JobState::kQueued) {
+      return absl::OkStatus();
+    }
+    return exec(std::string("NOTIFY ") + kQueuedChannel).status();
+  }
+
   Status write_back(const JobRecord& before, const JobRecord& after) {
     SCANRIG_RETURN_IF_ERROR(exec(kPgUpdateSql, row_params(after)).status());
     if (before.state != after.state || before.attempt != after.attempt) {
       SCANRIG_RETURN_IF_ERROR(log_transition(after, before.state));
     }
-    return absl::OkStatus();
+    return announce_if_queued(before, after);
   }
 };
 
@@ -327,44 +180,18 @@ PgJobStore::~PgJobStore() = default;
 
 Status PgJobStore::open(const std::string& conninfo) {
   std::lock_guard lock(mutex_);
-  if (impl_->conn) return absl::FailedPreconditionError("job store already open");
-  impl_->conninfo = conninfo;
-  SCANRIG_RETURN_IF_ERROR(impl_->connected());
-  SCANRIG_RETURN_IF_ERROR(impl_->exec("SET client_min_messages = warning").status());
+  if (impl_->db) return absl::FailedPreconditionError("job store already open");
+  impl_->db = std::make_unique<PgConnection>(conninfo);
+  SCANRIG_RETURN_IF_ERROR(impl_->db->connect());
   // An acknowledged submit survives a crash of the database server: every commit of this
   // session waits for its WAL flush, whatever the server's default.
   SCANRIG_RETURN_IF_ERROR(impl_->exec("SET synchronous_commit = on").status());
-  return impl_->txn([&]() -> Status {
-    // The lock first: it serializes front ends starting at once, even the table's creation.
-    SCANRIG_RETURN_IF_ERROR(impl_->exec(kMigrationLock).status());
-    SCANRIG_RETURN_IF_ERROR(
-        impl_->exec("CREATE TABLE IF NOT EXISTS scanrig_schema (version INTEGER NOT NULL)")
-            .status());
-    SCANRIG_ASSIGN_OR_RETURN(Result v, impl_->exec("SELECT version FROM scanrig_schema"));
-    int version = 0;
-    if (v.rows() == 0) {
-      SCANRIG_RETURN_IF_ERROR(impl_->exec("INSERT INTO scanrig_schema VALUES (0)").status());
-    } else {
-      version = static_cast<int>(v.i64(0, 0));
-    }
-    const int latest = static_cast<int>(kMigrations.size());
-    if (version > latest) {
-      return absl::FailedPreconditionError("the job database has schema version " +
-                                           std::to_string(version) + ", newer than this build (" +
-                                           std::to_string(latest) + ")");
-    }
-    for (int step = version; step < latest; ++step) {
-      SCANRIG_RETURN_IF_ERROR(impl_->exec(kMigrations[static_cast<size_t>(step)]).status());
-    }
-    return impl_->exec("UPDATE scanrig_schema SET version = $1", {num(int64_t{latest})}).status();
-  });
+  return pg_migrate(*impl_->db);
 }
 
 StatusOr<int> PgJobStore::schema_version() {
   std::lock_guard lock(mutex_);
-  SCANRIG_ASSIGN_OR_RETURN(Result v, impl_->exec("SELECT version FROM scanrig_schema"));
-  if (v.rows() == 0) return 0;
-  return static_cast<int>(v.i64(0, 0));
+  return pg_schema_version(*impl_->db);
 }
 
 StatusOr<InsertOutcome> PgJobStore::insert_job(const JobRecord& job) {
@@ -388,6 +215,9 @@ StatusOr<InsertOutcome> PgJobStore::insert_job(const JobRecord& job) {
     SCANRIG_ASSIGN_OR_RETURN(auto stored, impl_->select_one("id = $1", {job.id.value()}));
     if (!stored) return absl::InternalError("inserted job vanished");
     SCANRIG_RETURN_IF_ERROR(impl_->log_transition(*stored, JobState::kUnspecified));
+    JobRecord none;
+    none.state = JobState::kUnspecified;
+    SCANRIG_RETURN_IF_ERROR(impl_->announce_if_queued(none, *stored));
     return InsertOutcome{std::move(*stored), true};
   });
 }
@@ -478,6 +308,7 @@ StatusOr<std::vector<JobRecord>> PgJobStore::rescue_expired(int64_t now_ms, int 
                       params));
       if (written.affected() != 1) continue;
       SCANRIG_RETURN_IF_ERROR(impl_->log_transition(updated, job.state));
+      SCANRIG_RETURN_IF_ERROR(impl_->announce_if_queued(job, updated));
       rescued.push_back(std::move(updated));
     }
     return rescued;

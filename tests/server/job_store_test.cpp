@@ -5,6 +5,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cstdio>
 #include <filesystem>
 #include <map>
 #include <set>
@@ -14,6 +15,7 @@
 #include "server/clock.h"
 #include "server/job_queue.h"
 #include "server/pg_job_store.h"
+#include "server/pg_listener.h"
 #include "server/sqlite_job_store.h"
 #include "stores_under_test.h"
 
@@ -389,6 +391,64 @@ TEST_F(PgFrontEnds, TwoFrontEndsRescuingTheSameExpiredLeasesEndEachAttemptOnce) 
     }
     EXPECT_EQ(log->size(), static_cast<size_t>(1 + 2 * kAttempts)) << job.id.value();
   }
+}
+
+// A worker long-polling Lease on front end B while front end A accepts a job: A's commit
+// NOTIFYs, B's listener wakes B's queue, and the lease comes at once instead of at B's next poll
+// of the store (20 s here, longer than the lease's wait: without the notification it would
+// return empty). Again after the server restarts (the listener reconnects).
+TEST_F(PgFrontEnds, ALeaseWaitingOnOneFrontEndWakesWhenAnotherQueuesAJob) {
+  QueueSettings settings;
+  settings.poll_interval_ms = 20'000;
+  SystemClock clock;
+  auto store_a = connect();
+  auto store_b = connect();
+  JobQueue a(*store_a, clock, settings);
+  JobQueue b(*store_b, clock, settings);
+  PgListener listener;
+  ASSERT_TRUE(listener.start(conninfo_, [&] { b.changed_elsewhere(); }, {50}).ok());
+  const Principal client{TenantId("acme"), Role::kClient};
+  SubmitSpec spec;
+  spec.template_name = "mannequin";
+  spec.scan_digest = BlobDigest(std::string(64, 'a'));
+  spec.scan_size = 10;
+  using Steady = std::chrono::steady_clock;
+  auto submit_on_a_lease_on_b = [&](const std::string& when) {
+    std::optional<Lease> got;
+    Steady::time_point leased_at;
+    std::thread worker([&] {
+      auto l = b.lease(WorkerId("w"), 10'000);
+      leased_at = Steady::now();
+      ASSERT_TRUE(l.ok()) << l.status();
+      got = *l;
+    });
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));  // B's lease is waiting
+    const auto submitted_at = Steady::now();
+    ASSERT_TRUE(a.submit(client, spec).ok());
+    worker.join();
+    ASSERT_TRUE(got.has_value()) << when << ": B's waiting lease got A's job";
+    const auto ms =
+        std::chrono::duration_cast<std::chrono::milliseconds>(leased_at - submitted_at).count();
+    std::printf("%s: submit on A -> lease on B in %lld ms (poll interval %lld ms)\n", when.c_str(),
+                static_cast<long long>(ms), static_cast<long long>(settings.poll_interval_ms));
+    EXPECT_LT(ms, settings.poll_interval_ms / 10) << when;
+  };
+  for (int round = 0; round < 3; ++round) submit_on_a_lease_on_b("round " + std::to_string(round));
+  auto& pg = testing::ThrowawayPostgres::shared();
+  ASSERT_TRUE(pg.stop("immediate"));
+  ASSERT_TRUE(pg.start());
+  const auto deadline = Steady::now() + std::chrono::seconds(20);
+  while (listener.reconnects() == 0 && Steady::now() < deadline) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  ASSERT_EQ(listener.reconnects(), 1) << "the listener reconnected after the restart";
+  for (PgJobStore* store : {store_a.get(), store_b.get()}) {
+    // The first call after the restart finds the connection lost; the next reconnects.
+    for (int i = 0; i < 3 && !store->ping().ok(); ++i) {
+    }
+    ASSERT_TRUE(store->ping().ok());
+  }
+  submit_on_a_lease_on_b("after a restart");
 }
 
 }  // namespace

@@ -1,0 +1,203 @@
+#include "server/pg_connection.h"
+
+#include <libpq-fe.h>
+
+#include <cstdio>
+#include <cstdlib>
+
+namespace scanrig::service {
+namespace {
+
+// Each entry brings the schema from its index to its index + 1; entries are never edited once
+// released, only appended (forward-only). Applied at open under the advisory lock below.
+const std::vector<const char*> kMigrations = {
+    // 0 -> 1: the jobs, their attempts' artifacts and their transitions log.
+    R"sql(
+CREATE TABLE jobs (
+  seq BIGSERIAL PRIMARY KEY,
+  id TEXT NOT NULL UNIQUE,
+  tenant TEXT NOT NULL,
+  idem_key TEXT,
+  request_digest TEXT NOT NULL,
+  state INTEGER NOT NULL,
+  template TEXT NOT NULL,
+  settings TEXT NOT NULL,
+  landmarks TEXT NOT NULL,
+  scan_digest TEXT NOT NULL,
+  scan_size BIGINT NOT NULL,
+  attempt INTEGER NOT NULL,
+  max_attempts INTEGER NOT NULL,
+  lease_token TEXT NOT NULL,
+  lease_worker TEXT NOT NULL,
+  lease_expires_ms BIGINT NOT NULL,
+  not_before_ms BIGINT NOT NULL,
+  stage TEXT NOT NULL,
+  fraction DOUBLE PRECISION NOT NULL,
+  progress_message TEXT NOT NULL,
+  progress_ms BIGINT NOT NULL,
+  error_code TEXT NOT NULL,
+  error_message TEXT NOT NULL,
+  error_retryable INTEGER NOT NULL,
+  artifacts_json TEXT NOT NULL,
+  levels_json TEXT NOT NULL,
+  created_ms BIGINT NOT NULL,
+  updated_ms BIGINT NOT NULL,
+  finished_ms BIGINT NOT NULL,
+  files_deleted_ms BIGINT NOT NULL DEFAULT 0);
+CREATE UNIQUE INDEX jobs_idem ON jobs (tenant, idem_key) WHERE idem_key IS NOT NULL;
+CREATE INDEX jobs_queued ON jobs (seq) WHERE state = 1;
+CREATE INDEX jobs_running ON jobs (lease_expires_ms) WHERE state = 2;
+CREATE INDEX jobs_tenant ON jobs (tenant, seq);
+CREATE INDEX jobs_finished ON jobs (finished_ms, seq) WHERE finished_ms > 0;
+CREATE TABLE attempt_artifacts (
+  job_id TEXT NOT NULL,
+  attempt INTEGER NOT NULL,
+  name TEXT NOT NULL,
+  size BIGINT NOT NULL,
+  digest TEXT NOT NULL,
+  PRIMARY KEY (job_id, attempt, name));
+CREATE TABLE transitions (
+  id BIGSERIAL PRIMARY KEY,
+  job_id TEXT NOT NULL,
+  attempt INTEGER NOT NULL,
+  from_state INTEGER NOT NULL,
+  to_state INTEGER NOT NULL,
+  at_ms BIGINT NOT NULL,
+  reason TEXT NOT NULL);
+CREATE INDEX transitions_job ON transitions (job_id, id);
+)sql",
+};
+
+// pg_advisory_xact_lock key of the migration step ("scanrig" in ASCII, as a number).
+constexpr const char* kMigrationLock = "SELECT pg_advisory_xact_lock(32199700764985703)";
+
+}  // namespace
+
+std::string pg_num(int64_t v) { return std::to_string(v); }
+
+std::string pg_num(double v) {
+  char buf[40];
+  std::snprintf(buf, sizeof buf, "%.17g", v);
+  return buf;
+}
+
+PgResult& PgResult::operator=(PgResult&& o) noexcept {
+  std::swap(r_, o.r_);
+  return *this;
+}
+
+PgResult::~PgResult() { PQclear(r_); }
+
+int PgResult::rows() const { return PQntuples(r_); }
+
+bool PgResult::null(int row, int col) const { return PQgetisnull(r_, row, col) != 0; }
+
+std::string PgResult::text(int row, int col) const {
+  return std::string(PQgetvalue(r_, row, col), static_cast<size_t>(PQgetlength(r_, row, col)));
+}
+
+int64_t PgResult::i64(int row, int col) const {
+  return std::strtoll(PQgetvalue(r_, row, col), nullptr, 10);
+}
+
+double PgResult::f64(int row, int col) const {
+  return std::strtod(PQgetvalue(r_, row, col), nullptr);
+}
+
+int64_t PgResult::affected() const { return std::strtoll(PQcmdTuples(r_), nullptr, 10); }
+
+PgConnection::PgConnection(std::string conninfo) : conninfo_(std::move(conninfo)) {}
+
+PgConnection::~PgConnection() {
+  if (conn_) PQfinish(conn_);
+}
+
+Status PgConnection::connect() {
+  if (conn_ == nullptr) {
+    conn_ = PQconnectdb(conninfo_.c_str());
+  } else if (broken_ || PQstatus(conn_) != CONNECTION_OK) {
+    PQreset(conn_);
+  }
+  broken_ = false;
+  if (conn_ == nullptr || PQstatus(conn_) != CONNECTION_OK) {
+    return absl::UnavailableError(std::string("PostgreSQL unreachable: ") +
+                                  (conn_ ? PQerrorMessage(conn_) : "out of memory"));
+  }
+  return absl::OkStatus();
+}
+
+// By SQLSTATE: a unique violation is AlreadyExists; a lost connection, a shutdown or a
+// serialization conflict UNAVAILABLE (the caller may retry).
+Status PgConnection::error_of(PGresult* r, const std::string& sql) {
+  const char* state = r ? PQresultErrorField(r, PG_DIAG_SQLSTATE) : nullptr;
+  const std::string code = state ? state : "";
+  const std::string msg =
+      "postgres: " + std::string(PQerrorMessage(conn_)) + " in: " + sql.substr(0, 60);
+  if (code == "23505") return absl::AlreadyExistsError(msg);
+  // No SQLSTATE: the error is the client's own (a lost connection, a dead server).
+  if (code.empty() || PQstatus(conn_) != CONNECTION_OK) broken_ = true;
+  if (broken_ || code.rfind("08", 0) == 0 || code.rfind("57", 0) == 0 || code == "40001" ||
+      code == "40P01") {
+    return absl::UnavailableError(msg);
+  }
+  return absl::InternalError(msg);
+}
+
+StatusOr<PgResult> PgConnection::exec(const std::string& sql, const std::vector<PgParam>& params,
+                                      const PgExecOptions& options) {
+  SCANRIG_RETURN_IF_ERROR(connect());
+  const size_t n = params.size();
+  std::vector<const char*> values(n);
+  std::vector<int> lengths(n, 0), formats(n, 0);
+  for (size_t i = 0; i < n; ++i) {
+    values[i] = params[i] ? params[i]->c_str() : nullptr;
+    if (static_cast<int>(i) == options.binary_param && params[i]) {
+      lengths[i] = static_cast<int>(params[i]->size());
+      formats[i] = 1;
+    }
+  }
+  // Without parameters, the simple protocol: a migration step is several statements.
+  PgResult r(n == 0 && !options.binary_result
+                 ? PQexec(conn_, sql.c_str())
+                 : PQexecParams(conn_, sql.c_str(), static_cast<int>(n), nullptr, values.data(),
+                                lengths.data(), formats.data(), options.binary_result ? 1 : 0));
+  // A null result (out of memory, a lost connection) has the status PGRES_FATAL_ERROR.
+  const ExecStatusType status = PQresultStatus(r.raw());
+  if (status != PGRES_COMMAND_OK && status != PGRES_TUPLES_OK) return error_of(r.raw(), sql);
+  return r;
+}
+
+Status pg_migrate(PgConnection& db) {
+  SCANRIG_RETURN_IF_ERROR(db.exec("SET client_min_messages = warning").status());
+  return db.txn([&]() -> Status {
+    // The lock first: it serializes front ends starting at once, even the table's creation.
+    SCANRIG_RETURN_IF_ERROR(db.exec(kMigrationLock).status());
+    SCANRIG_RETURN_IF_ERROR(
+        db.exec("CREATE TABLE IF NOT EXISTS scanrig_schema (version INTEGER NOT NULL)").status());
+    SCANRIG_ASSIGN_OR_RETURN(PgResult v, db.exec("SELECT version FROM scanrig_schema"));
+    int version = 0;
+    if (v.rows() == 0) {
+      SCANRIG_RETURN_IF_ERROR(db.exec("INSERT INTO scanrig_schema VALUES (0)").status());
+    } else {
+      version = static_cast<int>(v.i64(0, 0));
+    }
+    const int latest = static_cast<int>(kMigrations.size());
+    if (version > latest) {
+      return absl::FailedPreconditionError("the job database has schema version " +
+                                           std::to_string(version) + ", newer than this build (" +
+                                           std::to_string(latest) + ")");
+    }
+    for (int step = version; step < latest; ++step) {
+      SCANRIG_RETURN_IF_ERROR(db.exec(kMigrations[static_cast<size_t>(step)]).status());
+    }
+    return db.exec("UPDATE scanrig_schema SET version = $1", {pg_num(int64_t{latest})}).status();
+  });
+}
+
+StatusOr<int> pg_schema_version(PgConnection& db) {
+  SCANRIG_ASSIGN_OR_RETURN(PgResult v, db.exec("SELECT version FROM scanrig_schema"));
+  if (v.rows() == 0) return 0;
+  return static_cast<int>(v.i64(0, 0));
+}
+
+}  // namespace scanrig::service

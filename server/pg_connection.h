@@ -1,0 +1,104 @@
+#pragma once
+// One libpq connection for the PostgreSQL stores (server/pg_job_store.h, server/pg_blob_store.h):
+// statements with parameters, transactions, the mapping of server errors onto the one error
+// model, and a reconnect on the next call after the connection was lost.
+//
+//   PgConnection db("host=db.internal dbname=scanrig");
+//   SCANRIG_ASSIGN_OR_RETURN(PgResult r, db.exec("SELECT size FROM blobs WHERE digest = $1", {d}));
+//   Status s = db.txn([&]() -> Status { ...db.exec(...)... });
+//
+// Not thread-safe: each caller holds its own connection, or a lock around a shared one.
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "core/status.h"
+
+typedef struct pg_conn PGconn;      // libpq-fe.h, kept out of this header
+typedef struct pg_result PGresult;  // libpq-fe.h
+
+namespace scanrig::service {
+
+using PgParam = std::optional<std::string>;  ///< nullopt: SQL NULL
+
+std::string pg_num(int64_t v);
+std::string pg_num(double v);  ///< round-trips exactly
+
+/// A PGresult, cleared on scope exit.
+class PgResult {
+ public:
+  explicit PgResult(PGresult* r = nullptr) : r_(r) {}
+  PgResult(PgResult&& o) noexcept : r_(o.r_) { o.r_ = nullptr; }
+  PgResult& operator=(PgResult&& o) noexcept;
+  PgResult(const PgResult&) = delete;
+  PgResult& operator=(const PgResult&) = delete;
+  ~PgResult();
+
+  int rows() const;
+  bool null(int row, int col) const;
+  std::string text(int row, int col) const;  ///< the value's bytes (text or binary)
+  int64_t i64(int row, int col) const;       ///< of a text-format result
+  double f64(int row, int col) const;        ///< of a text-format result
+  int64_t affected() const;                  ///< rows an INSERT/UPDATE/DELETE touched
+  PGresult* raw() const { return r_; }
+
+ private:
+  PGresult* r_;
+};
+
+struct PgExecOptions {
+  int binary_param = -1;       ///< index of a parameter sent as raw bytes (BYTEA), -1: none
+  bool binary_result = false;  ///< every result column as raw bytes (a BYTEA's contents)
+};
+
+class PgConnection {
+ public:
+  explicit PgConnection(std::string conninfo);
+  ~PgConnection();
+  PgConnection(const PgConnection&) = delete;
+  PgConnection& operator=(const PgConnection&) = delete;
+
+  /// Connects (or reconnects after a loss): UNAVAILABLE when the server cannot be reached.
+  Status connect();
+  /// One statement; without parameters several (the simple protocol: migration steps).
+  /// A unique violation is AlreadyExists; a lost connection, a shutdown, a serialization
+  /// failure or a deadlock UNAVAILABLE (the caller may retry); anything else INTERNAL.
+  StatusOr<PgResult> exec(const std::string& sql, const std::vector<PgParam>& params = {},
+                          const PgExecOptions& options = {});
+
+  /// Runs `body` in BEGIN ... COMMIT, rolled back on any error.
+  template <typename F>
+  auto txn(F&& body) -> decltype(body()) {
+    SCANRIG_RETURN_IF_ERROR(exec("BEGIN").status());
+    auto result = body();
+    if (!result.ok()) {
+      (void)exec("ROLLBACK");
+      return result;
+    }
+    if (auto c = exec("COMMIT"); !c.ok()) {
+      (void)exec("ROLLBACK");
+      return c.status();
+    }
+    return result;
+  }
+
+  bool is_open() const { return conn_ != nullptr; }
+
+ private:
+  Status error_of(PGresult* r, const std::string& sql);
+
+  std::string conninfo_;
+  PGconn* conn_ = nullptr;
+  bool broken_ = false;  // a call failed without a server error: reconnect before the next
+};
+
+/// Brings the database's schema (the tables of every PostgreSQL store, one version) to this
+/// build's, forward only, under a transaction-scoped advisory lock: two front ends starting
+/// together apply each step once. FailedPrecondition if the database is newer than this build.
+Status pg_migrate(PgConnection& db);
+/// The schema version the database is at.
+StatusOr<int> pg_schema_version(PgConnection& db);
+
+}  // namespace scanrig::service
