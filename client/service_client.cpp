@@ -90,8 +90,9 @@ void print_job(const v1::Job& j) {
                 static_cast<long long>(a.size()), a.sha256().substr(0, 16).c_str());
   }
   if (j.levels_size() > 0) {
-    std::printf("  %-9s %10s %10s %14s %14s %14s %12s %12s\n", "level", "vertices", "triangles",
-                "fwd rms (mm)", "bwd rms (mm)", "hausdorff (mm)", "cover 1mm", "cover 5mm");
+    std::printf("  %-9s %10s %10s %14s %14s %12s %14s %14s %12s %12s\n", "level", "vertices",
+                "triangles", "fwd rms (mm)", "obs rms (mm)", "over holes", "bwd rms (mm)",
+                "hausdorff (mm)", "cover 1mm", "cover 5mm");
   }
   for (const auto& l : j.levels()) {
     const service::LevelReportRow row = service::from_proto(l);
@@ -104,8 +105,10 @@ void print_job(const v1::Job& j) {
       std::snprintf(buf, sizeof buf, "%.2f %%", 100 * f);
       return std::string(buf);
     };
-    std::printf("  %-9s %10.0f %10.0f %14.3f %14.3f %14.3f %12s %12s\n", name.c_str(),
+    // obs: reconstruction -> scan where the scan has surface (absent: an older worker).
+    std::printf("  %-9s %10.0f %10.0f %14.3f %14.3f %12s %14.3f %14.3f %12s %12s\n", name.c_str(),
                 row.vertices(), row.triangles(), 1e3 * row.forward_rms_m(),
+                1e3 * row.forward_observed_rms_m(), percent(row.forward_over_holes()).c_str(),
                 1e3 * row.backward_rms_m(), 1e3 * row.hausdorff_m(),
                 percent(row.coverage_1mm()).c_str(), percent(row.coverage_5mm()).c_str());
   }

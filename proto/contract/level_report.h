@@ -29,6 +29,10 @@ inline constexpr std::string_view kBackwardRms = "backward.rms_m";
 inline constexpr std::string_view kHausdorff = "hausdorff_m";
 inline constexpr std::string_view kCoverage1mm = "coverage_1mm";
 inline constexpr std::string_view kCoverage5mm = "coverage_5mm";
+/// Reconstruction -> scan where the scan has surface, and the share of the reconstruction's
+/// area over the scan's holes (its closest scan point on the scan's boundary).
+inline constexpr std::string_view kForwardObservedRms = "forward_observed.rms_m";
+inline constexpr std::string_view kForwardOverHoles = "forward.over_holes_fraction";
 }  // namespace level_keys
 
 struct LevelReportRow {
@@ -50,6 +54,8 @@ struct LevelReportRow {
   double hausdorff_m() const { return figure(level_keys::kHausdorff); }
   double coverage_1mm() const { return figure(level_keys::kCoverage1mm); }
   double coverage_5mm() const { return figure(level_keys::kCoverage5mm); }
+  double forward_observed_rms_m() const { return figure(level_keys::kForwardObservedRms); }
+  double forward_over_holes() const { return figure(level_keys::kForwardOverHoles); }
 
   friend bool operator==(const LevelReportRow&, const LevelReportRow&) = default;
 };

@@ -262,6 +262,45 @@ TEST(Evaluate, CoverageIsTheShareOfAreaWithinOneAndFiveMillimetres) {
   EXPECT_TRUE(apart->backward_by_region.empty()) << "an unlabelled scan has no region split";
 }
 
+TEST(Evaluate, ReconstructionOverAScanHoleIsMeasuredApart) {
+  // The scan is the sphere without its cap z > 0.3 m; the reconstruction is the whole sphere,
+  // so its cap lies over the scan's hole: the closest scan point of every cap point is on the
+  // hole's rim (distance grows with the angle on a sphere), and every other point lies on the
+  // scan itself.
+  const TriangleMesh reconstruction = make_uv_sphere(0.4, 48, 24);
+  TriangleMesh scan;
+  scan.positions = reconstruction.positions;
+  double cap_area = 0, total_area = 0;
+  for (const Face& f : reconstruction.faces) {
+    const Vec3 a = reconstruction.positions[f[0]], b = reconstruction.positions[f[1]],
+               c = reconstruction.positions[f[2]];
+    const double area = 0.5 * norm(cross(b - a, c - a));
+    total_area += area;
+    if ((a.z + b.z + c.z) / 3 > 0.3) {
+      cap_area += area;
+    } else {
+      scan.faces.push_back(f);
+    }
+  }
+  ASSERT_GT(cap_area, 0.02 * total_area) << "the test needs a real hole";
+  MetricSettings settings;
+  settings.samples = 400'000;
+  auto open = evaluate(reconstruction, scan, settings);
+  ASSERT_TRUE(open.ok()) << open.status();
+  EXPECT_NEAR(open->forward.over_holes_fraction, cap_area / total_area, 0.002)
+      << "the cap's share of the reconstruction is over the hole";
+  EXPECT_GT(open->forward.mean_m, 1e-3) << "the cap is far from the rim on average";
+  EXPECT_LT(open->forward_observed.mean_m, 1e-9) << "where the scan has surface it matches";
+  EXPECT_NEAR(open->forward_observed.area_m2, total_area - cap_area, 0.002 * total_area);
+  EXPECT_EQ(open->backward.over_holes_fraction, 0) << "the reconstruction is closed";
+
+  auto closed = evaluate(reconstruction, make_uv_sphere(0.41, 48, 24), settings);
+  ASSERT_TRUE(closed.ok()) << closed.status();
+  EXPECT_EQ(closed->forward.over_holes_fraction, 0) << "a closed scan has no holes";
+  EXPECT_EQ(closed->forward_observed.mean_m, closed->forward.mean_m);
+  EXPECT_EQ(closed->forward_observed.rms_m, closed->forward.rms_m);
+}
+
 TEST(Evaluate, SplitsTheScanErrorByRegionLabel) {
   // The "scan" is the sphere with its z > 0 half labelled garment and pushed out by 3 mm: the
   // body half is explained exactly, the garment half 3 mm off.

@@ -237,20 +237,21 @@ bool ClosestPointIndex::faces_within(Vec3 center, double radius_m, size_t limit,
   return !state.overflow;
 }
 
-double ClosestPointIndex::distance_among(
+SurfaceHit ClosestPointIndex::closest_among(
     Vec3 p, Vec3 center, const std::vector<std::pair<double, int32_t>>& candidates) const {
   const double delta = norm(p - center);
-  double best_sq = std::numeric_limits<double>::infinity(), best = best_sq;
+  double best_sq = std::numeric_limits<double>::infinity();
+  SurfaceHit hit;
   for (const auto& [dc, face] : candidates) {
-    if (dc - delta >= best) break;  // sorted by dc: no later face can be closer
+    if (dc - delta >= hit.distance_m) break;  // sorted by dc: no later face can be closer
     const auto& t = impl_->data.corners[face];
-    const double d2 = closest_on_triangle(p, t[0], t[1], t[2]).squared_distance;
-    if (d2 < best_sq) {
-      best_sq = d2;
-      best = std::sqrt(d2);
+    const TriangleClosest c = closest_on_triangle(p, t[0], t[1], t[2]);
+    if (c.squared_distance < best_sq) {
+      best_sq = c.squared_distance;
+      hit = {face, c.point, c.barycentric, std::sqrt(c.squared_distance)};
     }
   }
-  return best;
+  return hit;
 }
 
 double ClosestPointIndex::squared_distance_to_face(int32_t face, Vec3 p, Vec3* barycentric) const {

@@ -51,11 +51,11 @@ class ClosestPointIndex {
   bool faces_within(Vec3 center, double radius_m, size_t limit,
                     std::vector<std::pair<double, int32_t>>* out) const;
 
-  /// The distance from p to the nearest of `candidates` (a faces_within(center, ...) list),
-  /// skipping faces whose distance to `center` minus |p - center| already exceeds the best.
-  /// Exact whenever the list holds every face within D(p) + |p - center| of center.
-  double distance_among(Vec3 p, Vec3 center,
-                        const std::vector<std::pair<double, int32_t>>& candidates) const;
+  /// The closest point to p among `candidates` (a faces_within(center, ...) list), skipping
+  /// faces whose distance to `center` minus |p - center| already exceeds the best. Exact
+  /// whenever the list holds every face within D(p) + |p - center| of center.
+  SurfaceHit closest_among(Vec3 p, Vec3 center,
+                           const std::vector<std::pair<double, int32_t>>& candidates) const;
 
   /// Exact squared distance from p to one face (and the closest point's barycentrics).
   double squared_distance_to_face(int32_t face, Vec3 p, Vec3* barycentric = nullptr) const;

@@ -202,11 +202,62 @@ struct Estimate {
   }
 };
 
-// One round's statistics, over all samples and per region label of S_from (if labelled).
+// One round's statistics, over all samples, over those whose closest point is not on S_to's
+// boundary (when S_to's boundary is given) and per region label of S_from (if labelled).
 struct RoundStats {
   SampleStats all;
+  SampleStats observed;
   std::vector<SampleStats> by_region;
 };
+
+// Per face, which of its features lie on the mesh's boundary: bit k for its edge from corner k
+// to corner k + 1 when no other face has that edge, bit 3 + k for corner k on any boundary
+// edge. Empty when the mesh is closed.
+std::vector<uint8_t> boundary_features(const TriangleMesh& mesh) {
+  std::vector<std::pair<uint64_t, int32_t>> edges;  // (undirected key, 3 * face + k)
+  edges.reserve(3 * mesh.faces.size());
+  for (int32_t f = 0; f < mesh.face_count(); ++f) {
+    for (int k = 0; k < 3; ++k) {
+      uint32_t a = static_cast<uint32_t>(mesh.faces[f][k]);
+      uint32_t b = static_cast<uint32_t>(mesh.faces[f][(k + 1) % 3]);
+      if (a > b) std::swap(a, b);
+      edges.emplace_back((static_cast<uint64_t>(a) << 32) | b, 3 * f + k);
+    }
+  }
+  std::sort(edges.begin(), edges.end());
+  std::vector<uint8_t> boundary_vertex(mesh.positions.size(), 0);
+  std::vector<int32_t> boundary_edges;
+  for (size_t i = 0; i < edges.size();) {
+    size_t j = i + 1;
+    while (j < edges.size() && edges[j].first == edges[i].first) ++j;
+    if (j - i == 1) {
+      boundary_edges.push_back(edges[i].second);
+      boundary_vertex[edges[i].first >> 32] = 1;
+      boundary_vertex[edges[i].first & 0xffffffffULL] = 1;
+    }
+    i = j;
+  }
+  if (boundary_edges.empty()) return {};
+  std::vector<uint8_t> features(mesh.faces.size(), 0);
+  for (const int32_t e : boundary_edges) features[e / 3] |= static_cast<uint8_t>(1u << (e % 3));
+  for (int32_t f = 0; f < mesh.face_count(); ++f) {
+    for (int k = 0; k < 3; ++k) {
+      if (boundary_vertex[mesh.faces[f][k]]) features[f] |= static_cast<uint8_t>(8u << k);
+    }
+  }
+  return features;
+}
+
+// Whether a closest point (barycentrics in its face, with that face's boundary_features) is on
+// the boundary. closest_on_triangle returns exact zeros and ones for edge and corner points.
+bool on_boundary(uint8_t features, Vec3 barycentric) {
+  if (features == 0) return false;
+  for (int k = 0; k < 3; ++k) {
+    if ((features & (8u << k)) && barycentric[k] == 1.0) return true;            // corner k
+    if ((features & (1u << k)) && barycentric[(k + 2) % 3] == 0.0) return true;  // edge k, k+1
+  }
+  return false;
+}
 
 // Per-face labels of S_from, and its distances per label (computed from the same samples).
 struct RegionSplit {
@@ -216,18 +267,19 @@ struct RegionSplit {
 };
 
 // One stratified round of `count` samples on `from` against `to`; `face_region` (optional)
-// labels the faces of `from`.
+// labels the faces of `from`, `to_boundary` (optional, boundary_features) those of `to`.
 StatusOr<RoundStats> sample_round(const TriangleMesh& from, const std::vector<double>& areas,
                                   const ClosestPointIndex& to, int64_t count, uint64_t seed,
                                   int threads, const StageControl& control,
-                                  const std::vector<int32_t>* face_region) {
+                                  const std::vector<int32_t>* face_region,
+                                  const std::vector<uint8_t>* to_boundary) {
   const SampleAllocation alloc = allocate(areas, count, seed);
   constexpr int32_t kChunk = 2048;
   constexpr size_t kMaxCandidates = 64;
   // A shared candidate list costs about two queries: worth it for a few samples per triangle.
   constexpr int64_t kMinSamplesForList = 3;
   const int64_t chunks = (from.face_count() + kChunk - 1) / kChunk;
-  std::vector<SampleStats> partial(chunks);
+  std::vector<SampleStats> partial(chunks), partial_observed(chunks);
   const size_t region_count = face_region ? kSurfaceRegionCount : 0;
   std::vector<SampleStats> partial_regions(chunks * region_count);
   std::atomic<bool> stopped{false};
@@ -236,14 +288,18 @@ StatusOr<RoundStats> sample_round(const TriangleMesh& from, const std::vector<do
       stopped = true;
       return;
     }
-    SampleStats acc;
+    SampleStats acc, observed;
     const double cpu0 = thread_cpu_seconds();
     int32_t hint = -1;
     std::vector<std::pair<double, int32_t>> candidates;
     SampleStats* region_acc = nullptr;
-    auto add = [&](double d) {
+    auto add = [&](const SurfaceHit& hit) {
+      const double d = hit.distance_m;
       acc.add(d);
       if (region_acc) region_acc->add(d);
+      if (to_boundary && !on_boundary((*to_boundary)[hit.face], hit.barycentric)) {
+        observed.add(d);
+      }
     };
     const int32_t end =
         static_cast<int32_t>(std::min<int64_t>(from.face_count(), (c + 1) * kChunk));
@@ -271,20 +327,22 @@ StatusOr<RoundStats> sample_round(const TriangleMesh& from, const std::vector<do
         if (!listed) {
           const SurfaceHit hit = to.closest(p, std::numeric_limits<double>::infinity(), hint);
           hint = hit.face;
-          add(hit.distance_m);
+          add(hit);
           return;
         }
-        add(to.distance_among(p, centre, candidates));
+        add(to.closest_among(p, centre, candidates));
       });
     }
     acc.cpu_seconds = thread_cpu_seconds() - cpu0;
     partial[c] = acc;
+    partial_observed[c] = observed;
   });
   if (stopped) return absl::CancelledError("evaluate: cancelled");
   RoundStats total;
   total.by_region.resize(region_count);
   for (int64_t c = 0; c < chunks; ++c) {  // in chunk order: deterministic
     total.all.merge(partial[c]);
+    total.observed.merge(partial_observed[c]);
     for (size_t r = 0; r < region_count; ++r) {
       total.by_region[r].merge(partial_regions[c * region_count + r]);
     }
@@ -298,17 +356,16 @@ uint64_t round_seed(uint64_t seed, int round) {
   return round == 0 ? seed : splitmix64(seed ^ (0xa0761d6478bd642fULL * round));
 }
 
-StatusOr<DirectionalDistance> one_direction(const TriangleMesh& from,
-                                            const std::vector<double>& areas,
-                                            const ClosestPointIndex& to, int64_t fixed_count,
-                                            const MetricSettings& settings, uint64_t seed,
-                                            int threads, const StageControl& control,
-                                            double* cpu_seconds, RegionSplit* regions = nullptr) {
+StatusOr<DirectionalDistance> one_direction(
+    const TriangleMesh& from, const std::vector<double>& areas, const ClosestPointIndex& to,
+    int64_t fixed_count, const MetricSettings& settings, uint64_t seed, int threads,
+    const StageControl& control, double* cpu_seconds, RegionSplit* regions = nullptr,
+    const std::vector<uint8_t>* to_boundary = nullptr, DirectionalDistance* observed = nullptr) {
   if (!(areas.back() > 0)) {
     return absl::InvalidArgumentError("evaluate: a mesh has zero surface area");
   }
   const double z = settings.confidence_z;
-  Estimate total;
+  Estimate total, seen;
   const std::vector<int32_t>* face_region = regions ? regions->face_region : nullptr;
   std::vector<Estimate> by_region(face_region ? kSurfaceRegionCount : 0);
   int rounds = 0;
@@ -317,8 +374,9 @@ StatusOr<DirectionalDistance> one_direction(const TriangleMesh& from,
   for (int round = 0; next > 0; ++round) {
     SCANRIG_ASSIGN_OR_RETURN(const RoundStats s,
                              sample_round(from, areas, to, next, round_seed(seed, round), threads,
-                                          control, face_region));
+                                          control, face_region, to_boundary));
     total.add_round(s.all);
+    seen.add_round(to_boundary ? s.observed : s.all);
     for (size_t r = 0; r < by_region.size(); ++r) by_region[r].add_round(s.by_region[r]);
     rounds = round + 1;
     if (fixed_count > 0 || total.pooled.n >= settings.max_samples) break;
@@ -353,6 +411,11 @@ StatusOr<DirectionalDistance> one_direction(const TriangleMesh& from,
   }
   DirectionalDistance out = total.distance(areas.back(), z);
   out.rounds = rounds;
+  if (total.pooled.n > 0) out.over_holes_fraction = 1.0 - seen.n() / total.n();
+  if (observed) {
+    *observed = seen.distance(areas.back() * (1.0 - out.over_holes_fraction), z);
+    observed->rounds = rounds;
+  }
   return out;
 }
 
@@ -380,6 +443,7 @@ struct SurfaceDistanceEvaluator::Impl {
   ClosestPointIndex index2;
   std::vector<double> areas2;
   std::optional<std::vector<int32_t>> labels2;  // S2's face regions, if labelled
+  std::vector<uint8_t> boundary2;               // boundary_features(S2); empty if closed
   double build_seconds = 0;
 };
 
@@ -397,8 +461,8 @@ StatusOr<SurfaceDistanceEvaluator> SurfaceDistanceEvaluator::create(const Triang
   const Stopwatch build_watch;
   SCANRIG_ASSIGN_OR_RETURN(ClosestPointIndex index2, ClosestPointIndex::build(s2));
   SCANRIG_ASSIGN_OR_RETURN(std::optional<std::vector<int32_t>> labels2, face_regions(s2));
-  auto impl = std::unique_ptr<Impl>(
-      new Impl{&s2, std::move(index2), area_prefix_sums(s2), std::move(labels2), 0});
+  auto impl = std::unique_ptr<Impl>(new Impl{&s2, std::move(index2), area_prefix_sums(s2),
+                                             std::move(labels2), boundary_features(s2), 0});
   impl->build_seconds = build_watch.seconds();
   return SurfaceDistanceEvaluator(std::move(impl));
 }
@@ -429,9 +493,11 @@ StatusOr<MetricReport> SurfaceDistanceEvaluator::evaluate(const TriangleMesh& s1
   report.build_seconds = build_watch.seconds();
 
   const Stopwatch query_watch;
-  SCANRIG_ASSIGN_OR_RETURN(report.forward,
-                           one_direction(s1, areas1, index2, fixed, settings, settings.seed,
-                                         report.threads, control, &report.query_cpu_seconds));
+  SCANRIG_ASSIGN_OR_RETURN(
+      report.forward, one_direction(s1, areas1, index2, fixed, settings, settings.seed,
+                                    report.threads, control, &report.query_cpu_seconds, nullptr,
+                                    impl_->boundary2.empty() ? nullptr : &impl_->boundary2,
+                                    &report.forward_observed));
   control.report("evaluate", 0.4, "S1 -> S2 done");
   int64_t queries = report.forward.samples;
   if (settings.both_directions) {

@@ -72,6 +72,10 @@ struct DirectionalDistance {
   /// coverage: how much of the scan the reconstruction explains to that tolerance.
   double within_1mm_fraction = 0;
   double within_5mm_fraction = 0;
+  /// Share of S_from's area whose closest point on S_to lies on S_to's boundary: surface over a
+  /// hole of S_to (a scan's unscanned base, an occluded patch), where S_to has no data to
+  /// measure against. 0 when S_to is closed. Forward direction only (S2's boundary).
+  double over_holes_fraction = 0;
 };
 
 /// One labelled region of S2 (mesh/regions.h), S2 -> S1.
@@ -82,7 +86,15 @@ struct RegionDistance {
 };
 
 struct MetricReport {
-  DirectionalDistance forward;   ///< S1 -> S2 (the paper's tables: reconstruction -> scan)
+  DirectionalDistance forward;  ///< S1 -> S2 (the paper's tables: reconstruction -> scan)
+  /// S1 -> S2 over the part of S1 that S2 observes: the samples whose closest point on S2 is
+  /// not on S2's boundary (Turk & Levoy's rule for range-image alignment, "Zippered polygon
+  /// meshes from range images", 1994: a closest point on the boundary pairs with surface the
+  /// scanner did not see). From the same samples as `forward`; equal to it when S2 is closed.
+  /// A reconstruction closes a scan's holes (it is a closed surface); its distance to the hole's
+  /// rim measures the hole, not the reconstruction, and `forward.over_holes_fraction` says how
+  /// much of S1 that is.
+  DirectionalDistance forward_observed;
   DirectionalDistance backward;  ///< S2 -> S1 (empty unless both_directions)
   /// S2 -> S1 split by S2's region labels (a "region" vertex scalar on S2, mesh/regions.h):
   /// one entry per label present; empty when S2 is unlabelled or !both_directions. From the

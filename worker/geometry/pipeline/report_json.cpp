@@ -62,7 +62,8 @@ json to_json(const DirectionalDistance& d) {
           {"rms_bound_m", d.rms_bound_m},
           {"rounds", d.rounds},
           {"within_1mm_fraction", d.within_1mm_fraction},
-          {"within_5mm_fraction", d.within_5mm_fraction}};
+          {"within_5mm_fraction", d.within_5mm_fraction},
+          {"over_holes_fraction", d.over_holes_fraction}};
 }
 
 }  // namespace
@@ -205,6 +206,7 @@ json to_json(const MetricReport& r) {
     regions[std::string(region_name(d.region))] = row;
   }
   return {{"forward", to_json(r.forward)},
+          {"forward_observed", to_json(r.forward_observed)},
           {"backward", to_json(r.backward)},
           {"backward_by_region", regions},
           {"hausdorff_m", r.hausdorff_m},

@@ -173,21 +173,24 @@ struct LevelRow {
 std::string format_table(const std::vector<LevelRow>& rows, double quantisation_error_m) {
   std::string out;
   out += absl::StrCat("  level      vertices  triangles   mean mm    RMS mm    max mm",
+                      "    obs mean   obs RMS  holes %",
                       "   back mean  back RMS  back max   cover 1mm  cover 5mm   +-%\n");
   for (const LevelRow& r : rows) {
     const DirectionalDistance& f = r.metrics.forward;
     const DirectionalDistance& b = r.metrics.backward;
+    const DirectionalDistance& o = r.metrics.forward_observed;
     // The largest sampling bound of the four means and RMS, relative to its figure.
     auto rel = [](double bound, double value) { return value > 0 ? bound / value : 0.0; };
     const double bound = std::max({rel(f.mean_bound_m, f.mean_m), rel(f.rms_bound_m, f.rms_m),
                                    rel(b.mean_bound_m, b.mean_m), rel(b.rms_bound_m, b.rms_m)});
     char line[320];
     std::snprintf(line, sizeof(line),
-                  "  %-9s %9lld  %9lld  %8.3f  %8.3f  %8.3f    %8.3f  %8.3f  %8.3f    %7.2f %%  "
-                  "%7.2f %%  %4.2f\n",
+                  "  %-9s %9lld  %9lld  %8.3f  %8.3f  %8.3f    %8.3f  %8.3f  %5.2f %%"
+                  "    %8.3f  %8.3f  %8.3f    %7.2f %%  %7.2f %%  %4.2f\n",
                   r.level.c_str(), static_cast<long long>(r.vertices),
                   static_cast<long long>(r.triangles), 1e3 * f.mean_m, 1e3 * f.rms_m, 1e3 * f.max_m,
-                  1e3 * b.mean_m, 1e3 * b.rms_m, 1e3 * b.max_m, 100 * b.within_1mm_fraction,
+                  1e3 * o.mean_m, 1e3 * o.rms_m, 100 * f.over_holes_fraction, 1e3 * b.mean_m,
+                  1e3 * b.rms_m, 1e3 * b.max_m, 100 * b.within_1mm_fraction,
                   100 * b.within_5mm_fraction, 100 * bound);
     out += line;
   }
@@ -195,6 +198,10 @@ std::string format_table(const std::vector<LevelRow>& rows, double quantisation_
   std::snprintf(e, sizeof(e), "  quantisation error e = %.4f mm (16-bit map)\n",
                 1e3 * quantisation_error_m);
   out += e;
+  out +=
+      "  obs: reconstruction -> scan where the scan has surface, without the share of the\n"
+      "  reconstruction over the scan's holes (holes %: its closest scan point is on the scan's\n"
+      "  boundary)\n";
   out += "  +-%: the largest sampling bound of the means and RMS (3 standard errors), relative\n";
   // The scan's error by region, where the scan says which part is which.
   for (const LevelRow& r : rows) {
