@@ -8,6 +8,7 @@ add_library(scanrig_service_core STATIC
   sqlite_job_store.cpp
   pg_connection.cpp
   pg_job_store.cpp
+  pg_blob_store.cpp
   pg_listener.cpp
   blob_store.cpp
   job_queue.cpp

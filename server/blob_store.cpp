@@ -38,10 +38,32 @@ Status fsync_dir(const std::string& dir) {
 
 }  // namespace
 
-// Outside the anonymous namespace: BlobStore names it its friend.
+Status check_blob_append(int64_t written, size_t more, int64_t declared_size) {
+  if (written + static_cast<int64_t>(more) > declared_size) {
+    return absl::ResourceExhaustedError("upload is larger than its declared size of " +
+                                        std::to_string(declared_size) + " bytes");
+  }
+  return absl::OkStatus();
+}
+
+Status check_blob_commit(int64_t written, int64_t declared_size, const BlobDigest& actual,
+                         const BlobDigest& declared) {
+  if (written != declared_size) {
+    return absl::InvalidArgumentError("upload ended after " + std::to_string(written) +
+                                      " bytes, but " + std::to_string(declared_size) +
+                                      " were declared");
+  }
+  if (actual != declared) {
+    return absl::InvalidArgumentError("content SHA-256 is " + actual.value() +
+                                      " but the declared one is " + declared.value());
+  }
+  return absl::OkStatus();
+}
+
+// Outside the anonymous namespace: FileBlobStore names it its friend.
 class FileBlobWriter final : public BlobWriter {
  public:
-  FileBlobWriter(BlobStore& store, std::string temp_path, int fd, int64_t expected_size)
+  FileBlobWriter(FileBlobStore& store, std::string temp_path, int fd, int64_t expected_size)
       : store_(store), temp_path_(std::move(temp_path)), fd_(fd), expected_size_(expected_size) {}
   ~FileBlobWriter() override {
     if (fd_ >= 0) close(fd_);
@@ -50,10 +72,7 @@ class FileBlobWriter final : public BlobWriter {
 
   Status append(std::string_view bytes) override {
     if (committed_ || fd_ < 0) return absl::FailedPreconditionError("blob writer is closed");
-    if (written_ + static_cast<int64_t>(bytes.size()) > expected_size_) {
-      return absl::ResourceExhaustedError("upload is larger than its declared size of " +
-                                          std::to_string(expected_size_) + " bytes");
-    }
+    SCANRIG_RETURN_IF_ERROR(check_blob_append(written_, bytes.size(), expected_size_));
     hash_.update(bytes);
     size_t done = 0;
     while (done < bytes.size()) {
@@ -71,24 +90,16 @@ class FileBlobWriter final : public BlobWriter {
 
   StatusOr<BlobWriteResult> commit(const BlobDigest& expected) override {
     if (committed_ || fd_ < 0) return absl::FailedPreconditionError("blob writer is closed");
-    if (written_ != expected_size_) {
-      return absl::InvalidArgumentError("upload ended after " + std::to_string(written_) +
-                                        " bytes, but " + std::to_string(expected_size_) +
-                                        " were declared");
-    }
     const BlobDigest actual = hash_.finish();
-    if (actual != expected) {
-      return absl::InvalidArgumentError("content SHA-256 is " + actual.value() +
-                                        " but the declared one is " + expected.value());
-    }
+    SCANRIG_RETURN_IF_ERROR(check_blob_commit(written_, expected_size_, actual, expected));
     if (fsync(fd_) != 0) return absl::InternalError("fsync " + temp_path_ + ": " + errno_text());
     close(fd_);
     fd_ = -1;
     BlobWriteResult result{actual, written_, false};
     const std::string final_path = store_.path_of(actual);
     // Under the collector's lock: a blob it has judged unreferenced and old is either gone
-    // before this looks, or re-dated by this before it deletes (BlobStore::collect).
-    BlobStore::CollectLock lock(store_);
+    // before this looks, or re-dated by this before it deletes (FileBlobStore::collect).
+    FileBlobStore::CollectLock lock(store_);
     if (store_.contains(actual)) {
       // Re-dated: the job about to name it is not yet in the store the collector reads.
       if (::utimensat(AT_FDCWD, final_path.c_str(), nullptr, 0) == 0) {
@@ -112,7 +123,7 @@ class FileBlobWriter final : public BlobWriter {
   int64_t bytes_written() const override { return written_; }
 
  private:
-  BlobStore& store_;
+  FileBlobStore& store_;
   std::string temp_path_;
   int fd_;
   int64_t expected_size_;
@@ -152,22 +163,22 @@ class FileBlobReader final : public BlobReader {
 
 }  // namespace
 
-BlobStore::BlobStore(std::string root) : root_(std::move(root)) {}
+FileBlobStore::FileBlobStore(std::string root) : root_(std::move(root)) {}
 
-BlobStore::~BlobStore() {
+FileBlobStore::~FileBlobStore() {
   if (collect_lock_fd_ >= 0) close(collect_lock_fd_);
 }
 
-BlobStore::CollectLock::CollectLock(BlobStore& store)
+FileBlobStore::CollectLock::CollectLock(FileBlobStore& store)
     : store_(store), in_process_(store.collect_mutex_) {
   if (store_.collect_lock_fd_ >= 0) flock(store_.collect_lock_fd_, LOCK_EX);
 }
 
-BlobStore::CollectLock::~CollectLock() {
+FileBlobStore::CollectLock::~CollectLock() {
   if (store_.collect_lock_fd_ >= 0) flock(store_.collect_lock_fd_, LOCK_UN);
 }
 
-Status BlobStore::init(int64_t shared_stale_ms) {
+Status FileBlobStore::init(int64_t shared_stale_ms) {
   std::error_code ec;
   fs::create_directories(root_ + "/sha256", ec);
   if (!ec) fs::create_directories(root_ + "/tmp", ec);
@@ -193,7 +204,7 @@ Status BlobStore::init(int64_t shared_stale_ms) {
   return absl::OkStatus();
 }
 
-StatusOr<std::unique_ptr<BlobWriter>> BlobStore::begin_write(int64_t expected_size) {
+StatusOr<std::unique_ptr<BlobWriter>> FileBlobStore::begin_write(int64_t expected_size) {
   if (expected_size < 0) return absl::InvalidArgumentError("negative blob size");
   std::string path = root_ + "/tmp/upload-" + random_hex(8);
   const int fd = ::open(path.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0600);
@@ -219,18 +230,18 @@ StatusOr<BlobWriteResult> BlobStore::put(std::string_view bytes) {
   return writer->commit(sha256_of(bytes));
 }
 
-std::string BlobStore::path_of(const BlobDigest& digest) const {
+std::string FileBlobStore::path_of(const BlobDigest& digest) const {
   const std::string& d = digest.value();
   return root_ + "/sha256/" + (d.size() >= 2 ? d.substr(0, 2) : std::string("__")) + "/" + d;
 }
 
-bool BlobStore::contains(const BlobDigest& digest) const {
+bool FileBlobStore::contains(const BlobDigest& digest) const {
   if (!digest.well_formed()) return false;
   std::error_code ec;
   return fs::is_regular_file(path_of(digest), ec);
 }
 
-StatusOr<int64_t> BlobStore::size_of(const BlobDigest& digest) const {
+StatusOr<int64_t> FileBlobStore::size_of(const BlobDigest& digest) const {
   if (!digest.well_formed()) return absl::InvalidArgumentError("malformed digest");
   std::error_code ec;
   const auto size = fs::file_size(path_of(digest), ec);
@@ -238,15 +249,15 @@ StatusOr<int64_t> BlobStore::size_of(const BlobDigest& digest) const {
   return static_cast<int64_t>(size);
 }
 
-StatusOr<std::unique_ptr<BlobReader>> BlobStore::open(const BlobDigest& digest) const {
+StatusOr<std::unique_ptr<BlobReader>> FileBlobStore::open(const BlobDigest& digest) const {
   if (!digest.well_formed()) return absl::InvalidArgumentError("malformed digest");
   const int fd = ::open(path_of(digest).c_str(), O_RDONLY | O_CLOEXEC);
   if (fd < 0) return absl::NotFoundError("blob " + digest.value() + " is not stored");
   return std::unique_ptr<BlobReader>(std::make_unique<FileBlobReader>(fd));
 }
 
-StatusOr<CollectReport> BlobStore::collect(const std::unordered_set<std::string>& keep,
-                                           int64_t untouched_since_ms) {
+StatusOr<CollectReport> FileBlobStore::collect(const std::unordered_set<std::string>& keep,
+                                               int64_t untouched_since_ms) {
   CollectReport report;
   std::error_code ec;
   std::vector<fs::path> candidates;
@@ -274,7 +285,7 @@ StatusOr<CollectReport> BlobStore::collect(const std::unordered_set<std::string>
   return report;
 }
 
-int64_t BlobStore::count_blobs() const {
+int64_t FileBlobStore::count_blobs() const {
   int64_t n = 0;
   std::error_code ec;
   for (const auto& e : fs::recursive_directory_iterator(root_ + "/sha256", ec)) {
@@ -283,7 +294,7 @@ int64_t BlobStore::count_blobs() const {
   return n;
 }
 
-int64_t BlobStore::count_temporary() const {
+int64_t FileBlobStore::count_temporary() const {
   int64_t n = 0;
   std::error_code ec;
   for (const auto& e : fs::directory_iterator(root_ + "/tmp", ec)) {

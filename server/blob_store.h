@@ -1,10 +1,11 @@
 #pragma once
-// Content-addressed files: a blob's name is the SHA-256 of its bytes. Writes go to a temporary
+// Blob stores (docs/blob_stores.md): the BlobStore interface, and FileBlobStore, which keeps
+// content-addressed files: a blob's name is the SHA-256 of its bytes. Writes go to a temporary
 // file, are fsynced, verified against the declared digest and size, renamed into place and the
 // folder is fsynced, so a blob that exists is complete and correct even after a crash, and a
 // crash mid-upload leaves only a temporary file (removed at the next start).
 //
-//   BlobStore blobs("/var/lib/scanrig/blobs");
+//   FileBlobStore blobs("/var/lib/scanrig/blobs");
 //   SCANRIG_RETURN_IF_ERROR(blobs.init());
 //   SCANRIG_ASSIGN_OR_RETURN(auto writer, blobs.begin_write(expected_size));
 //   for (chunk : stream) SCANRIG_RETURN_IF_ERROR(writer->append(chunk));
@@ -44,6 +45,14 @@ class BlobWriter {
   virtual int64_t bytes_written() const = 0;
 };
 
+/// The checks every BlobWriter makes: no append past the size declared to begin_write
+/// (ResourceExhausted) ...
+Status check_blob_append(int64_t written, size_t more, int64_t declared_size);
+/// ... and at the commit, exactly the declared size and the declared digest (InvalidArgument
+/// naming the mismatch).
+Status check_blob_commit(int64_t written, int64_t declared_size, const BlobDigest& actual,
+                         const BlobDigest& declared);
+
 struct CollectReport {
   int64_t examined = 0;       ///< blobs looked at
   int64_t deleted = 0;        ///< unreferenced and old enough: removed
@@ -59,39 +68,61 @@ class BlobReader {
   virtual Status seek(int64_t offset) = 0;
 };
 
+/// Where blobs are kept: FileBlobStore below (a folder), or PgBlobStore
+/// (server/pg_blob_store.h: PostgreSQL, for front ends on different machines). An object
+/// store would fit the same way (docs/blob_stores.md).
 class BlobStore {
  public:
-  explicit BlobStore(std::string root);
-  ~BlobStore();
-  BlobStore(const BlobStore&) = delete;
-  BlobStore& operator=(const BlobStore&) = delete;
+  virtual ~BlobStore() = default;
+
+  /// A writer for a blob of exactly `expected_size` bytes: ResourceExhausted if the store
+  /// cannot hold it.
+  virtual StatusOr<std::unique_ptr<BlobWriter>> begin_write(int64_t expected_size) = 0;
+  /// Stores `bytes` (small blobs, tests).
+  StatusOr<BlobWriteResult> put(std::string_view bytes);
+  virtual bool contains(const BlobDigest& digest) const = 0;
+  virtual StatusOr<int64_t> size_of(const BlobDigest& digest) const = 0;
+  virtual StatusOr<std::unique_ptr<BlobReader>> open(const BlobDigest& digest) const = 0;
+  /// Number of stored blobs and of uploads' leftovers (tests: "nothing was stored").
+  virtual int64_t count_blobs() const = 0;
+  virtual int64_t count_temporary() const = 0;
+  /// Bytes of the stored blobs, kept up to date by commits and collect().
+  virtual int64_t stored_bytes() const = 0;
+  /// Deletes every blob whose digest is not in `keep` and that was last written or
+  /// re-committed before `untouched_since_ms` (Unix time, ms). `keep` must have been read
+  /// from the job store after that moment, so that a blob committed for a job the list does
+  /// not show yet is too recent to go.
+  virtual StatusOr<CollectReport> collect(const std::unordered_set<std::string>& keep,
+                                          int64_t untouched_since_ms) = 0;
+};
+
+/// Blobs as files in a folder (one machine, or a folder front ends share).
+class FileBlobStore final : public BlobStore {
+ public:
+  explicit FileBlobStore(std::string root);
+  ~FileBlobStore() override;
+  FileBlobStore(const FileBlobStore&) = delete;
+  FileBlobStore& operator=(const FileBlobStore&) = delete;
 
   /// Creates the folders and deletes temporary files a crash left behind: all of them, or,
   /// in a folder other front ends share (their uploads in progress are there too), those
   /// last written more than `shared_stale_ms` ago.
   Status init(int64_t shared_stale_ms = 0);
-  /// A writer for a blob of exactly `expected_size` bytes, whose disk space is reserved now:
-  /// ResourceExhausted if the disk or the file size limit cannot hold it.
-  StatusOr<std::unique_ptr<BlobWriter>> begin_write(int64_t expected_size);
-  /// Stores `bytes` (small blobs, tests).
-  StatusOr<BlobWriteResult> put(std::string_view bytes);
-  bool contains(const BlobDigest& digest) const;
-  StatusOr<int64_t> size_of(const BlobDigest& digest) const;
-  StatusOr<std::unique_ptr<BlobReader>> open(const BlobDigest& digest) const;
+  /// Its disk space is reserved now: ResourceExhausted if the disk or the file size limit
+  /// cannot hold it.
+  StatusOr<std::unique_ptr<BlobWriter>> begin_write(int64_t expected_size) override;
+  bool contains(const BlobDigest& digest) const override;
+  StatusOr<int64_t> size_of(const BlobDigest& digest) const override;
+  StatusOr<std::unique_ptr<BlobReader>> open(const BlobDigest& digest) const override;
   /// The file holding a blob (it may not exist).
   std::string path_of(const BlobDigest& digest) const;
-  /// Number of stored blobs and of temporary files (tests: "nothing was stored").
-  int64_t count_blobs() const;
-  int64_t count_temporary() const;
+  int64_t count_blobs() const override;
+  int64_t count_temporary() const override;
 
-  /// Bytes of the stored blobs: counted by init(), kept up to date by commits and collect().
-  int64_t stored_bytes() const { return stored_bytes_.load(); }
-  /// Deletes every blob whose digest is not in `keep` and whose file was last written or
-  /// re-committed before `untouched_since_ms` (Unix time, ms). `keep` must have been read
-  /// from the job store after that moment, so that a blob committed for a job the list does
-  /// not show yet is too recent to go.
+  /// Counted by init(), kept up to date by commits and collect().
+  int64_t stored_bytes() const override { return stored_bytes_.load(); }
   StatusOr<CollectReport> collect(const std::unordered_set<std::string>& keep,
-                                  int64_t untouched_since_ms);
+                                  int64_t untouched_since_ms) override;
 
   const std::string& root() const { return root_; }
 
@@ -102,13 +133,13 @@ class BlobStore {
   // root/collect.lock).
   class CollectLock {
    public:
-    explicit CollectLock(BlobStore& store);
+    explicit CollectLock(FileBlobStore& store);
     ~CollectLock();
     CollectLock(const CollectLock&) = delete;
     CollectLock& operator=(const CollectLock&) = delete;
 
    private:
-    BlobStore& store_;
+    FileBlobStore& store_;
     std::lock_guard<std::mutex> in_process_;
   };
 

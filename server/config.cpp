@@ -67,6 +67,16 @@ Status ServerConfig::validate() const {
         "worker_listen must differ from listen (the worker service has its own server)");
   }
   if (data_dir.empty()) return absl::InvalidArgumentError("data_dir is empty");
+  if (blob_store != "files" && blob_store != "postgres") {
+    return absl::InvalidArgumentError("blob_store must be \"files\" or \"postgres\", not \"" +
+                                      blob_store + "\"");
+  }
+  if (blob_store == "postgres" && database.empty()) {
+    return absl::InvalidArgumentError("blob_store \"postgres\" needs a database");
+  }
+  if (blob_store == "postgres" && !blob_dir.empty()) {
+    return absl::InvalidArgumentError("blob_dir is for blob_store \"files\" only");
+  }
   if (tls_cert_file.empty() != tls_key_file.empty()) {
     return absl::InvalidArgumentError("tls: set both cert_file and key_file, or neither");
   }
@@ -107,6 +117,7 @@ StatusOr<ServerConfig> load_config(const std::string& path) {
   SCANRIG_RETURN_IF_ERROR(read_field(j, "database", c.database, "config"));
   SCANRIG_RETURN_IF_ERROR(read_field(j, "blob_dir", c.blob_dir, "config"));
   c.blob_dir = resolve(base, c.blob_dir);
+  SCANRIG_RETURN_IF_ERROR(read_field(j, "blob_store", c.blob_store, "config"));
   SCANRIG_RETURN_IF_ERROR(read_field(j, "drain_grace_ms", c.drain_grace_ms, "config"));
   c.data_dir = resolve(base, c.data_dir);
   if (j.contains("tls")) {

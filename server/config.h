@@ -7,6 +7,7 @@
 //    "database": "",               // "" = SQLite in data_dir; else a PostgreSQL connection
 //                                  // string: several front ends then share one queue
 //    "blob_dir": "",               // "" = data_dir/blobs; a folder front ends may share
+//    "blob_store": "files",        // or "postgres": blobs in `database` (docs/blob_stores.md)
 //    "tls": {"cert_file": "server.crt", "key_file": "server.key",   // optional; both or none
 //            "client_ca_file": ""},                        // optional: require client certs
 //    "tokens": [{"token": "s3cret", "tenant": "booth-7", "role": "client"},   // client |
@@ -58,6 +59,9 @@ struct ServerConfig {
   /// Where blobs are kept; "" = data_dir/blobs. Front ends sharing a queue share this folder
   /// (content-addressed, so any of them can serve any blob).
   std::string blob_dir;
+  /// Where blobs are kept (docs/blob_stores.md): "files" in blob_dir, or "postgres" in the
+  /// `database` (front ends on different machines, no shared folder).
+  std::string blob_store = "files";
   std::string tls_cert_file;  ///< PEM; TLS is on when this and tls_key_file are set
   std::string tls_key_file;
   /// PEM; when set, workers must present a certificate it signed (mTLS on worker_listen).

@@ -12,6 +12,7 @@
 #include "core/file_io.h"
 #include "server/blob_store.h"
 #include "server/job_streams.h"
+#include "server/pg_blob_store.h"
 #include "server/pg_job_store.h"
 #include "server/pg_listener.h"
 #include "server/retention.h"
@@ -180,12 +181,19 @@ StatusOr<std::unique_ptr<FrontEnd>> FrontEnd::start(const ServerConfig& config) 
     SCANRIG_RETURN_IF_ERROR(pg->open(config.database));
     m.store = std::move(pg);
   }
-  m.blobs = std::make_unique<BlobStore>(
-      config.blob_dir.empty() ? (fs::path(config.data_dir) / "blobs").string() : config.blob_dir);
-  // A shared folder holds the other front ends' uploads in progress: only an hour-old
-  // temporary file is a crash's leftover there (an upload idle for upload_idle_timeout_ms is
-  // cut long before).
-  SCANRIG_RETURN_IF_ERROR(m.blobs->init(config.blob_dir.empty() ? 0 : 3'600'000));
+  if (config.blob_store == "postgres") {
+    auto pg_blobs = std::make_unique<PgBlobStore>();
+    SCANRIG_RETURN_IF_ERROR(pg_blobs->connect(config.database));
+    m.blobs = std::move(pg_blobs);
+  } else {
+    auto files = std::make_unique<FileBlobStore>(
+        config.blob_dir.empty() ? (fs::path(config.data_dir) / "blobs").string() : config.blob_dir);
+    // A shared folder holds the other front ends' uploads in progress: only an hour-old
+    // temporary file is a crash's leftover there (an upload idle for upload_idle_timeout_ms
+    // is cut long before).
+    SCANRIG_RETURN_IF_ERROR(files->init(config.blob_dir.empty() ? 0 : 3'600'000));
+    m.blobs = std::move(files);
+  }
   m.queue = std::make_unique<JobQueue>(*m.store, m.clock, config.queue);
   if (!config.database.empty()) {
     m.listener = std::make_unique<PgListener>();

@@ -66,6 +66,28 @@ CREATE TABLE transitions (
   reason TEXT NOT NULL);
 CREATE INDEX transitions_job ON transitions (job_id, id);
 )sql",
+    // 1 -> 2: blobs (server/pg_blob_store.h). A blob is the list of its chunks; a chunk (at
+    // most 1 MiB) is stored once under its own SHA-256, whichever blobs hold it. Chunks are
+    // not compressed (scans are Draco already) and live out of line.
+    R"sql(
+CREATE TABLE blob_chunk_data (
+  digest TEXT PRIMARY KEY,
+  size INTEGER NOT NULL,
+  data BYTEA NOT NULL,
+  touched_ms BIGINT NOT NULL);
+ALTER TABLE blob_chunk_data ALTER COLUMN data SET STORAGE EXTERNAL;
+CREATE TABLE blobs (
+  digest TEXT PRIMARY KEY,
+  size BIGINT NOT NULL,
+  chunk_bytes INTEGER NOT NULL,
+  touched_ms BIGINT NOT NULL);
+CREATE TABLE blob_chunks (
+  blob TEXT NOT NULL,
+  idx INTEGER NOT NULL,
+  chunk TEXT NOT NULL,
+  PRIMARY KEY (blob, idx));
+CREATE INDEX blob_chunks_chunk ON blob_chunks (chunk);
+)sql",
 };
 
 // pg_advisory_xact_lock key of the migration step ("scanrig" in ASCII, as a number).
@@ -106,22 +128,31 @@ double PgResult::f64(int row, int col) const {
 
 int64_t PgResult::affected() const { return std::strtoll(PQcmdTuples(r_), nullptr, 10); }
 
-PgConnection::PgConnection(std::string conninfo) : conninfo_(std::move(conninfo)) {}
+PgConnection::PgConnection(std::string conninfo, std::vector<std::string> session_setup)
+    : conninfo_(std::move(conninfo)), setup_(std::move(session_setup)) {}
 
 PgConnection::~PgConnection() {
   if (conn_) PQfinish(conn_);
 }
 
 Status PgConnection::connect() {
+  bool fresh = false;
   if (conn_ == nullptr) {
     conn_ = PQconnectdb(conninfo_.c_str());
+    fresh = true;
   } else if (broken_ || PQstatus(conn_) != CONNECTION_OK) {
     PQreset(conn_);
+    fresh = true;
   }
   broken_ = false;
   if (conn_ == nullptr || PQstatus(conn_) != CONNECTION_OK) {
     return absl::UnavailableError(std::string("PostgreSQL unreachable: ") +
                                   (conn_ ? PQerrorMessage(conn_) : "out of memory"));
+  }
+  // A reset connection is a new session: its settings are made again.
+  for (size_t i = 0; fresh && i < setup_.size(); ++i) {
+    PgResult r(PQexec(conn_, setup_[i].c_str()));
+    if (PQresultStatus(r.raw()) != PGRES_COMMAND_OK) return error_of(r.raw(), setup_[i]);
   }
   return absl::OkStatus();
 }
@@ -165,6 +196,35 @@ StatusOr<PgResult> PgConnection::exec(const std::string& sql, const std::vector<
   const ExecStatusType status = PQresultStatus(r.raw());
   if (status != PGRES_COMMAND_OK && status != PGRES_TUPLES_OK) return error_of(r.raw(), sql);
   return r;
+}
+
+PgPool::PgPool(std::string conninfo, int max_connections, std::vector<std::string> session_setup)
+    : conninfo_(std::move(conninfo)), cap_(max_connections), setup_(std::move(session_setup)) {}
+
+PgPool::~PgPool() = default;
+
+PgPool::Handle::~Handle() {
+  if (c_) pool_->give_back(std::move(c_));
+}
+
+PgPool::Handle PgPool::take() {
+  std::unique_lock lock(mutex_);
+  free_.wait(lock, [&] { return !idle_.empty() || open_ < cap_; });
+  if (!idle_.empty()) {
+    std::unique_ptr<PgConnection> c = std::move(idle_.back());
+    idle_.pop_back();
+    return Handle(this, std::move(c));
+  }
+  ++open_;
+  return Handle(this, std::make_unique<PgConnection>(conninfo_, setup_));
+}
+
+void PgPool::give_back(std::unique_ptr<PgConnection> c) {
+  {
+    std::lock_guard lock(mutex_);
+    idle_.push_back(std::move(c));
+  }
+  free_.notify_one();
 }
 
 Status pg_migrate(PgConnection& db) {

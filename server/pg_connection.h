@@ -7,8 +7,11 @@
 //   SCANRIG_ASSIGN_OR_RETURN(PgResult r, db.exec("SELECT size FROM blobs WHERE digest = $1", {d}));
 //   Status s = db.txn([&]() -> Status { ...db.exec(...)... });
 //
-// Not thread-safe: each caller holds its own connection, or a lock around a shared one.
+// A PgConnection is not thread-safe; PgPool hands connections to threads one at a time.
+#include <condition_variable>
 #include <cstdint>
+#include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <string_view>
@@ -55,7 +58,8 @@ struct PgExecOptions {
 
 class PgConnection {
  public:
-  explicit PgConnection(std::string conninfo);
+  /// `session_setup`: statements run after every (re)connect (session settings).
+  explicit PgConnection(std::string conninfo, std::vector<std::string> session_setup = {});
   ~PgConnection();
   PgConnection(const PgConnection&) = delete;
   PgConnection& operator=(const PgConnection&) = delete;
@@ -90,8 +94,50 @@ class PgConnection {
   Status error_of(PGresult* r, const std::string& sql);
 
   std::string conninfo_;
+  std::vector<std::string> setup_;
   PGconn* conn_ = nullptr;
   bool broken_ = false;  // a call failed without a server error: reconnect before the next
+};
+
+/// Connections to one database, opened as needed up to a cap; a caller past the cap waits for
+/// one to be given back. Each connection runs `session_setup` after every (re)connect.
+/// Thread-safe.
+class PgPool {
+ public:
+  PgPool(std::string conninfo, int max_connections, std::vector<std::string> session_setup = {});
+  ~PgPool();
+  PgPool(const PgPool&) = delete;
+  PgPool& operator=(const PgPool&) = delete;
+
+  /// A connection held until the handle goes.
+  class Handle {
+   public:
+    Handle(PgPool* pool, std::unique_ptr<PgConnection> c) : pool_(pool), c_(std::move(c)) {}
+    Handle(Handle&& o) noexcept = default;
+    Handle& operator=(Handle&&) = delete;
+    Handle(const Handle&) = delete;
+    Handle& operator=(const Handle&) = delete;
+    ~Handle();
+    PgConnection* operator->() { return c_.get(); }
+    PgConnection& operator*() { return *c_; }
+
+   private:
+    PgPool* pool_;
+    std::unique_ptr<PgConnection> c_;
+  };
+
+  Handle take();
+
+ private:
+  void give_back(std::unique_ptr<PgConnection> c);
+
+  std::string conninfo_;
+  int cap_;
+  std::vector<std::string> setup_;
+  int open_ = 0;
+  std::vector<std::unique_ptr<PgConnection>> idle_;
+  std::mutex mutex_;
+  std::condition_variable free_;
 };
 
 /// Brings the database's schema (the tables of every PostgreSQL store, one version) to this

@@ -125,17 +125,20 @@ std::vector<Param> row_params(const JobRecord& j) {
 
 }  // namespace
 
-struct PgJobStore::Impl {
-  std::unique_ptr<PgConnection> db;
+namespace {
+
+// One call's connection, taken from the pool for the length of the call.
+class Session {
+ public:
+  explicit Session(PgPool::Handle db) : db_(std::move(db)) {}
 
   StatusOr<Result> exec(const std::string& sql, const std::vector<Param>& params = {}) {
-    if (!db) return absl::FailedPreconditionError("job store not open");
-    return db->exec(sql, params);
+    return db_->exec(sql, params);
   }
 
   template <typename F>
   auto txn(F&& body) -> decltype(body()) {
-    return db->txn(std::forward<F>(body));
+    return db_->txn(std::forward<F>(body));
   }
 
   StatusOr<std::optional<JobRecord>> select_one(const std::string& where,
@@ -173,68 +176,84 @@ struct PgJobStore::Impl {
     }
     return announce_if_queued(before, after);
   }
+
+ private:
+  PgPool::Handle db_;
+};
+
+}  // namespace
+
+struct PgJobStore::Impl {
+  std::unique_ptr<PgPool> pool;
+
+  StatusOr<Session> session() {
+    if (!pool) return absl::FailedPreconditionError("job store not open");
+    return Session(pool->take());
+  }
 };
 
 PgJobStore::PgJobStore() : impl_(std::make_unique<Impl>()) {}
 PgJobStore::~PgJobStore() = default;
 
-Status PgJobStore::open(const std::string& conninfo) {
-  std::lock_guard lock(mutex_);
-  if (impl_->db) return absl::FailedPreconditionError("job store already open");
-  impl_->db = std::make_unique<PgConnection>(conninfo);
-  SCANRIG_RETURN_IF_ERROR(impl_->db->connect());
-  // An acknowledged submit survives a crash of the database server: every commit of this
-  // session waits for its WAL flush, whatever the server's default.
-  SCANRIG_RETURN_IF_ERROR(impl_->exec("SET synchronous_commit = on").status());
-  return pg_migrate(*impl_->db);
+Status PgJobStore::open(const std::string& conninfo, int connections) {
+  if (impl_->pool) return absl::FailedPreconditionError("job store already open");
+  if (connections < 1) return absl::InvalidArgumentError("need at least one connection");
+  // An acknowledged submit survives a crash of the database server: every commit waits for
+  // its WAL flush, whatever the server's default.
+  impl_->pool = std::make_unique<PgPool>(conninfo, connections,
+                                         std::vector<std::string>{"SET synchronous_commit = on"});
+  PgPool::Handle db = impl_->pool->take();
+  SCANRIG_RETURN_IF_ERROR(db->connect());
+  return pg_migrate(*db);
 }
 
 StatusOr<int> PgJobStore::schema_version() {
-  std::lock_guard lock(mutex_);
-  return pg_schema_version(*impl_->db);
+  if (!impl_->pool) return absl::FailedPreconditionError("job store not open");
+  PgPool::Handle db = impl_->pool->take();
+  return pg_schema_version(*db);
 }
 
 StatusOr<InsertOutcome> PgJobStore::insert_job(const JobRecord& job) {
-  std::lock_guard lock(mutex_);
-  return impl_->txn([&]() -> StatusOr<InsertOutcome> {
+  SCANRIG_ASSIGN_OR_RETURN(Session s, impl_->session());
+  return s.txn([&]() -> StatusOr<InsertOutcome> {
     // ON CONFLICT over the per-tenant unique index: of two front ends given one key at once,
     // the second waits for the first's commit and inserts nothing.
     SCANRIG_ASSIGN_OR_RETURN(
         Result inserted,
-        impl_->exec(std::string(kPgInsertSql) +
-                        " ON CONFLICT (tenant, idem_key) WHERE idem_key IS NOT NULL DO NOTHING "
-                        "RETURNING seq",
-                    row_params(job)));
+        s.exec(std::string(kPgInsertSql) +
+                   " ON CONFLICT (tenant, idem_key) WHERE idem_key IS NOT NULL DO NOTHING "
+                   "RETURNING seq",
+               row_params(job)));
     if (inserted.rows() == 0) {
-      SCANRIG_ASSIGN_OR_RETURN(auto existing,
-                               impl_->select_one("tenant = $1 AND idem_key = $2",
-                                                 {job.tenant.value(), job.idempotency_key}));
+      SCANRIG_ASSIGN_OR_RETURN(
+          auto existing,
+          s.select_one("tenant = $1 AND idem_key = $2", {job.tenant.value(), job.idempotency_key}));
       if (!existing) return absl::InternalError("idempotency key conflict without a job");
       return InsertOutcome{std::move(*existing), false};
     }
-    SCANRIG_ASSIGN_OR_RETURN(auto stored, impl_->select_one("id = $1", {job.id.value()}));
+    SCANRIG_ASSIGN_OR_RETURN(auto stored, s.select_one("id = $1", {job.id.value()}));
     if (!stored) return absl::InternalError("inserted job vanished");
-    SCANRIG_RETURN_IF_ERROR(impl_->log_transition(*stored, JobState::kUnspecified));
+    SCANRIG_RETURN_IF_ERROR(s.log_transition(*stored, JobState::kUnspecified));
     JobRecord none;
     none.state = JobState::kUnspecified;
-    SCANRIG_RETURN_IF_ERROR(impl_->announce_if_queued(none, *stored));
+    SCANRIG_RETURN_IF_ERROR(s.announce_if_queued(none, *stored));
     return InsertOutcome{std::move(*stored), true};
   });
 }
 
 StatusOr<std::optional<JobRecord>> PgJobStore::find_job(const JobId& id) {
-  std::lock_guard lock(mutex_);
-  return impl_->select_one("id = $1", {id.value()});
+  SCANRIG_ASSIGN_OR_RETURN(Session s, impl_->session());
+  return s.select_one("id = $1", {id.value()});
 }
 
 StatusOr<std::optional<JobRecord>> PgJobStore::find_by_key(const TenantId& tenant,
                                                            const std::string& key) {
-  std::lock_guard lock(mutex_);
-  return impl_->select_one("tenant = $1 AND idem_key = $2", {tenant.value(), key});
+  SCANRIG_ASSIGN_OR_RETURN(Session s, impl_->session());
+  return s.select_one("tenant = $1 AND idem_key = $2", {tenant.value(), key});
 }
 
 StatusOr<std::vector<JobRecord>> PgJobStore::list_jobs(const ListQuery& query) {
-  std::lock_guard lock(mutex_);
+  SCANRIG_ASSIGN_OR_RETURN(Session s, impl_->session());
   std::string sql = std::string("SELECT ") + kPgColumns + " FROM jobs WHERE TRUE";
   std::vector<Param> params;
   // Appended piece by piece: "x" + std::string trips GCC 12's -Wrestrict here.
@@ -248,49 +267,49 @@ StatusOr<std::vector<JobRecord>> PgJobStore::list_jobs(const ListQuery& query) {
   if (query.state) where(" AND state = ", num(static_cast<int64_t>(*query.state)));
   if (query.before_seq > 0) where(" AND seq < ", num(query.before_seq));
   where(" ORDER BY seq DESC LIMIT ", num(static_cast<int64_t>(query.limit)));
-  SCANRIG_ASSIGN_OR_RETURN(Result r, impl_->exec(sql, params));
+  SCANRIG_ASSIGN_OR_RETURN(Result r, s.exec(sql, params));
   return read_rows(r);
 }
 
 StatusOr<JobRecord> PgJobStore::update_job(const JobId& id, const JobMutation& mutate) {
-  std::lock_guard lock(mutex_);
-  return impl_->txn([&]() -> StatusOr<JobRecord> {
-    SCANRIG_ASSIGN_OR_RETURN(auto job, impl_->select_one("id = $1 FOR UPDATE", {id.value()}));
+  SCANRIG_ASSIGN_OR_RETURN(Session s, impl_->session());
+  return s.txn([&]() -> StatusOr<JobRecord> {
+    SCANRIG_ASSIGN_OR_RETURN(auto job, s.select_one("id = $1 FOR UPDATE", {id.value()}));
     if (!job) return absl::NotFoundError("job " + id.value() + " not found");
     JobRecord updated = *job;
     SCANRIG_RETURN_IF_ERROR(mutate(updated));
-    SCANRIG_RETURN_IF_ERROR(impl_->write_back(*job, updated));
+    SCANRIG_RETURN_IF_ERROR(s.write_back(*job, updated));
     return updated;
   });
 }
 
 StatusOr<std::optional<JobRecord>> PgJobStore::claim_next(int64_t now_ms,
                                                           const JobMutation& mutate) {
-  std::lock_guard lock(mutex_);
-  return impl_->txn([&]() -> StatusOr<std::optional<JobRecord>> {
-    SCANRIG_ASSIGN_OR_RETURN(
-        auto job, impl_->select_one("state = 1 AND not_before_ms <= $1 ORDER BY seq LIMIT 1 "
-                                    "FOR UPDATE SKIP LOCKED",
-                                    {num(now_ms)}));
+  SCANRIG_ASSIGN_OR_RETURN(Session s, impl_->session());
+  return s.txn([&]() -> StatusOr<std::optional<JobRecord>> {
+    SCANRIG_ASSIGN_OR_RETURN(auto job,
+                             s.select_one("state = 1 AND not_before_ms <= $1 ORDER BY seq LIMIT 1 "
+                                          "FOR UPDATE SKIP LOCKED",
+                                          {num(now_ms)}));
     if (!job) return std::optional<JobRecord>();
     JobRecord updated = *job;
     SCANRIG_RETURN_IF_ERROR(mutate(updated));
-    SCANRIG_RETURN_IF_ERROR(impl_->write_back(*job, updated));
+    SCANRIG_RETURN_IF_ERROR(s.write_back(*job, updated));
     return std::optional<JobRecord>(std::move(updated));
   });
 }
 
 StatusOr<std::vector<JobRecord>> PgJobStore::rescue_expired(int64_t now_ms, int limit,
                                                             const JobMutation& mutate) {
-  std::lock_guard lock(mutex_);
-  return impl_->txn([&]() -> StatusOr<std::vector<JobRecord>> {
+  SCANRIG_ASSIGN_OR_RETURN(Session s, impl_->session());
+  return s.txn([&]() -> StatusOr<std::vector<JobRecord>> {
     // SKIP LOCKED: a job another front end is rescuing (or a worker renewing) right now is
     // left to it; FOR UPDATE re-checks the condition on the row's latest version.
     SCANRIG_ASSIGN_OR_RETURN(
-        Result r, impl_->exec(std::string("SELECT ") + kPgColumns +
-                                  " FROM jobs WHERE state = 2 AND lease_expires_ms < $1 ORDER "
-                                  "BY lease_expires_ms LIMIT $2 FOR UPDATE SKIP LOCKED",
-                              {num(now_ms), num(static_cast<int64_t>(limit))}));
+        Result r, s.exec(std::string("SELECT ") + kPgColumns +
+                             " FROM jobs WHERE state = 2 AND lease_expires_ms < $1 ORDER "
+                             "BY lease_expires_ms LIMIT $2 FOR UPDATE SKIP LOCKED",
+                         {num(now_ms), num(static_cast<int64_t>(limit))}));
     std::vector<JobRecord> rescued;
     for (const JobRecord& job : read_rows(r)) {
       JobRecord updated = job;
@@ -301,14 +320,13 @@ StatusOr<std::vector<JobRecord>> PgJobStore::rescue_expired(int64_t now_ms, int 
       params.push_back(job.lease_token.value());
       params.push_back(num(now_ms));
       SCANRIG_ASSIGN_OR_RETURN(
-          Result written,
-          impl_->exec(std::string(kPgUpdateSql) +
-                          " AND state = 2 AND attempt = $30 AND lease_token = $31 AND "
-                          "lease_expires_ms < $32",
-                      params));
+          Result written, s.exec(std::string(kPgUpdateSql) +
+                                     " AND state = 2 AND attempt = $30 AND lease_token = $31 AND "
+                                     "lease_expires_ms < $32",
+                                 params));
       if (written.affected() != 1) continue;
-      SCANRIG_RETURN_IF_ERROR(impl_->log_transition(updated, job.state));
-      SCANRIG_RETURN_IF_ERROR(impl_->announce_if_queued(job, updated));
+      SCANRIG_RETURN_IF_ERROR(s.log_transition(updated, job.state));
+      SCANRIG_RETURN_IF_ERROR(s.announce_if_queued(job, updated));
       rescued.push_back(std::move(updated));
     }
     return rescued;
@@ -316,18 +334,18 @@ StatusOr<std::vector<JobRecord>> PgJobStore::rescue_expired(int64_t now_ms, int 
 }
 
 StatusOr<std::optional<int64_t>> PgJobStore::next_eligible_ms() {
-  std::lock_guard lock(mutex_);
-  SCANRIG_ASSIGN_OR_RETURN(
-      Result r, impl_->exec("SELECT MIN(not_before_ms), COUNT(*) FROM jobs WHERE state = 1"));
+  SCANRIG_ASSIGN_OR_RETURN(Session s, impl_->session());
+  SCANRIG_ASSIGN_OR_RETURN(Result r,
+                           s.exec("SELECT MIN(not_before_ms), COUNT(*) FROM jobs WHERE state = 1"));
   if (r.rows() == 0 || r.i64(0, 1) == 0) return std::optional<int64_t>();
   return std::optional<int64_t>(r.i64(0, 0));
 }
 
 Status PgJobStore::put_attempt_artifact(const JobId& id, int attempt,
                                         const ArtifactRecord& artifact) {
-  std::lock_guard lock(mutex_);
-  return impl_
-      ->exec(
+  SCANRIG_ASSIGN_OR_RETURN(Session s, impl_->session());
+  return s
+      .exec(
           "INSERT INTO attempt_artifacts(job_id, attempt, name, size, digest) VALUES ($1, $2, "
           "$3, $4, $5) ON CONFLICT (job_id, attempt, name) DO UPDATE SET size = EXCLUDED.size, "
           "digest = EXCLUDED.digest",
@@ -337,11 +355,11 @@ Status PgJobStore::put_attempt_artifact(const JobId& id, int attempt,
 }
 
 StatusOr<std::vector<ArtifactRecord>> PgJobStore::attempt_artifacts(const JobId& id, int attempt) {
-  std::lock_guard lock(mutex_);
+  SCANRIG_ASSIGN_OR_RETURN(Session s, impl_->session());
   SCANRIG_ASSIGN_OR_RETURN(
-      Result r, impl_->exec("SELECT name, size, digest FROM attempt_artifacts WHERE job_id = $1 "
-                            "AND attempt = $2 ORDER BY name",
-                            {id.value(), num(static_cast<int64_t>(attempt))}));
+      Result r, s.exec("SELECT name, size, digest FROM attempt_artifacts WHERE job_id = $1 "
+                       "AND attempt = $2 ORDER BY name",
+                       {id.value(), num(static_cast<int64_t>(attempt))}));
   std::vector<ArtifactRecord> out;
   for (int i = 0; i < r.rows(); ++i) {
     out.push_back({r.text(i, 0), r.i64(i, 1), BlobDigest(r.text(i, 2))});
@@ -350,11 +368,11 @@ StatusOr<std::vector<ArtifactRecord>> PgJobStore::attempt_artifacts(const JobId&
 }
 
 StatusOr<std::vector<TransitionRecord>> PgJobStore::transitions(const JobId& id) {
-  std::lock_guard lock(mutex_);
+  SCANRIG_ASSIGN_OR_RETURN(Session s, impl_->session());
   SCANRIG_ASSIGN_OR_RETURN(
-      Result r, impl_->exec("SELECT attempt, from_state, to_state, at_ms, reason FROM transitions "
-                            "WHERE job_id = $1 ORDER BY id",
-                            {id.value()}));
+      Result r, s.exec("SELECT attempt, from_state, to_state, at_ms, reason FROM transitions "
+                       "WHERE job_id = $1 ORDER BY id",
+                       {id.value()}));
   std::vector<TransitionRecord> out;
   for (int i = 0; i < r.rows(); ++i) {
     out.push_back({id, static_cast<int>(r.i64(i, 0)), static_cast<JobState>(r.i64(i, 1)),
@@ -364,50 +382,49 @@ StatusOr<std::vector<TransitionRecord>> PgJobStore::transitions(const JobId& id)
 }
 
 StatusOr<std::vector<JobRecord>> PgJobStore::finished_jobs(const FinishedPage& page) {
-  std::lock_guard lock(mutex_);
-  SCANRIG_ASSIGN_OR_RETURN(
-      Result r, impl_->exec(std::string("SELECT ") + kPgColumns +
-                                " FROM jobs WHERE finished_ms > 0 AND finished_ms < $1 AND "
-                                "(finished_ms > $2 OR (finished_ms = $2 AND seq > $3)) "
-                                "ORDER BY finished_ms, seq LIMIT $4",
-                            {num(page.finished_before_ms), num(page.after_finished_ms),
-                             num(page.after_seq), num(static_cast<int64_t>(page.limit))}));
+  SCANRIG_ASSIGN_OR_RETURN(Session s, impl_->session());
+  SCANRIG_ASSIGN_OR_RETURN(Result r,
+                           s.exec(std::string("SELECT ") + kPgColumns +
+                                      " FROM jobs WHERE finished_ms > 0 AND finished_ms < $1 AND "
+                                      "(finished_ms > $2 OR (finished_ms = $2 AND seq > $3)) "
+                                      "ORDER BY finished_ms, seq LIMIT $4",
+                                  {num(page.finished_before_ms), num(page.after_finished_ms),
+                                   num(page.after_seq), num(static_cast<int64_t>(page.limit))}));
   return read_rows(r);
 }
 
 Status PgJobStore::delete_job(const JobId& id) {
-  std::lock_guard lock(mutex_);
-  return impl_->txn([&]() -> Status {
+  SCANRIG_ASSIGN_OR_RETURN(Session s, impl_->session());
+  return s.txn([&]() -> Status {
     SCANRIG_RETURN_IF_ERROR(
-        impl_->exec("DELETE FROM attempt_artifacts WHERE job_id = $1", {id.value()}).status());
+        s.exec("DELETE FROM attempt_artifacts WHERE job_id = $1", {id.value()}).status());
     SCANRIG_RETURN_IF_ERROR(
-        impl_->exec("DELETE FROM transitions WHERE job_id = $1", {id.value()}).status());
-    SCANRIG_ASSIGN_OR_RETURN(Result r, impl_->exec("DELETE FROM jobs WHERE id = $1", {id.value()}));
+        s.exec("DELETE FROM transitions WHERE job_id = $1", {id.value()}).status());
+    SCANRIG_ASSIGN_OR_RETURN(Result r, s.exec("DELETE FROM jobs WHERE id = $1", {id.value()}));
     if (r.affected() == 0) return absl::NotFoundError("job " + id.value() + " not found");
     return absl::OkStatus();
   });
 }
 
 StatusOr<std::vector<BlobDigest>> PgJobStore::referenced_blobs() {
-  std::lock_guard lock(mutex_);
-  SCANRIG_ASSIGN_OR_RETURN(Result r, impl_->exec(kPgKeptBlobsSql, {std::string()}));
+  SCANRIG_ASSIGN_OR_RETURN(Session s, impl_->session());
+  SCANRIG_ASSIGN_OR_RETURN(Result r, s.exec(kPgKeptBlobsSql, {std::string()}));
   std::vector<BlobDigest> out;
   for (int i = 0; i < r.rows(); ++i) out.emplace_back(r.text(i, 0));
   return out;
 }
 
 StatusOr<int64_t> PgJobStore::tenant_bytes(const TenantId& tenant) {
-  std::lock_guard lock(mutex_);
-  SCANRIG_ASSIGN_OR_RETURN(
-      Result r,
-      impl_->exec(std::string("SELECT COALESCE(SUM(size), 0) FROM (") + kPgKeptBlobsSql + ") kept",
-                  {tenant.value()}));
+  SCANRIG_ASSIGN_OR_RETURN(Session s, impl_->session());
+  SCANRIG_ASSIGN_OR_RETURN(Result r, s.exec(std::string("SELECT COALESCE(SUM(size), 0) FROM (") +
+                                                kPgKeptBlobsSql + ") kept",
+                                            {tenant.value()}));
   return r.rows() == 0 ? int64_t{0} : r.i64(0, 0);
 }
 
 Status PgJobStore::ping() {
-  std::lock_guard lock(mutex_);
-  return impl_->exec("SELECT 1").status();
+  SCANRIG_ASSIGN_OR_RETURN(Session s, impl_->session());
+  return s.exec("SELECT 1").status();
 }
 
 }  // namespace scanrig::service

@@ -1,6 +1,8 @@
 #pragma once
 // The job store on PostgreSQL, for several front ends sharing one queue: any number of front
-// ends open it at once, each with its own connection. Every method is one transaction.
+// ends open it at once, each with a pool of connections, so that one front end's calls run
+// side by side and their commits share the server's WAL flushes. Every method is one
+// transaction on one connection.
 //
 //   PgJobStore store;
 //   SCANRIG_RETURN_IF_ERROR(store.open("host=db.internal dbname=scanrig user=scanrig"));
@@ -17,7 +19,6 @@
 // - A lost connection is re-established on the next call; a call that cannot reach the server
 //   is UNAVAILABLE (never a wrong answer), and the transaction it was in is rolled back.
 #include <memory>
-#include <mutex>
 #include <string>
 
 #include "server/job_store.h"
@@ -32,8 +33,8 @@ class PgJobStore final : public JobStore {
   PgJobStore& operator=(const PgJobStore&) = delete;
 
   /// Connects with a libpq connection string ("" reads PGHOST, PGPORT, ... from the
-  /// environment) and migrates the schema.
-  Status open(const std::string& conninfo);
+  /// environment), at most `connections` at once (opened as needed), and migrates the schema.
+  Status open(const std::string& conninfo, int connections = 8);
 
   StatusOr<InsertOutcome> insert_job(const JobRecord& job) override;
   StatusOr<std::optional<JobRecord>> find_job(const JobId& id) override;
@@ -61,7 +62,6 @@ class PgJobStore final : public JobStore {
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
-  std::mutex mutex_;  // one connection: every call runs under it
 };
 
 }  // namespace scanrig::service

@@ -163,6 +163,7 @@ Cluster::Cluster(ClusterOptions options) : options_(options) {
 )" << tls
       << (options_.database.empty() ? "" : R"( "database": ")" + options_.database + "\",\n")
       << (options_.blob_dir.empty() ? "" : R"( "blob_dir": ")" + options_.blob_dir + "\",\n")
+      << (options_.blob_store.empty() ? "" : R"( "blob_store": ")" + options_.blob_store + "\",\n")
       << R"( "drain_grace_ms": 5000,
  "tokens": [
   {"token": "client-token-tenant-a", "tenant": "tenant-a", "role": "client"},
@@ -398,11 +399,11 @@ std::unique_ptr<service::SqliteJobStore> Cluster::open_store() const {
 }
 
 int64_t Cluster::blob_count() const {
-  return service::BlobStore(dir_ + "/data/blobs").count_blobs();
+  return service::FileBlobStore(dir_ + "/data/blobs").count_blobs();
 }
 
 int64_t Cluster::temp_blob_count() const {
-  return service::BlobStore(dir_ + "/data/blobs").count_temporary();
+  return service::FileBlobStore(dir_ + "/data/blobs").count_temporary();
 }
 
 }  // namespace scanrig::testing

@@ -40,6 +40,8 @@ struct ClusterOptions {
   /// one queue.
   std::string database;
   std::string blob_dir;
+  /// The config's `blob_store` ("" = the default, "files"; "postgres": blobs in `database`).
+  std::string blob_store;
   /// RLIMIT_FSIZE of the front end, bytes (0: unlimited): a disk that fills up.
   int64_t server_file_size_limit = 0;
   /// Workers run `scanrig run --until` this stage ("" = the whole pipeline).

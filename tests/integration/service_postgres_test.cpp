@@ -15,6 +15,7 @@
 
 #include "integration/service_cluster.h"
 #include "proto/contract/sha256.h"
+#include "server/pg_blob_store.h"
 #include "server/pg_job_store.h"
 #include "support/throwaway_postgres.h"
 
@@ -116,6 +117,20 @@ void expect_each_succeeded_once(const Cluster& front, const std::vector<std::str
   for (const std::string& id : ids) EXPECT_EQ(succeeded_once(store, id), 1) << id;
 }
 
+// `scanrig fetch` of a job's artifacts through `front`: each file matches its digest.
+void fetch_and_verify(Cluster& front, const std::string& id) {
+  const std::string out = front.dir() + "/fetched-" + id;
+  const CliResult f = front.cli({"fetch", id, "--out", out});
+  ASSERT_EQ(f.exit_code, 0) << f.err;
+  const v1::Job job = front.get_job(id);
+  ASSERT_GT(job.artifacts_size(), 0);
+  for (const auto& artifact : job.artifacts()) {
+    auto digest = service::sha256_of_file((fs::path(out) / artifact.name()).string());
+    ASSERT_TRUE(digest.ok()) << artifact.name();
+    EXPECT_EQ(digest->value(), artifact.sha256()) << artifact.name() << " verifies";
+  }
+}
+
 // 40 jobs submitted alternately through two front ends, run by two workers on each: every one
 // SUCCEEDED exactly once, and artifacts accepted through one are fetched through the other.
 TEST(ServicePostgres, TwoFrontEndsFourWorkersFortyJobsEachSucceedOnce) {
@@ -138,18 +153,39 @@ TEST(ServicePostgres, TwoFrontEndsFourWorkersFortyJobsEachSucceedOnce) {
   }
   expect_each_succeeded_once(a, ids, q.conninfo);
   for (int i = 0; i < 4; ++i) {
-    Cluster& other = i % 2 == 0 ? b : a;  // the front end that did not accept it
-    const std::string out = other.dir() + "/fetched-" + ids[static_cast<size_t>(i)];
-    const CliResult f = other.cli({"fetch", ids[static_cast<size_t>(i)], "--out", out});
-    ASSERT_EQ(f.exit_code, 0) << f.err;
-    const v1::Job job = other.get_job(ids[static_cast<size_t>(i)]);
-    ASSERT_GT(job.artifacts_size(), 0);
-    for (const auto& artifact : job.artifacts()) {
-      auto digest = service::sha256_of_file((fs::path(out) / artifact.name()).string());
-      ASSERT_TRUE(digest.ok()) << artifact.name();
-      EXPECT_EQ(digest->value(), artifact.sha256()) << artifact.name() << " verifies";
-    }
+    // Through the front end that did not accept it.
+    fetch_and_verify(i % 2 == 0 ? b : a, ids[static_cast<size_t>(i)]);
   }
+}
+
+// Blobs in PostgreSQL and no folder shared: every scan is uploaded through front end A and
+// fetched by the workers through front end B (they talk to B only), and the artifacts they
+// upload through B are downloaded through A and verify. Neither front end's folder holds a blob.
+TEST(ServicePostgres, BlobsInPostgresCrossFrontEnds) {
+  SharedQueue q;
+  if (!q.skip.empty()) GTEST_SKIP() << q.skip;
+  q.options.blob_dir.clear();
+  q.options.blob_store = "postgres";
+  const Subject& subject = small_subject();
+  Cluster a(q.options), b(q.options);
+  a.start_server();
+  b.start_server();
+  b.start_worker(0);
+  b.start_worker(1);
+  std::vector<std::string> ids;
+  for (int i = 0; i < 6; ++i) {
+    const CliResult r = a.cli({"submit", subject.scan, "--landmarks", subject.landmarks});
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    ids.push_back(first_line(r.out));
+  }
+  expect_each_succeeded_once(a, ids, q.conninfo);
+  for (const std::string& id : ids) fetch_and_verify(a, id);
+  EXPECT_EQ(a.blob_count(), 0) << "no blob in front end A's folder";
+  EXPECT_EQ(b.blob_count(), 0) << "no blob in front end B's folder";
+  service::PgBlobStore blobs;
+  ASSERT_TRUE(blobs.connect(q.conninfo).ok());
+  EXPECT_GT(blobs.count_blobs(), 1) << "the scan and the artifacts are in the database";
+  EXPECT_EQ(blobs.count_temporary(), 0) << "no upload left chunks behind";
 }
 
 // One front end SIGKILLed mid-run: the other goes on taking and running jobs, the jobs the

@@ -238,7 +238,7 @@ TEST_F(PgFrontEnds, MigrationsFromFourStartingAtOnceApplyOnce) {
   for (auto& s : stores) {
     auto v = s->schema_version();
     ASSERT_TRUE(v.ok()) << v.status();
-    EXPECT_EQ(*v, 1);
+    EXPECT_EQ(*v, 2) << "jobs (1) and blobs (2)";
   }
   ASSERT_TRUE(stores[0]->insert_job(make_job("acme")).ok());
   EXPECT_EQ(stores[3]->list_jobs({})->size(), 1u) << "one schema, shared";

@@ -1,5 +1,5 @@
 // Storage: the blob collector, quotas and the retention sweep over a real SqliteJobStore and
-// BlobStore in a temporary folder (server/retention.h, server/storage_budget.h).
+// FileBlobStore in a temporary folder (server/retention.h, server/storage_budget.h).
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <sqlite3.h>
@@ -31,14 +31,14 @@ int64_t unix_ms() {
 
 // Dates a blob's file `age_ms` in the past, as if it had been written then; false if the
 // blob is gone.
-bool date_back(const BlobStore& blobs, const BlobDigest& d, int64_t age_ms) {
+bool date_back(const FileBlobStore& blobs, const BlobDigest& d, int64_t age_ms) {
   const int64_t t = unix_ms() - age_ms;
   const timespec when{static_cast<time_t>(t / 1000), static_cast<long>((t % 1000) * 1'000'000)};
   const timespec times[2] = {when, when};
   return utimensat(AT_FDCWD, blobs.path_of(d).c_str(), times, 0) == 0;
 }
 
-void age_blob(const BlobStore& blobs, const BlobDigest& d, int64_t age_ms) {
+void age_blob(const FileBlobStore& blobs, const BlobDigest& d, int64_t age_ms) {
   ASSERT_TRUE(date_back(blobs, d, age_ms)) << blobs.path_of(d);
 }
 
@@ -48,7 +48,7 @@ class StorageTest : public ::testing::Test {
     dir_ = fs::temp_directory_path() / ("scanrig-storage-" + random_hex(6));
     fs::create_directories(dir_);
     ASSERT_TRUE(store_.open((dir_ / "jobs.db").string()).ok());
-    blobs_ = std::make_unique<BlobStore>((dir_ / "blobs").string());
+    blobs_ = std::make_unique<FileBlobStore>((dir_ / "blobs").string());
     ASSERT_TRUE(blobs_->init().ok());
   }
   void TearDown() override { fs::remove_all(dir_); }
@@ -82,7 +82,7 @@ class StorageTest : public ::testing::Test {
 
   fs::path dir_;
   SqliteJobStore store_;
-  std::unique_ptr<BlobStore> blobs_;
+  std::unique_ptr<FileBlobStore> blobs_;
 };
 
 TEST_F(StorageTest, CollectorDeletesOnlyOldUnreferencedBlobs) {
@@ -132,7 +132,7 @@ TEST_F(StorageTest, StoredBytesFollowCommitsAndCollectionsAndAreRecountedAtInit)
   RetentionSettings r;
   ASSERT_TRUE(sweep_storage(store_, *blobs_, r, unix_ms()).ok());
   EXPECT_EQ(blobs_->stored_bytes(), 1000);
-  BlobStore reopened((dir_ / "blobs").string());
+  FileBlobStore reopened((dir_ / "blobs").string());
   ASSERT_TRUE(reopened.init().ok());
   EXPECT_EQ(reopened.stored_bytes(), 1000);
 }
