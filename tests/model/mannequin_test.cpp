@@ -352,5 +352,71 @@ TEST(MannequinRobe, CoversTheGapBetweenTheLegsAndBlendsBothLegs) {
   EXPECT_FALSE(bad.validate().ok()) << "a hem above the hips is refused";
 }
 
+// The arm webs, combined with the robe in one variant: a valid template on its own implicit
+// surface, the space between each upper arm (and, as far as the web reaches, the forearm) and the
+// torso's side filled, the web skinned by the arm's bones and the torso's only, blended between
+// them.
+TEST(MannequinArmWeb, FillsTheSpaceBetweenArmAndTorsoAndCombinesWithTheRobe) {
+  MannequinShape shape;
+  shape.robe_hem_height_m = 0.30;
+  shape.arm_web_reach = {1.0, 2.0};  // left: the upper arm; right: down to the wrist
+  EXPECT_EQ(shape.name(), "mannequin_robe_web_l_web_r");
+  const StatusOr<Template> variant = make_mannequin_variant(shape);
+  ASSERT_TRUE(variant.ok()) << variant.status();
+  const Status valid = validate_template(*variant);
+  EXPECT_TRUE(valid.ok()) << valid;  // closed, manifold, genus 0, one UV chart, landmarks
+  EXPECT_EQ(variant->name, "mannequin_robe_web_l_web_r");
+  EXPECT_EQ(variant->landmarks.size(), mannequin().landmarks.size()) << "the same vocabulary";
+  double worst = 0;
+  for (const Vec3& p : variant->mesh.positions) {
+    worst = std::max(worst, std::abs(mannequin_signed_distance(p, shape)));
+  }
+  EXPECT_LT(worst, 1e-4) << "the variant lies on its implicit surface (m)";
+
+  // Between the middle of the upper arm and the chest's side: outside the plain body, inside
+  // either web.
+  for (const Vec3 between : {Vec3{0.228, 1.30, -0.01}, Vec3{-0.228, 1.30, -0.01}}) {
+    EXPECT_GT(mannequin_signed_distance(between), 0.01) << between.x;
+    EXPECT_LT(mannequin_signed_distance(between, shape), -0.01) << between.x;
+  }
+  // Between the forearm and the waist only where the web reaches the wrist (the right).
+  const Vec3 below_left_forearm{0.36, 1.08, -0.01};
+  EXPECT_GT(mannequin_signed_distance(below_left_forearm, shape), 0.01);
+  EXPECT_LT(mannequin_signed_distance({-0.36, 1.08, -0.01}, shape), -0.005);
+  EXPECT_LT(mannequin_signed_distance({0, 0.45, 0}, shape), -0.01) << "the robe is there too";
+
+  // The web's surface (off the plain body) above the robe follows its arm and the torso only,
+  // blended between them.
+  int web_vertices = 0, blended = 0;
+  for (int32_t v = 0; v < variant->mesh.vertex_count(); ++v) {
+    const Vec3 p = variant->mesh.positions[v];
+    if (mannequin_signed_distance(p) < 0.01 || p.y < 1.0) continue;
+    const bool left = p.x > 0;
+    double arm = 0, torso = 0;
+    const SkinInfluences& w = variant->mesh.skin[v];
+    for (int k = 0; k < SkinInfluences::kMaxInfluences; ++k) {
+      const int b = w.bone[k];
+      if (b == (left ? kLShoulder : kRShoulder) || b == (left ? kLElbow : kRElbow)) {
+        arm += w.weight[k];
+      } else if (b == kVl1 || b == kRoot) {
+        torso += w.weight[k];
+      }
+    }
+    ++web_vertices;
+    EXPECT_NEAR(arm + torso, 1.0, 1e-9) << "web vertex at " << p.x << ", " << p.y;
+    blended += arm > 0.25 && torso > 0.25;
+  }
+  EXPECT_GT(web_vertices, 40);
+  EXPECT_GT(blended, web_vertices / 4) << "the web's middle follows arm and torso both";
+
+  MannequinShape short_web;
+  short_web.arm_web_reach = {0.5, 0};
+  EXPECT_FALSE(short_web.validate().ok()) << "a web shorter than the upper arm is refused";
+  MannequinShape long_web;
+  long_web.arm_web_reach = {0, 2.5};
+  EXPECT_FALSE(long_web.validate().ok()) << "a web past the wrist is refused";
+  EXPECT_EQ(MannequinShape{}.name(), "mannequin");
+}
+
 }  // namespace
 }  // namespace scanrig

@@ -10,8 +10,19 @@
 namespace scanrig {
 namespace {
 
+// The report's entry for the patch just added to `layer`.
+void add_patch_report(ResidualLayer* layer, int64_t triangles, std::vector<int32_t> bones,
+                      double area_fraction) {
+  ResidualPatch p;
+  p.triangles = triangles;
+  p.area_fraction = area_fraction;
+  p.bones = std::move(bones);
+  layer->report.patches.push_back(p);
+  layer->report.area_fraction += area_fraction;
+}
+
 // A strip of `rows` x 2 vertices at x in {-0.02, 0.02}, z = 0.12 (in front of the legs), from
-// y_top down to y_bottom, as one patch following `bones`.
+// y_top down to y_bottom, as one patch following `bones` (its vertices skinned to the first).
 void add_strip(ResidualLayer* layer, double y_top, double y_bottom, int rows,
                std::vector<int32_t> bones, double area_fraction) {
   const int32_t patch = static_cast<int32_t>(layer->report.patches.size());
@@ -21,6 +32,10 @@ void add_strip(ResidualLayer* layer, double y_top, double y_bottom, int rows,
     for (const double x : {-0.02, 0.02}) {
       layer->mesh.positions.push_back({x, y, 0.12});
       layer->vertex_patch.push_back(patch);
+      SkinInfluences w;
+      w.bone[0] = bones.front();
+      w.weight[0] = 1;
+      layer->mesh.skin.push_back(w);
     }
   }
   for (int r = 0; r + 1 < rows; ++r) {
@@ -28,12 +43,7 @@ void add_strip(ResidualLayer* layer, double y_top, double y_bottom, int rows,
     layer->mesh.faces.push_back({a, a + 2, a + 1});
     layer->mesh.faces.push_back({a + 1, a + 2, a + 3});
   }
-  ResidualPatch p;
-  p.triangles = 2 * (rows - 1);
-  p.area_fraction = area_fraction;
-  p.bones = std::move(bones);
-  layer->report.patches.push_back(p);
-  layer->report.area_fraction += area_fraction;
+  add_patch_report(layer, 2 * (rows - 1), std::move(bones), area_fraction);
 }
 
 TEST(GarmentChoice, ClothBetweenTheLegsIndicatesTheRobeWithItsHem) {
@@ -65,6 +75,102 @@ TEST(GarmentChoice, ClothBetweenTheLegsIndicatesTheRobeWithItsHem) {
   EXPECT_FALSE(
       measure_garment_evidence(body.skeleton, rest, ResidualLayer{}, settings).robe_indicated)
       << "nothing unmapped, no robe";
+}
+
+// `count` vertices along the rest pose's left arm from the shoulder to `reach` (1 elbow, 2
+// wrist), 6 cm in front of it, each skinned to the arm's bone there, then `torso_vertices` on
+// the chest skinned to vl1: one patch spanning the left arm and the torso (a cape over the arm).
+void add_arm_bridge(ResidualLayer* layer, const Skeleton& s, double reach, int count,
+                    int torso_vertices, double area_fraction) {
+  const int32_t patch = static_cast<int32_t>(layer->report.patches.size());
+  const int32_t base = layer->mesh.vertex_count();
+  const Vec3 shoulder = s.joints[kLShoulder].rest_position;
+  const Vec3 elbow = s.joints[kLElbow].rest_position;
+  const Vec3 wrist = s.joints[kLWrist].rest_position;
+  const auto add = [&](Vec3 p, int bone) {
+    layer->mesh.positions.push_back(p);
+    SkinInfluences w;
+    w.bone[0] = bone;
+    w.weight[0] = 1;
+    layer->mesh.skin.push_back(w);
+    layer->vertex_patch.push_back(patch);
+  };
+  for (int i = 0; i < count; ++i) {
+    const double t = reach * i / (count - 1);
+    const Vec3 p = t <= 1 ? shoulder + t * (elbow - shoulder) : elbow + (t - 1) * (wrist - elbow);
+    add(p + Vec3{0, 0, 0.06}, t <= 1 ? kLShoulder : kLElbow);
+  }
+  for (int i = 0; i < torso_vertices; ++i) add({0.05 + 0.01 * i, 1.2, 0.12}, kVl1);
+  const int32_t n = count + torso_vertices;
+  for (int32_t i = 0; i + 2 < n; ++i)
+    layer->mesh.faces.push_back({base + i, base + i + 1, base + i + 2});
+  add_patch_report(layer, n - 2,
+                   reach > 1 ? std::vector<int32_t>{kVl1, kLShoulder, kLElbow}
+                             : std::vector<int32_t>{kVl1, kLShoulder},
+                   area_fraction);
+}
+
+TEST(GarmentChoice, ClothSpanningAnArmAndTheTorsoIndicatesThatSidesWebWithItsReach) {
+  const Template body = make_mannequin();
+  const Pose rest = Pose::rest(body.skeleton);
+  const GarmentChoiceSettings settings;
+  ResidualLayer layer;
+  add_arm_bridge(&layer, body.skeleton, 1.5, 31, 10, 0.05);  // to the middle of the forearm
+  // A patch on the right arm alone (a loose sleeve) does not bridge it to the torso.
+  add_strip(&layer, 1.3, 1.2, 5, {kRShoulder, kRElbow}, 0.03);
+  const GarmentEvidence e = measure_garment_evidence(body.skeleton, rest, layer, settings);
+  EXPECT_FALSE(e.robe_indicated);
+  ASSERT_TRUE(e.arm_bridges[0].indicated) << e.reason;
+  EXPECT_EQ(e.arm_bridges[0].patches, 1);
+  EXPECT_DOUBLE_EQ(e.arm_bridges[0].area_fraction, 0.05);
+  // The arm's vertices reach 1.5; the 0.9 quantile of 31 evenly spaced ones is near 1.35.
+  EXPECT_NEAR(e.arm_bridges[0].reach, 0.9 * 1.5, 0.06);
+  EXPECT_FALSE(e.arm_bridges[1].indicated) << "no bridge on the right";
+  EXPECT_NE(e.reason.find("spanning the left arm and the torso (threshold 2 %)"), std::string::npos)
+      << e.reason;
+  const std::vector<MannequinShape> shapes = garment_variant_shapes(e);
+  ASSERT_EQ(shapes.size(), 1u) << "a web alone: one variant";
+  EXPECT_EQ(shapes[0].robe_hem_height_m, 0);
+  EXPECT_NEAR(shapes[0].arm_web_reach[0], e.arm_bridges[0].reach, 1e-12);
+  EXPECT_EQ(shapes[0].arm_web_reach[1], 0);
+
+  GarmentChoiceSettings strict = settings;
+  strict.min_arm_bridge_area_fraction = 0.1;
+  EXPECT_FALSE(measure_garment_evidence(body.skeleton, rest, layer, strict).any_indicated())
+      << "5 % is below a 10 % threshold";
+  // Over the upper arm only: the web still reaches the elbow (the variant's shortest).
+  ResidualLayer upper;
+  add_arm_bridge(&upper, body.skeleton, 0.6, 11, 4, 0.04);
+  const GarmentEvidence u = measure_garment_evidence(body.skeleton, rest, upper, settings);
+  ASSERT_TRUE(u.arm_bridges[0].indicated) << u.reason;
+  EXPECT_LT(u.arm_bridges[0].reach, 0.6);
+  EXPECT_EQ(garment_variant_shapes(u)[0].arm_web_reach[0], kMinArmWebReach);
+}
+
+TEST(GarmentChoice, ARobeAndAWebAreTriedTogetherAndApartAndTheClosestKeptFitWins) {
+  GarmentEvidence e;
+  e.robe_indicated = true;
+  e.hem_rest_height_m = 0.2;
+  e.arm_bridges[1] = {0.04, 1, 2.6, true};  // past the wrist: clamped
+  const std::vector<MannequinShape> shapes = garment_variant_shapes(e);
+  ASSERT_EQ(shapes.size(), 3u);
+  EXPECT_EQ(shapes[0].name(), "mannequin_robe_web_r");
+  EXPECT_EQ(shapes[0].arm_web_reach[1], kMaxArmWebReach);
+  EXPECT_EQ(shapes[1].name(), "mannequin_robe");
+  EXPECT_EQ(shapes[2].name(), "mannequin_web_r");
+  EXPECT_TRUE(garment_variant_shapes(GarmentEvidence{}).empty()) << "no evidence, no variant";
+
+  const GarmentChoiceSettings s;
+  const ControlMeasures body{0.30, 0.010};
+  // The combination has the smallest residual layer but lies further from the scan than the
+  // robe alone; the webs alone do not shrink the layer enough.
+  const GarmentPick pick =
+      pick_garment_variant(body, {{0.05, 0.013}, {0.06, 0.009}, {0.28, 0.008}}, s);
+  EXPECT_EQ(pick.variant, 1);
+  ASSERT_EQ(pick.choices.size(), 3u);
+  EXPECT_TRUE(pick.choices[0].use_variant);
+  EXPECT_FALSE(pick.choices[2].use_variant);
+  EXPECT_EQ(pick_garment_variant(body, {{0.29, 0.009}}, s).variant, -1) << "none kept: the body";
 }
 
 TEST(GarmentChoice, TheVariantIsKeptOnlyIfItsResidualLayerIsSmallerAndItFits) {
@@ -127,7 +233,9 @@ TEST(GarmentChoice, SettingsAreValidatedAndOverridable) {
   for (const char* bad :
        {R"({"garment": {"hem_quantile": 0.2}})", R"({"garment": {"max_residual_ratio": 0}})",
         R"({"garment": {"min_leg_bridge_area_fraction": 2}})",
-        R"({"garment": {"max_fit_distance_ratio": 0}})"}) {
+        R"({"garment": {"max_fit_distance_ratio": 0}})",
+        R"({"garment": {"min_arm_bridge_area_fraction": -1}})",
+        R"({"garment": {"arm_reach_quantile": 1.5}})"}) {
     const Status s = apply_settings_json(bad, &p);
     EXPECT_FALSE(s.ok()) << bad;
     EXPECT_NE(std::string(s.message()).find("garment settings"), std::string::npos) << s;

@@ -168,6 +168,11 @@ TEST(RunPipeline, MannequinSubjectGivesAValidAvatarAndPreviewPictures) {
   EXPECT_EQ(report["garment"]["variant"], "body") << report["garment"]["evidence"];
   EXPECT_LT(report["garment"]["leg_bridge_area_fraction"].get<double>(), 0.005)
       << "nothing joins a plain subject's legs";
+  for (const json& side : report["garment"]["arm_bridges"]) {
+    EXPECT_LT(side["area_fraction"].get<double>(), 0.005) << "nothing joins an arm to the torso";
+  }
+  EXPECT_FALSE(report["garment"].contains("tried")) << "no variant was built";
+  EXPECT_EQ(report["stages"]["decode"]["template"], "mannequin");
   ASSERT_TRUE(report.contains("poor_fit")) << "report.json has the verdict";
   EXPECT_FALSE(report["poor_fit"].get<bool>())
       << "a plain synthetic subject is a good fit: " << report["poor_fit_reason"];
@@ -235,38 +240,53 @@ TEST(RunPipeline, MannequinSubjectGivesAValidAvatarAndPreviewPictures) {
   if (!missing.empty()) GTEST_SKIP() << "glTF clients not run: " << missing;
 }
 
-// A robe that joins the legs: the body leaves it to the residual layer; the robe variant,
-// chosen from that evidence, carries it on the control surface and its map, and the result
-// still animates (the variant is rebuilt from the report).
-TEST(RunPipeline, RobeSubjectGetsTheRobeVariant) {
+// A synthetic subject of 30 000 triangles in `garment`, written to TempDir()/name/subject;
+// the folder, or "" on failure.
+fs::path write_garment_subject(GarmentKind garment, uint64_t seed, const std::string& name) {
   const StatusOr<Template> tmpl = load_template("mannequin");
-  ASSERT_TRUE(tmpl.ok()) << tmpl.status();
-  const fs::path dir = fs::path(::testing::TempDir()) / "run_pipeline_robe";
+  EXPECT_TRUE(tmpl.ok()) << tmpl.status();
+  if (!tmpl.ok()) return {};
+  const fs::path dir = fs::path(::testing::TempDir()) / name;
   fs::remove_all(dir);
   SynthSettings ss;
-  ss.seed = 3;
+  ss.seed = seed;
   ss.target_triangles = 30'000;
-  ss.garment = GarmentKind::kRobe;
+  ss.garment = garment;
   const StatusOr<Subject> subject = make_subject(*tmpl, ss);
-  ASSERT_TRUE(subject.ok()) << subject.status();
-  ASSERT_TRUE(write_subject(*subject, tmpl->skeleton, (dir / "subject").string()).ok());
+  EXPECT_TRUE(subject.ok()) << subject.status();
+  if (!subject.ok()) return {};
+  const Status written = write_subject(*subject, tmpl->skeleton, (dir / "subject").string());
+  EXPECT_TRUE(written.ok()) << written;
+  return written.ok() ? dir : fs::path();
+}
 
+// The pipeline to level 3 (no export) on the subject in `dir`, into dir/out_name, with the
+// garment variants on or off; its report.json.
+json run_on_garment_subject(const fs::path& dir, bool variants, const std::string& out_name) {
   json settings = json::parse(testing::kFastPipelineSettings);
   settings["max_level"] = 3;
   settings["export"]["glb"] = false;
   settings["export"]["pictures"] = false;
+  settings["garment"]["enabled"] = variants;
+  PipelineRequest request;
+  request.scan_path = (dir / "subject" / "scan.ply").string();  // with the region labels
+  request.landmarks_path = (dir / "subject" / "landmarks.json").string();
+  request.template_name = "mannequin";
+  request.out_dir = (dir / out_name).string();
+  request.settings_json = settings.dump();
+  const StatusOr<PipelineOutcome> outcome = run_pipeline(request, {});
+  EXPECT_TRUE(outcome.ok()) << outcome.status();
+  return testing::read_json_file(dir / out_name / "report.json");
+}
+
+// A robe that joins the legs: the body leaves it to the residual layer; the robe variant,
+// chosen from that evidence, carries it on the control surface and its map, and the result
+// still animates (the variant is rebuilt from the report).
+TEST(RunPipeline, RobeSubjectGetsTheRobeVariant) {
+  const fs::path dir = write_garment_subject(GarmentKind::kRobe, 3, "run_pipeline_robe");
+  ASSERT_FALSE(dir.empty());
   const auto run = [&](bool variants, const std::string& name) {
-    PipelineRequest request;
-    request.scan_path = (dir / "subject" / "scan.ply").string();  // with the region labels
-    request.landmarks_path = (dir / "subject" / "landmarks.json").string();
-    request.template_name = "mannequin";
-    request.out_dir = (dir / name).string();
-    json s = settings;
-    s["garment"]["enabled"] = variants;
-    request.settings_json = s.dump();
-    const StatusOr<PipelineOutcome> outcome = run_pipeline(request, {});
-    EXPECT_TRUE(outcome.ok()) << outcome.status();
-    return testing::read_json_file(dir / name / "report.json");
+    return run_on_garment_subject(dir, variants, name);
   };
   const json body = run(false, "body");
   const json robe = run(true, "robe");
@@ -276,7 +296,7 @@ TEST(RunPipeline, RobeSubjectGetsTheRobeVariant) {
   EXPECT_GT(body["garment"]["leg_bridge_area_fraction"].get<double>(), 0.1)
       << "the body leaves the cloth between the legs outside its normal volumes";
   ASSERT_EQ(robe["garment"]["variant"], "robe") << robe["garment"].dump();
-  EXPECT_EQ(robe["garment"]["robe_template"], "mannequin_robe");
+  EXPECT_EQ(robe["garment"]["variant_template"], "mannequin_robe");
   const double body_residual = body["stages"]["residual"]["area_fraction"].get<double>();
   const double robe_residual = robe["stages"]["residual"]["area_fraction"].get<double>();
   EXPECT_LT(robe_residual, 0.05) << "the robe is carried by the control surface";
@@ -297,6 +317,35 @@ TEST(RunPipeline, RobeSubjectGetsTheRobeVariant) {
   ASSERT_TRUE(animatable.ok()) << animatable.status();
   EXPECT_EQ(animatable->template_name, "mannequin_robe");
   EXPECT_LT(animatable->unpose_residual_m, 1e-5) << "the variant's skin unposes the fitted mesh";
+}
+
+// A cape over the left arm: the body leaves the cloth between arm and torso to the residual
+// layer, so the arm web is tried on that side, registered, fitted and mapped; the synthetic
+// cape hangs open in front of the arm as a sheet, which the web's closed slab does not follow
+// (its front lies inside the sheet with no scan surface to map to), so its fit lies further
+// from the scan and the body's result stands, unchanged.
+TEST(RunPipeline, CapeSubjectTriesTheArmWebAndKeepsWhatFitsBetter) {
+  const fs::path dir = write_garment_subject(GarmentKind::kCape, 2, "run_pipeline_cape");
+  ASSERT_FALSE(dir.empty());
+  const json report = run_on_garment_subject(dir, true, "out");
+  const json& garment = report["garment"];
+  EXPECT_GT(garment["arm_bridges"][0]["area_fraction"].get<double>(), 0.1)
+      << "the cape spans the left arm and the torso";
+  EXPECT_TRUE(garment["arm_bridges"][0]["indicated"].get<bool>()) << garment["evidence"];
+  EXPECT_FALSE(garment["arm_bridges"][1]["indicated"].get<bool>()) << "nothing on the right";
+  ASSERT_EQ(garment["tried"].size(), 1u) << garment.dump();
+  const json& web = garment["tried"][0];
+  EXPECT_EQ(web["template"], "mannequin_web_l");
+  EXPECT_GE(web["arm_web_reach"][0].get<double>(), 1.0);
+  EXPECT_LT(web["residual_area_fraction"].get<double>(),
+            garment["body_residual_area_fraction"].get<double>())
+      << "the web takes some of the cloth onto the control surface";
+  EXPECT_GT(web["fit_rms_m"].get<double>(), 1.4 * garment["body_fit_rms_m"].get<double>())
+      << "but lies further from the scan";
+  EXPECT_FALSE(web["kept_against_body"].get<bool>());
+  EXPECT_EQ(garment["variant"], "body") << garment["reason"];
+  EXPECT_EQ(report["stages"]["decode"]["template"], "mannequin");
+  EXPECT_FALSE(garment.contains("variant_template")) << "nothing of the variant is used";
 }
 
 // The stage on its own, as for a point-cloud scan (no map): the rest-pose avatar without the

@@ -17,6 +17,7 @@
 #include "mesh/measure.h"
 #include "mesh/normals.h"
 #include "model/kinematics.h"
+#include "model/mannequin.h"
 #include "model/template.h"
 #include "render/render.h"
 
@@ -126,18 +127,37 @@ StatusOr<AnimatableResult> load_animatable_result(const std::string& result_dir,
         "report.json has no registered pose: the run stopped before registration");
   }
   const std::string template_name = name->get<std::string>();
-  // A run that chose the robe variant (pipeline/garment_choice.h) fitted that variant: the same
-  // variant, rebuilt from the hem the report records, is the rest control.
+  // A run that chose a garment variant (pipeline/garment_choice.h) fitted that variant: the same
+  // variant, rebuilt from the garments the report records, is the rest control.
   const json* garment = report.contains("garment") ? &report["garment"] : nullptr;
-  const bool robe = garment && garment->is_object() && garment->value("variant", "") == "robe";
-  if (robe &&
-      !(garment->contains("hem_rest_height_m") && (*garment)["hem_rest_height_m"].is_number())) {
-    return absl::InvalidArgumentError("report.json garment: the robe variant has no hem height");
+  const bool variant = garment && garment->is_object() && garment->contains("variant") &&
+                       (*garment)["variant"].is_string() && (*garment)["variant"] != "body";
+  MannequinShape shape;
+  if (variant) {
+    if (garment->contains("hem_rest_height_m")) {
+      if (!(*garment)["hem_rest_height_m"].is_number()) {
+        return absl::InvalidArgumentError("report.json garment.hem_rest_height_m: not a number");
+      }
+      shape.robe_hem_height_m = (*garment)["hem_rest_height_m"].get<double>();
+    }
+    if (garment->contains("arm_web_reach")) {
+      const json& reach = (*garment)["arm_web_reach"];
+      if (!reach.is_array() || reach.size() != 2 || !reach[0].is_number() ||
+          !reach[1].is_number()) {
+        return absl::InvalidArgumentError(
+            "report.json garment.arm_web_reach: not two numbers (left, right)");
+      }
+      shape.arm_web_reach = {reach[0].get<double>(), reach[1].get<double>()};
+    }
+    if (shape.plain()) {
+      return absl::InvalidArgumentError(absl::StrCat("report.json garment: the variant '",
+                                                     (*garment)["variant"].get<std::string>(),
+                                                     "' has no hem height and no arm web"));
+    }
   }
-  SCANRIG_ASSIGN_OR_RETURN(
-      const Template tmpl,
-      robe ? load_robe_variant(template_name, (*garment)["hem_rest_height_m"].get<double>())
-           : load_template(template_name, makehuman_dir));
+  SCANRIG_ASSIGN_OR_RETURN(const Template tmpl, variant
+                                                    ? load_garment_variant(template_name, shape)
+                                                    : load_template(template_name, makehuman_dir));
   std::vector<double> v;
   for (const json& x : report["pose"]["vector"]) {
     if (!x.is_number()) return absl::InvalidArgumentError("report.json pose.vector: not numbers");

@@ -260,8 +260,14 @@ Template build_mannequin(const MannequinShape& shape) {
   Stopwatch watch;
   const SoupMesh soup = largest_component(marching_tetrahedra(shape, 0.015));
   const double polygonise_ms = 1e3 * watch.lap();
-  // The robe variant's tube adds surface: vertices in proportion, so the spacing stays.
-  const MeshData m = remesh(shape, soup, shape.robe_hem_height_m > 0 ? 1450 : 1250);
+  // A variant's garment adds surface: vertices in proportion, so the spacing stays (the robe's
+  // tube about 200, a web about 60 per unit of reach along the arm).
+  int target_vertices = 1250;
+  if (shape.robe_hem_height_m > 0) target_vertices += 200;
+  for (const double reach : shape.arm_web_reach) {
+    target_vertices += static_cast<int>(std::lround(60 * reach));
+  }
+  const MeshData m = remesh(shape, soup, target_vertices);
   const double remesh_ms = 1e3 * watch.lap();
 
   Template t;
@@ -273,9 +279,14 @@ Template build_mannequin(const MannequinShape& shape) {
   t.mesh.skin = skin_weights(shape, m, t.skeleton);
   t.landmarks = landmark_definitions(m, t.skeleton);
   t.provenance = "scanrig make_mannequin (implicit body, marching tetrahedra, isotropic remesh)";
+  t.name = shape.name();
   if (shape.robe_hem_height_m > 0) {
-    t.name = "mannequin_robe";
     t.provenance += absl::StrCat("; robe variant, hem at ", shape.robe_hem_height_m, " m");
+  }
+  for (int side = 0; side < 2; ++side) {
+    if (shape.arm_web_reach[side] == 0) continue;
+    t.provenance += absl::StrCat("; ", side == 0 ? "left" : "right", " arm web to ",
+                                 shape.arm_web_reach[side], " along the arm");
   }
   // The single pelt chart (seams from the skeleton's sites, model/template.h).
   if (const StatusOr<PeltReport> uv = apply_humanoid_pelt_uv(&t); uv.ok()) {
@@ -306,16 +317,33 @@ Template make_mannequin() {
 
 StatusOr<Template> make_mannequin_variant(const MannequinShape& shape) {
   SCANRIG_RETURN_IF_ERROR(shape.validate());
-  if (shape.robe_hem_height_m == 0) return make_mannequin();
+  if (shape.plain()) return make_mannequin();
   return build_mannequin(shape);
 }
 
+std::string MannequinShape::name() const {
+  std::string n = "mannequin";
+  if (robe_hem_height_m > 0) n += "_robe";
+  if (arm_web_reach[0] > 0) n += "_web_l";
+  if (arm_web_reach[1] > 0) n += "_web_r";
+  return n;
+}
+
 Status MannequinShape::validate() const {
-  if (robe_hem_height_m == 0) return absl::OkStatus();
-  if (!(robe_hem_height_m >= kMinRobeHemHeightM && robe_hem_height_m <= kMaxRobeHemHeightM)) {
+  if (robe_hem_height_m != 0 &&
+      !(robe_hem_height_m >= kMinRobeHemHeightM && robe_hem_height_m <= kMaxRobeHemHeightM)) {
     return absl::InvalidArgumentError(absl::StrCat(
         "mannequin robe hem at ", robe_hem_height_m, " m: must be 0 (no robe) or within [",
         kMinRobeHemHeightM, ", ", kMaxRobeHemHeightM, "] m"));
+  }
+  for (int side = 0; side < 2; ++side) {
+    const double reach = arm_web_reach[side];
+    if (reach != 0 && !(reach >= kMinArmWebReach && reach <= kMaxArmWebReach)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("mannequin ", side == 0 ? "left" : "right", " arm web reaching ", reach,
+                       " along the arm: must be 0 (no web) or within [", kMinArmWebReach, ", ",
+                       kMaxArmWebReach, "] (1 elbow, 2 wrist)"));
+    }
   }
   return absl::OkStatus();
 }

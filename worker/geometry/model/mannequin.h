@@ -23,7 +23,15 @@
 // one tube around both legs, from the waist to a hem height, so that a robe, dress or long
 // skirt that joins the legs lies over control surface (and inside its normal volumes) instead
 // of between two legs. Its skin is blended as game rigs skin a skirt: pelvis at the waist,
-// then both thighs by the side of the body, then both shanks below the knees.
+// then both thighs by the side of the body, then both shanks below the knees. The arm-web
+// variant adds, per side, a rounded triangular slab between the upper arm (and the forearm, as
+// far as the web reaches) and the torso's side, so that a cape or cloak that joins a hanging arm
+// to the torso lies over control surface instead of between two walls inside the cloth. Its
+// skin blends the arm's bones and the torso's by the angle around the shoulder. Robe and webs
+// combine.
+#include <array>
+#include <string>
+
 #include "core/status.h"
 #include "core/vec.h"
 #include "model/template.h"
@@ -37,12 +45,26 @@ namespace scanrig {
 inline constexpr double kMinRobeHemHeightM = 0.14;
 inline constexpr double kMaxRobeHemHeightM = 0.70;
 
+/// An arm web's reach along its arm (0 shoulder, 1 elbow, 2 wrist): at least the whole upper arm
+/// (a shorter web is only an armpit), at most the wrist (the hand stays the body's).
+inline constexpr double kMinArmWebReach = 1.0;
+inline constexpr double kMaxArmWebReach = 2.0;
+
 /// What the generator builds: the plain body (all zero) or a variant.
 struct MannequinShape {
   /// > 0: the robe variant, its hem this high in the rest pose (m, within [kMinRobeHemHeightM,
   /// kMaxRobeHemHeightM]); 0: no robe.
   double robe_hem_height_m = 0;
+  /// Per side (0 the subject's left, 1 right): > 0, a web between that arm and the torso
+  /// reaching this far along the arm (within [kMinArmWebReach, kMaxArmWebReach]); 0: none.
+  std::array<double, 2> arm_web_reach = {0, 0};
 
+  /// No garment: the plain body.
+  bool plain() const {
+    return robe_hem_height_m == 0 && arm_web_reach[0] == 0 && arm_web_reach[1] == 0;
+  }
+  /// "mannequin" for the plain body, else "mannequin" with "_robe", "_web_l", "_web_r" as built.
+  std::string name() const;
   Status validate() const;
 };
 
@@ -51,8 +73,8 @@ struct MannequinShape {
 Template make_mannequin();
 
 /// The mannequin for `shape`: make_mannequin() for the plain body, else the variant, built anew
-/// (named "mannequin_robe"; same skeleton, sites and landmark vocabulary, its own mesh, skin
-/// and pelt UV). InvalidArgument for a shape out of range.
+/// (named shape.name(); same skeleton, sites and landmark vocabulary, its own mesh, skin and
+/// pelt UV). InvalidArgument for a shape out of range.
 StatusOr<Template> make_mannequin_variant(const MannequinShape& shape);
 
 /// Approximate signed distance (m, negative inside) of the mannequin's implicit body (or of a

@@ -12,6 +12,8 @@
 #include <utility>
 #include <vector>
 
+#include "mesh/triangle_geometry.h"
+
 namespace scanrig::mannequin_detail {
 namespace {
 
@@ -172,6 +174,20 @@ double robe_sdf(const MannequinShape& shape, Vec3 p) {
   return smax(smax(lateral, p.y - kRobeTopY, 0.02), hem - p.y, 0.015);
 }
 
+// The arm-web variant's slab (MannequinShape), in the left side's coordinates: the points within
+// a radius of the web's triangle, the radius tapering from the upper arm's near the shoulder to
+// a little less than the arm's at the far corner, so the slab stays inside the arm it joins and
+// is about as thick as the arm where a cloak wraps arm and torso together.
+double arm_web_sdf(double reach, Vec3 p) {
+  if (reach <= 0) return std::numeric_limits<double>::infinity();
+  const ArmWeb web = arm_web(reach);
+  const ClosestPointOnTriangle c = point_triangle_closest(p, web.shoulder, web.arm, web.torso);
+  const double along =
+      std::clamp(dot(c.point - web.shoulder, kArmDir) / web.arm_length_m, 0.0, 1.0);
+  const double radius = reach > 1 ? 0.040 - 0.014 * along : 0.040 - 0.006 * along;
+  return distance(p, c.point) - radius;
+}
+
 Vec3 sdf_gradient(const MannequinShape& shape, Vec3 p) {
   constexpr double h = 1e-5;
   return Vec3{body_sdf(shape, p + Vec3{h, 0, 0}, nullptr) -
@@ -200,6 +216,9 @@ double part_edge_length(int part, Vec3 p) {
       return 0.050;
     case kPartRobe:
       return 0.045;
+    case kPartWebL:
+    case kPartWebR:
+      return 0.035;
     default:
       break;
   }
@@ -221,6 +240,17 @@ double part_edge_length(int part, Vec3 p) {
 
 }  // namespace
 
+ArmWeb arm_web(double reach) {
+  ArmWeb web;
+  web.shoulder = kShoulderPos;
+  web.arm_length_m =
+      std::min(reach, 1.0) * kUpperArmLength + std::max(reach - 1.0, 0.0) * kForearmLength;
+  web.arm = kShoulderPos + web.arm_length_m * kArmDir;
+  // Not below the pelvis's middle: a hanging forearm lies beside the hip, not the thigh.
+  web.torso = {0.10, std::max(kShoulderPos.y - web.arm_length_m, 0.93), kShoulderPos.z};
+  return web;
+}
+
 // The whole body. `parts`, when given, receives every part's own distance (no culling).
 double body_sdf(const MannequinShape& shape, Vec3 p, PartDistances* parts) {
   const Vec3 pm = mirror(p);
@@ -234,6 +264,8 @@ double body_sdf(const MannequinShape& shape, Vec3 p, PartDistances* parts) {
     arm_parts(pm, &q[kPartUpperArmR], &q[kPartForearmR], &q[kPartHandR]);
     leg_parts(pm, &q[kPartThighR], &q[kPartShankR], &q[kPartFootR]);
     q[kPartRobe] = robe_sdf(shape, p);
+    q[kPartWebL] = arm_web_sdf(shape.arm_web_reach[0], p);
+    q[kPartWebR] = arm_web_sdf(shape.arm_web_reach[1], pm);
   }
   double d = torso_sdf(p);
   d = smin(d, neck_sdf(p), 0.03);
@@ -259,6 +291,8 @@ double body_sdf(const MannequinShape& shape, Vec3 p, PartDistances* parts) {
   add_leg(p);
   add_leg(pm);
   if (shape.robe_hem_height_m > 0) d = smin(d, robe_sdf(shape, p), kLimbBlend);
+  if (shape.arm_web_reach[0] > 0) d = smin(d, arm_web_sdf(shape.arm_web_reach[0], p), kLimbBlend);
+  if (shape.arm_web_reach[1] > 0) d = smin(d, arm_web_sdf(shape.arm_web_reach[1], pm), kLimbBlend);
   return d;
 }
 

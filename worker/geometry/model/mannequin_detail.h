@@ -62,11 +62,25 @@ enum Part : int {
   kPartShankR,
   kPartFootR,
   kPartRobe,  // the robe variant's tube around both legs (MannequinShape)
+  kPartWebL,  // the arm-web variant's slab between the left arm and the torso
+  kPartWebR,
   kPartCount
 };
 inline constexpr int kSidePartCount = 6;  // upper arm .. foot
 
 using PartDistances = std::array<double, kPartCount>;
+
+/// An arm web in the rest pose, on the left side (the right mirrors x): a triangle from the
+/// shoulder joint to the arm's axis at `reach` (1 elbow, 2 wrist) and to a point inside the
+/// torso's side at the height the arm's point has when the arm hangs (so the web spans the
+/// angle the A-pose opens between arm and torso, and a hanging arm closes it).
+struct ArmWeb {
+  Vec3 shoulder;
+  Vec3 arm;                 ///< on the arm's axis
+  Vec3 torso;               ///< inside the torso
+  double arm_length_m = 0;  ///< |arm - shoulder|
+};
+ArmWeb arm_web(double reach);
 
 /// The whole body's signed distance (with the variant's garment, if `shape` has one). `parts`,
 /// when given, receives every part's own distance (no culling; +infinity for a garment the

@@ -43,7 +43,7 @@ int bone_of(int part, Vec3 p, const Skeleton& s) {
     default:
       break;
   }
-  if (part == kPartRobe) return kRoot;  // robe_weights() blends it
+  if (part >= kPartRobe) return kRoot;  // robe_weights() and arm_web_weights() blend them
   const bool left = part < kPartUpperArmR;
   static constexpr int kLeft[kSidePartCount] = {kLShoulder, kLElbow, kLWrist,
                                                 kLHip,      kLKnee,  kLAnkle};
@@ -81,6 +81,32 @@ std::array<double, kJointCount> robe_weights(Vec3 p) {
   return w;
 }
 
+// An arm web's weights (kept out of the diffusion), `p` in the left side's coordinates: by the
+// angle around the shoulder in the web's plane, from the torso's edge (the torso alone) to the
+// arm's axis (the arm alone), smoothstepped, so a hanging arm folds the web between itself and
+// the torso the way a cloak between them is carried. The arm's share goes to the shoulder, handing
+// over to the elbow around the elbow; the torso's to vl1 at the chest, handing over to the pelvis
+// (humanoid_root) from vl1's height down to the root's.
+std::array<double, kJointCount> arm_web_weights(double reach, Vec3 p, bool left) {
+  const auto smoothstep = [](double t) {
+    t = std::clamp(t, 0.0, 1.0);
+    return t * t * (3 - 2 * t);
+  };
+  const ArmWeb web = arm_web(reach);
+  const Vec3 v = p - web.shoulder;
+  const double arm_angle = std::atan2(kArmDir.y, kArmDir.x);
+  const double torso_angle = std::atan2(web.torso.y - web.shoulder.y, web.torso.x - web.shoulder.x);
+  const double arm = smoothstep((std::atan2(v.y, v.x) - torso_angle) / (arm_angle - torso_angle));
+  const double elbow = smoothstep((dot(v, kArmDir) / kUpperArmLength - 0.9) / 0.2);
+  const double pelvis = smoothstep((kVl1Pos.y - p.y) / (kVl1Pos.y - kRootPos.y));
+  std::array<double, kJointCount> w{};
+  w[left ? kLShoulder : kRShoulder] = arm * (1 - elbow);
+  w[left ? kLElbow : kRElbow] = arm * elbow;
+  w[kVl1] = (1 - arm) * (1 - pelvis);
+  w[kRoot] = (1 - arm) * pelvis;
+  return w;
+}
+
 }  // namespace
 
 // One-hot part labels diffused over the mesh graph: smooth, and unlike Euclidean falloffs they
@@ -91,7 +117,8 @@ std::vector<SkinInfluences> skin_weights(const MannequinShape& shape, const Mesh
   std::vector<std::array<double, kJointCount>> w(n);
   // The robe's weights are smooth by construction and meet the body's where they join (pelvis
   // at the waist, one shank each where the legs leave the hem); diffusing them would leak one
-  // leg's weight onto cloth over the other.
+  // leg's weight onto cloth over the other. The webs' likewise (the arm at the arm, the torso
+  // at the torso).
   std::vector<uint8_t> fixed(n, 0);
   for (size_t i = 0; i < n; ++i) {
     PartDistances parts;
@@ -99,6 +126,11 @@ std::vector<SkinInfluences> skin_weights(const MannequinShape& shape, const Mesh
     const int part = static_cast<int>(std::min_element(parts.begin(), parts.end()) - parts.begin());
     if (part == kPartRobe) {
       w[i] = robe_weights(m.positions[i]);
+      fixed[i] = 1;
+    } else if (part == kPartWebL || part == kPartWebR) {
+      const bool left = part == kPartWebL;
+      w[i] = arm_web_weights(shape.arm_web_reach[left ? 0 : 1],
+                             left ? m.positions[i] : mirror(m.positions[i]), left);
       fixed[i] = 1;
     } else {
       w[i].fill(0.0);

@@ -17,6 +17,7 @@
 namespace scanrig {
 
 struct TemplateCacheReport;  // model/template_cache.h
+struct MannequinShape;       // model/mannequin.h
 
 /// Where a landmark lives on the template.
 struct LandmarkDefinition {
@@ -72,11 +73,14 @@ StatusOr<Template> load_template(const std::string& name_or_path,
                                  const std::string& makehuman_dir = "",
                                  TemplateCacheReport* cache = nullptr);
 
-/// The robe variant of a template (TEMPLATE_FORMAT.md, "Garment variants"): a tube around both
-/// legs down to `hem_rest_height_m` (rest-pose y), rounded to the centimetre and clamped to the
-/// variant's range, through the template cache. Only the generated `mannequin` has one;
-/// FailedPrecondition for the others.
-StatusOr<Template> load_robe_variant(const std::string& name_or_path, double hem_rest_height_m,
-                                     TemplateCacheReport* cache = nullptr);
+/// A garment variant of a template (TEMPLATE_FORMAT.md, "Garment variants"), through the
+/// template cache: `shape` says which garments (a robe's tube around both legs down to its hem,
+/// rest-pose y; a web between an arm and the torso reaching along that arm), the hem rounded to
+/// the centimetre and the reaches to a tenth, each clamped to its range. Only the generated
+/// `mannequin` has variants; FailedPrecondition for the others, InvalidArgument for a shape
+/// that is not finite or has no garment.
+StatusOr<Template> load_garment_variant(const std::string& name_or_path,
+                                        const MannequinShape& shape,
+                                        TemplateCacheReport* cache = nullptr);
 
 }  // namespace scanrig

@@ -865,6 +865,8 @@ namespace {
 constexpr int kGeneratedTemplateVersion = 1;
 // The robe variant's own generator version (its tube and skin), part of its cache key.
 constexpr int kRobeVariantVersion = 3;
+// The arm web's own generator version (its slab and skin), likewise.
+constexpr int kArmWebVariantVersion = 1;
 
 std::string pelt_key(const PeltSettings& p) {
   return absl::StrCat("pelt ", p.arap_iterations, " ", p.arap_relative_tolerance, " ", p.min_step,
@@ -945,23 +947,41 @@ StatusOr<Template> load_template(const std::string& name_or_path, const std::str
                        path.stem().string());
 }
 
-StatusOr<Template> load_robe_variant(const std::string& name_or_path, double hem_rest_height_m,
-                                     TemplateCacheReport* cache) {
+StatusOr<Template> load_garment_variant(const std::string& name_or_path,
+                                        const MannequinShape& shape, TemplateCacheReport* cache) {
   if (name_or_path != "mannequin") {
-    return absl::FailedPreconditionError(
-        absl::StrCat("template '", name_or_path, "' has no robe variant (the mannequin has one)"));
+    return absl::FailedPreconditionError(absl::StrCat(
+        "template '", name_or_path, "' has no garment variants (the mannequin has them)"));
   }
-  if (!std::isfinite(hem_rest_height_m)) {
-    return absl::InvalidArgumentError("robe variant: the hem height is not finite");
+  if (!std::isfinite(shape.robe_hem_height_m) || !std::isfinite(shape.arm_web_reach[0]) ||
+      !std::isfinite(shape.arm_web_reach[1])) {
+    return absl::InvalidArgumentError(
+        "garment variant: the hem height or a web's reach is not finite");
   }
-  MannequinShape shape;
-  shape.robe_hem_height_m =
-      std::clamp(std::round(100 * hem_rest_height_m) / 100, kMinRobeHemHeightM, kMaxRobeHemHeightM);
+  if (shape.plain()) return absl::InvalidArgumentError("garment variant: no garment asked for");
+  // Rounded, so that scans of one garment share a cached variant.
+  MannequinShape rounded;
+  if (shape.robe_hem_height_m > 0) {
+    rounded.robe_hem_height_m = std::clamp(std::round(100 * shape.robe_hem_height_m) / 100,
+                                           kMinRobeHemHeightM, kMaxRobeHemHeightM);
+  }
+  for (int side = 0; side < 2; ++side) {
+    if (shape.arm_web_reach[side] <= 0) continue;
+    rounded.arm_web_reach[side] = std::clamp(std::round(10 * shape.arm_web_reach[side]) / 10,
+                                             kMinArmWebReach, kMaxArmWebReach);
+  }
+  std::string key = absl::StrCat(rounded.name(), " v", kGeneratedTemplateVersion);
+  if (rounded.robe_hem_height_m > 0) {
+    absl::StrAppend(&key, ".", kRobeVariantVersion, " hem ", rounded.robe_hem_height_m);
+  }
+  for (int side = 0; side < 2; ++side) {
+    if (rounded.arm_web_reach[side] == 0) continue;
+    absl::StrAppend(&key, " web", kArmWebVariantVersion, side == 0 ? " l " : " r ",
+                    rounded.arm_web_reach[side]);
+  }
+  absl::StrAppend(&key, " ", pelt_key(PeltSettings{}));
   return cached_template(
-      "mannequin_robe",
-      absl::StrCat("mannequin_robe v", kGeneratedTemplateVersion, ".", kRobeVariantVersion, " hem ",
-                   shape.robe_hem_height_m, " ", pelt_key(PeltSettings{})),
-      [&] { return validated_variant(shape); }, template_cache_dir(), cache);
+      rounded.name(), key, [&] { return validated_variant(rounded); }, template_cache_dir(), cache);
 }
 
 }  // namespace scanrig

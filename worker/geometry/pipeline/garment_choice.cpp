@@ -14,8 +14,12 @@ namespace {
 
 constexpr std::array<int, 3> kLeftLeg = {kLHip, kLKnee, kLAnkle};
 constexpr std::array<int, 3> kRightLeg = {kRHip, kRKnee, kRAnkle};
+constexpr std::array<std::array<int, 3>, 2> kArms = {
+    {{kLShoulder, kLElbow, kLWrist}, {kRShoulder, kRElbow, kRWrist}}};
+constexpr std::array<int, 4> kTorso = {kRoot, kVl1, kLSternoclavicular, kRSternoclavicular};
 
-bool has_any(const std::vector<int32_t>& bones, const std::array<int, 3>& of) {
+template <size_t N>
+bool has_any(const std::vector<int32_t>& bones, const std::array<int, N>& of) {
   return std::any_of(of.begin(), of.end(), [&](int b) {
     return std::find(bones.begin(), bones.end(), b) != bones.end();
   });
@@ -43,22 +47,29 @@ std::array<LegPoints, 2> leg_polylines(const Skeleton& skeleton, const Pose& pos
   return legs;
 }
 
+struct PolylinePoint {
+  double position = 0;  ///< 0 at the first point, 3 at the last
+  double squared_distance = 0;
+};
+
+// The point of a polyline of 4 points nearest to `q`.
+PolylinePoint polyline_position(Vec3 q, const std::array<Vec3, 4>& line) {
+  PolylinePoint best{0, std::numeric_limits<double>::infinity()};
+  for (int s = 0; s < 3; ++s) {
+    const Vec3 a = line[s], b = line[s + 1];
+    const Vec3 ab = b - a;
+    const double t = std::clamp(dot(q - a, ab) / std::max(dot(ab, ab), 1e-12), 0.0, 1.0);
+    const double d = squared_norm(q - (a + t * ab));
+    if (d < best.squared_distance) best = {s + t, d};
+  }
+  return best;
+}
+
 // Position of `q` along the nearer leg (0 hip, 1 knee, 2 ankle, 3 toe tip).
 double leg_position(Vec3 q, const std::array<LegPoints, 2>& legs) {
-  double best = std::numeric_limits<double>::infinity(), position = 0;
-  for (const LegPoints& leg : legs) {
-    for (int s = 0; s < 3; ++s) {
-      const Vec3 a = leg[s], b = leg[s + 1];
-      const Vec3 ab = b - a;
-      const double t = std::clamp(dot(q - a, ab) / std::max(dot(ab, ab), 1e-12), 0.0, 1.0);
-      const double d = squared_norm(q - (a + t * ab));
-      if (d < best) {
-        best = d;
-        position = s + t;
-      }
-    }
-  }
-  return position;
+  const PolylinePoint left = polyline_position(q, legs[0]);
+  const PolylinePoint right = polyline_position(q, legs[1]);
+  return right.squared_distance < left.squared_distance ? right.position : left.position;
 }
 
 // Height of leg position `u` on the rest pose's legs, the mean of left and right.
@@ -72,7 +83,89 @@ double rest_height(const Skeleton& skeleton, double u) {
   return y;
 }
 
+// An arm as a polyline: shoulder, elbow, wrist, hand tip (posed; the wrist again without a
+// hand-tip site).
+std::array<Vec3, 4> arm_polyline(const Skeleton& skeleton, const SkeletonState& state, int side) {
+  std::array<Vec3, 4> arm;
+  for (int k = 0; k < 3; ++k) arm[k] = state.joint_world[kArms[side][k]].translation;
+  arm[3] = arm[2];
+  for (const SiteSpec& site : skeleton.sites) {
+    if (site.name == (side == 0 ? "l_hand_tip" : "r_hand_tip")) {
+      arm[3] = bone_point(skeleton, state, site.joint, site.rest_position);
+    }
+  }
+  return arm;
+}
+
+double quantile(std::vector<double> values, double q) {
+  const size_t k =
+      std::min(values.size() - 1, static_cast<size_t>(q * static_cast<double>(values.size())));
+  std::nth_element(values.begin(), values.begin() + k, values.end());
+  return values[k];
+}
+
+int32_t dominant_bone(const SkinInfluences& w) {
+  return w.bone[std::max_element(w.weight.begin(), w.weight.end()) - w.weight.begin()];
+}
+
+// Each side's arm bridge: the patches spanning that arm and the torso, and how far down the arm
+// their vertices that follow the arm reach.
+void measure_arm_bridges(const Skeleton& skeleton, const Pose& pose, const ResidualLayer& residual,
+                         const GarmentChoiceSettings& settings, GarmentEvidence* e) {
+  const std::vector<ResidualPatch>& patches = residual.report.patches;
+  const bool skinned = residual.vertex_patch.size() == residual.mesh.positions.size() &&
+                       residual.mesh.skin.size() == residual.mesh.positions.size();
+  const SkeletonState state = forward_kinematics(skeleton, pose);
+  for (int side = 0; side < 2; ++side) {
+    GarmentEvidence::ArmBridge& bridge = e->arm_bridges[side];
+    std::vector<uint8_t> bridging(patches.size(), 0);
+    for (size_t p = 0; p < patches.size(); ++p) {
+      if (has_any(patches[p].bones, kArms[side]) && has_any(patches[p].bones, kTorso)) {
+        bridging[p] = 1;
+        bridge.area_fraction += patches[p].area_fraction;
+        ++bridge.patches;
+      }
+    }
+    if (bridge.patches == 0 || !skinned) continue;
+    const std::array<Vec3, 4> arm = arm_polyline(skeleton, state, side);
+    std::vector<double> positions;
+    for (size_t v = 0; v < residual.mesh.positions.size(); ++v) {
+      const int32_t p = residual.vertex_patch[v];
+      const int32_t bone = dominant_bone(residual.mesh.skin[v]);
+      if (p < 0 || !bridging[p]) continue;
+      if (std::find(kArms[side].begin(), kArms[side].end(), bone) == kArms[side].end()) continue;
+      positions.push_back(polyline_position(residual.mesh.positions[v], arm).position);
+    }
+    if (!positions.empty()) bridge.reach = quantile(positions, settings.arm_reach_quantile);
+    bridge.indicated = settings.enabled && bridge.reach > 0 &&
+                       bridge.area_fraction >= settings.min_arm_bridge_area_fraction;
+  }
+}
+
 }  // namespace
+
+std::vector<MannequinShape> garment_variant_shapes(const GarmentEvidence& evidence) {
+  MannequinShape all;
+  if (evidence.robe_indicated) all.robe_hem_height_m = evidence.hem_rest_height_m;
+  for (int side = 0; side < 2; ++side) {
+    if (evidence.arm_bridges[side].indicated) {
+      // A web reaches at least past the elbow and at most to the wrist (the variant's range).
+      all.arm_web_reach[side] =
+          std::clamp(evidence.arm_bridges[side].reach, kMinArmWebReach, kMaxArmWebReach);
+    }
+  }
+  if (all.plain()) return {};
+  std::vector<MannequinShape> shapes = {all};
+  const bool webs = all.arm_web_reach[0] > 0 || all.arm_web_reach[1] > 0;
+  if (all.robe_hem_height_m > 0 && webs) {
+    MannequinShape robe, arms = all;
+    robe.robe_hem_height_m = all.robe_hem_height_m;
+    arms.robe_hem_height_m = 0;
+    shapes.push_back(robe);
+    shapes.push_back(arms);
+  }
+  return shapes;
+}
 
 GarmentEvidence measure_garment_evidence(const Skeleton& skeleton, const Pose& pose,
                                          const ResidualLayer& residual,
@@ -97,11 +190,7 @@ GarmentEvidence measure_garment_evidence(const Skeleton& skeleton, const Pose& p
       }
     }
     if (!positions.empty()) {
-      const size_t k = std::min(
-          positions.size() - 1,
-          static_cast<size_t>(settings.hem_quantile * static_cast<double>(positions.size())));
-      std::nth_element(positions.begin(), positions.begin() + k, positions.end());
-      e.hem_leg_position = positions[k];
+      e.hem_leg_position = quantile(std::move(positions), settings.hem_quantile);
       e.hem_rest_height_m = rest_height(skeleton, e.hem_leg_position);
     }
   }
@@ -115,6 +204,18 @@ GarmentEvidence measure_garment_evidence(const Skeleton& skeleton, const Pose& p
   if (e.leg_bridge_patches > 0) {
     absl::StrAppend(&e.reason, "; they reach ", absl::SixDigits(e.hem_leg_position),
                     " along the legs (0 hips, 1 knees, 2 ankles, 3 toe tips)");
+  }
+  measure_arm_bridges(skeleton, pose, residual, settings, &e);
+  for (int side = 0; side < 2; ++side) {
+    const GarmentEvidence::ArmBridge& b = e.arm_bridges[side];
+    absl::StrAppend(&e.reason, "; ", absl::SixDigits(100 * b.area_fraction), " % in ", b.patches,
+                    " patches spanning the ", side == 0 ? "left" : "right",
+                    " arm and the torso (threshold ",
+                    absl::SixDigits(100 * settings.min_arm_bridge_area_fraction), " %)");
+    if (b.patches > 0) {
+      absl::StrAppend(&e.reason, ", reaching ", absl::SixDigits(b.reach),
+                      " along the arm (0 shoulder, 1 elbow, 2 wrist, 3 hand tip)");
+    }
   }
   if (!settings.enabled) absl::StrAppend(&e.reason, "; garment variants are disabled");
   return e;
@@ -169,6 +270,20 @@ GarmentChoice choose_garment_variant(const ControlMeasures& body, const ControlM
                           absl::SixDigits(1e3 * body.fit_rms_m), " mm (kept if at most ",
                           absl::SixDigits(settings.max_fit_distance_ratio), " times it)");
   return c;
+}
+
+GarmentPick pick_garment_variant(const ControlMeasures& body,
+                                 const std::vector<ControlMeasures>& variants,
+                                 const GarmentChoiceSettings& settings) {
+  GarmentPick pick;
+  for (size_t i = 0; i < variants.size(); ++i) {
+    pick.choices.push_back(choose_garment_variant(body, variants[i], settings));
+    if (pick.choices.back().use_variant &&
+        (pick.variant < 0 || variants[i].fit_rms_m < variants[pick.variant].fit_rms_m)) {
+      pick.variant = static_cast<int>(i);
+    }
+  }
+  return pick;
 }
 
 }  // namespace scanrig

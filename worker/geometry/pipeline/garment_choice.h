@@ -1,16 +1,19 @@
 #pragma once
 // Which control mesh a scan gets (docs/pipeline.md, "Garment variants"): the body, or a
-// template variant whose surface covers a garment that joins the legs. The evidence is measured
+// template variant whose surface covers a garment that joins the legs, or an arm to the torso
+// (a cape, a cloak), or both. The evidence is measured
 // on the scan after the body's fit and map: the scan surface outside every normal volume of the
 // body (the residual layer) in patches that span both legs is cloth between the legs that no
 // surface over the body can hold -- a robe, a dress, a long skirt. Its lowest reach along the
 // posed legs gives the hem, which is carried to the rest pose along the same legs, so the
-// variant is built for the template's proportions whatever the subject's.
+// variant is built for the template's proportions whatever the subject's. Patches that span
+// one arm and the torso are cloth between them (a cape over the arm, a cloak wrapping a hanging
+// arm): the variant gets a web on that side, reaching as far down the arm as the patches do.
 //
 //   const GarmentEvidence e = measure_garment_evidence(tmpl.skeleton, registered.pose,
 //                                                      residual, settings.garment);
-//   if (e.robe_indicated) ... build the variant at e.hem_rest_height_m, fit, map, then
-//   const GarmentChoice c = choose_garment_variant(e, body_residual, variant_residual, s);
+//   for (const MannequinShape& shape : garment_variant_shapes(e)) ... build, fit, map, then
+//   const GarmentPick pick = pick_garment_variant(body_measures, variant_measures, s);
 //
 // The variant is registered with robe_landmarks(): a knee the robe covers is put on the
 // straight line from its hip to its ankle, as a robe hangs. Under cloth a knee landmark marks
@@ -18,12 +21,14 @@
 // drapes over it), and the variant's tube below the hips follows the legs' bones, so a knee
 // bent by that offset tilts the cloth away from the scan (the back panel forward of a robe
 // that hangs straight, its floor under the front) where the fit cannot bring it back.
+#include <array>
 #include <string>
 #include <vector>
 
 #include "core/status.h"
 #include "map/residual_layer.h"
 #include "model/landmarks.h"
+#include "model/mannequin.h"
 #include "model/skeleton.h"
 
 namespace scanrig {
@@ -51,6 +56,12 @@ struct GarmentChoiceSettings {
   /// such a synthetic robe, whose level-3 error doubled; 0.44-1.34 for the robes, skirts and
   /// statues the variant fits better.
   double max_fit_distance_ratio = 1.4;
+  /// An arm web is tried on a side when residual patches that span that arm and the torso hold
+  /// at least this share of the scan's area (measured as for the legs).
+  double min_arm_bridge_area_fraction = 0.02;
+  /// The web's reach: this quantile of the positions along the arm (0 shoulder, 1 elbow, 2
+  /// wrist, 3 hand tip) of those patches' vertices that follow the arm.
+  double arm_reach_quantile = 0.9;
   /// Register the variant with the knees it covers on the hip-ankle lines (robe_landmarks);
   /// else with the scan's own knee landmarks.
   bool straighten_covered_knees = true;
@@ -70,8 +81,30 @@ struct GarmentEvidence {
   /// legs), what the variant is built with.
   double hem_rest_height_m = 0;
   bool robe_indicated = false;
-  std::string reason;  ///< the measurement and the threshold, in words
+
+  /// One side's arm bridge: residual patches whose vertices follow a bone of that arm (shoulder,
+  /// elbow, wrist) and a bone of the torso (humanoid_root, vl1, a sternoclavicular).
+  struct ArmBridge {
+    double area_fraction = 0;  ///< of the scan's area
+    int patches = 0;
+    /// How far along the posed arm the patches' arm-following vertices reach (0 shoulder, 1
+    /// elbow, 2 wrist, 3 hand tip; the same on the rest pose's arm); 0 without evidence.
+    double reach = 0;
+    bool indicated = false;
+  };
+  std::array<ArmBridge, 2> arm_bridges;  ///< the subject's left, right
+
+  bool any_indicated() const {
+    return robe_indicated || arm_bridges[0].indicated || arm_bridges[1].indicated;
+  }
+  std::string reason;  ///< the measurements and the thresholds, in words
 };
+
+/// The variants the evidence asks for, to be fitted and compared: every indicated garment in
+/// one (the robe's hem, each indicated side's web reach), and where that joins a robe to arm
+/// webs, the robe alone and the webs alone as well (a combination is kept only if it beats its
+/// parts). Empty without evidence.
+std::vector<MannequinShape> garment_variant_shapes(const GarmentEvidence& evidence);
 
 /// Measures the evidence on the body's residual layer (with its skin and vertex_patch) for the
 /// skeleton posed by `pose` (registration's).
@@ -93,6 +126,12 @@ struct GarmentChoice {
   std::string reason;
 };
 
+/// Of several fitted and mapped variants: the index of the one to use, -1 for the body.
+struct GarmentPick {
+  int variant = -1;
+  std::vector<GarmentChoice> choices;  ///< per variant, against the body
+};
+
 /// What the choice compares of one fitted and mapped control mesh.
 struct ControlMeasures {
   double residual_area_fraction = 0;  ///< the residual layer's share of the scan's area
@@ -103,5 +142,12 @@ struct ControlMeasures {
 /// against the body's and its fitted surface lies on the scan about as well.
 GarmentChoice choose_garment_variant(const ControlMeasures& body, const ControlMeasures& variant,
                                      const GarmentChoiceSettings& settings);
+
+/// Among the variants choose_garment_variant keeps against the body, the one whose fitted
+/// surface lies closest to the scan (smallest fit RMS: a web or tube left inside the cloth, with
+/// no scan surface to map to, raises it); the body if none is kept.
+GarmentPick pick_garment_variant(const ControlMeasures& body,
+                                 const std::vector<ControlMeasures>& variants,
+                                 const GarmentChoiceSettings& settings);
 
 }  // namespace scanrig

@@ -13,6 +13,15 @@ Status GarmentChoiceSettings::validate() const {
         absl::StrCat("garment settings: min_leg_bridge_area_fraction must be in [0, 1], got ",
                      min_leg_bridge_area_fraction));
   }
+  if (!(min_arm_bridge_area_fraction >= 0 && min_arm_bridge_area_fraction <= 1)) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("garment settings: min_arm_bridge_area_fraction must be in [0, 1], got ",
+                     min_arm_bridge_area_fraction));
+  }
+  if (!(arm_reach_quantile >= 0.5 && arm_reach_quantile <= 1)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "garment settings: arm_reach_quantile must be in [0.5, 1], got ", arm_reach_quantile));
+  }
   if (!(hem_quantile >= 0.5 && hem_quantile <= 1)) {
     return absl::InvalidArgumentError(
         absl::StrCat("garment settings: hem_quantile must be in [0.5, 1], got ", hem_quantile));

@@ -278,6 +278,15 @@ StatusOr<ControlPass> register_fit_and_map(const Template& tmpl, const LandmarkS
   return pass;
 }
 
+// A variant's garments as the report names them: "robe", "web_l", "web_r", joined by "+".
+std::string garment_kind(const MannequinShape& shape) {
+  std::vector<std::string> garments;
+  if (shape.robe_hem_height_m > 0) garments.push_back("robe");
+  if (shape.arm_web_reach[0] > 0) garments.push_back("web_l");
+  if (shape.arm_web_reach[1] > 0) garments.push_back("web_r");
+  return absl::StrJoin(garments, "+");
+}
+
 bool stops_after(const PipelineRequest& request, const std::string& stage) {
   return request.last_stage == stage;
 }
@@ -499,72 +508,123 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
       extract_residual_layer(scan.mesh, mapped.scan_coordinates, fitted.mesh, settings.residual));
   report["stages"]["residual"] = to_json(residual.report);
 
-  // ---- garment: a control mesh over cloth that joins the legs --------------------------------
+  // ---- garment: a control mesh over cloth that joins the legs, or an arm to the torso -------
   const GarmentEvidence evidence =
       measure_garment_evidence(tmpl.skeleton, registered.pose, residual, settings.garment);
+  json arm_bridges = json::array();
+  for (const GarmentEvidence::ArmBridge& b : evidence.arm_bridges) {
+    arm_bridges.push_back({{"area_fraction", b.area_fraction},
+                           {"patches", b.patches},
+                           {"reach", b.reach},
+                           {"indicated", b.indicated}});
+  }
   json garment = {{"variant", "body"},
                   {"leg_bridge_area_fraction", evidence.leg_bridge_area_fraction},
                   {"leg_bridge_patches", evidence.leg_bridge_patches},
                   {"hem_leg_position", evidence.hem_leg_position},
+                  {"arm_bridges", arm_bridges},
                   {"body_residual_area_fraction", residual.report.area_fraction},
                   {"evidence", evidence.reason}};
-  if (evidence.robe_indicated) {
-    control.report("map", 0.5, "robe variant");
-    const Stopwatch variant_time;
+  // Each variant the evidence asks for is registered, fitted and mapped like the body; the
+  // pick is measured, not assumed (pipeline/garment_choice.h).
+  struct VariantPass {
+    MannequinShape shape;
+    Template tmpl;
+    ControlPass pass;
+  };
+  std::vector<VariantPass> variants;
+  json tried = json::array();
+  const Stopwatch variant_time;
+  for (const MannequinShape& shape : garment_variant_shapes(evidence)) {
+    const std::string kind = garment_kind(shape);
+    control.report("map", 0.5, kind + " variant");
     TemplateCacheReport variant_cache;
-    StatusOr<Template> variant =
-        load_robe_variant(request.template_name, evidence.hem_rest_height_m, &variant_cache);
+    StatusOr<Template> variant = load_garment_variant(request.template_name, shape, &variant_cache);
     if (!variant.ok()) {
-      garment["reason"] = absl::StrCat("kept the body: ", variant.status().message());
-    } else {
-      std::vector<std::string> straightened;
-      const LandmarkSet variant_landmarks =
-          robe_landmarks(landmarks, variant->skeleton, evidence, settings.garment, &straightened);
-      SCANRIG_ASSIGN_OR_RETURN(ControlPass pass,
-                               register_fit_and_map(*variant, variant_landmarks, scan.mesh,
-                                                    scan_points, settings, control));
-      if (control.cancelled()) return cancelled();
-      const GarmentChoice choice = choose_garment_variant(
-          {residual.report.area_fraction, fitted.report.final_distances.rms_m},
-          {pass.residual.report.area_fraction, pass.fitted.report.final_distances.rms_m},
-          settings.garment);
-      garment["robe_template"] = variant->name;
-      garment["hem_rest_height_m"] = evidence.hem_rest_height_m;
-      garment["robe_provenance"] = variant->provenance;
-      garment["robe_template_vertices"] = variant->mesh.vertex_count();
-      garment["robe_template_cache"] = to_json(variant_cache);
-      garment["robe_residual_area_fraction"] = pass.residual.report.area_fraction;
-      garment["robe_straightened_knees"] = straightened;
-      garment["robe_fit_mean_m"] = pass.fitted.report.final_distances.mean_m;
-      garment["robe_fit_rms_m"] = pass.fitted.report.final_distances.rms_m;
-      garment["body_fit_rms_m"] = fitted.report.final_distances.rms_m;
-      garment["seconds"] = variant_time.seconds();
-      garment["reason"] =
-          absl::StrCat(choice.use_variant ? "chose the robe: " : "kept the body: ", choice.reason);
-      if (choice.use_variant) {
-        garment["variant"] = "robe";
-        tmpl = *std::move(variant);
-        registered = std::move(pass.registered);
-        fitted = std::move(pass.fitted);
-        mapped = std::move(pass.mapped);
-        residual = std::move(pass.residual);
-        report["pose"] = to_json(registered.pose, tmpl.skeleton);
-        report["stages"]["register"] = to_json(registered.report);
-        report["stages"]["fit"] = to_json(fitted.report);
-        report["stages"]["fit"]["quality_against_template"] =
-            to_json(measure_mesh_quality(fitted.mesh, tmpl.mesh));
-        report["stages"]["map"] = to_json(mapped.report);
-        report["stages"]["residual"] = to_json(residual.report);
-        SCANRIG_RETURN_IF_ERROR(out.write_mesh_artifact("registered.obj", registered.mesh));
-        SCANRIG_RETURN_IF_ERROR(out.write_mesh_artifact("fitted.obj", fitted.mesh));
-        if (exporting) {
-          export_stage.emplace(settings.export_settings, tmpl, registered.pose, fitted.mesh);
-        }
-        summary += absl::StrCat("garment   ", tmpl.name, " (", tmpl.mesh.vertex_count(),
-                                " vertices; ", tmpl.provenance, "): fit mean ",
-                                1e3 * fitted.report.final_distances.mean_m, " mm; map ",
-                                format_map_report(mapped.report), "\n");
+      tried.push_back({{"variant", kind}, {"reason", std::string(variant.status().message())}});
+      continue;
+    }
+    std::vector<std::string> straightened;
+    const LandmarkSet variant_landmarks =
+        shape.robe_hem_height_m > 0 ? robe_landmarks(landmarks, variant->skeleton, evidence,
+                                                     settings.garment, &straightened)
+                                    : landmarks;
+    SCANRIG_ASSIGN_OR_RETURN(
+        ControlPass pass, register_fit_and_map(*variant, variant_landmarks, scan.mesh, scan_points,
+                                               settings, control));
+    if (control.cancelled()) return cancelled();
+    tried.push_back({{"variant", kind},
+                     {"template", variant->name},
+                     // What `scanrig animate` rebuilds it from (load_garment_variant rounds them).
+                     {"hem_rest_height_m", shape.robe_hem_height_m},
+                     {"arm_web_reach", shape.arm_web_reach},
+                     {"provenance", variant->provenance},
+                     {"template_vertices", variant->mesh.vertex_count()},
+                     {"template_cache", to_json(variant_cache)},
+                     {"straightened_knees", straightened},
+                     {"residual_area_fraction", pass.residual.report.area_fraction},
+                     {"fit_mean_m", pass.fitted.report.final_distances.mean_m},
+                     {"fit_rms_m", pass.fitted.report.final_distances.rms_m}});
+    variants.push_back({shape, *std::move(variant), std::move(pass)});
+  }
+  if (!tried.empty()) {
+    std::vector<ControlMeasures> measures;
+    for (const VariantPass& v : variants) {
+      measures.push_back(
+          {v.pass.residual.report.area_fraction, v.pass.fitted.report.final_distances.rms_m});
+    }
+    const GarmentPick pick =
+        pick_garment_variant({residual.report.area_fraction, fitted.report.final_distances.rms_m},
+                             measures, settings.garment);
+    std::vector<std::string> reasons;
+    for (size_t i = 0, c = 0; i < tried.size(); ++i) {
+      if (!tried[i].contains("template")) {
+        reasons.push_back(absl::StrCat(tried[i]["variant"].get<std::string>(), ": ",
+                                       tried[i]["reason"].get<std::string>()));
+        continue;
       }
+      tried[i]["reason"] = pick.choices[c].reason;
+      tried[i]["kept_against_body"] = pick.choices[c].use_variant;
+      reasons.push_back(
+          absl::StrCat(tried[i]["variant"].get<std::string>(), ": ", pick.choices[c].reason));
+      ++c;
+    }
+    garment["tried"] = tried;
+    garment["body_fit_rms_m"] = fitted.report.final_distances.rms_m;
+    garment["seconds"] = variant_time.seconds();
+    garment["reason"] = absl::StrCat(
+        pick.variant < 0 ? "kept the body"
+                         : absl::StrCat("chose the ", garment_kind(variants[pick.variant].shape),
+                                        " (of those kept, the closest fit)"),
+        "; ", absl::StrJoin(reasons, "; "));
+    if (pick.variant >= 0) {
+      VariantPass& chosen = variants[pick.variant];
+      garment["variant"] = garment_kind(chosen.shape);
+      garment["variant_template"] = chosen.tmpl.name;
+      garment["hem_rest_height_m"] = chosen.shape.robe_hem_height_m;
+      garment["arm_web_reach"] = chosen.shape.arm_web_reach;
+      tmpl = std::move(chosen.tmpl);
+      ControlPass& pass = chosen.pass;
+      registered = std::move(pass.registered);
+      fitted = std::move(pass.fitted);
+      mapped = std::move(pass.mapped);
+      residual = std::move(pass.residual);
+      report["pose"] = to_json(registered.pose, tmpl.skeleton);
+      report["stages"]["register"] = to_json(registered.report);
+      report["stages"]["fit"] = to_json(fitted.report);
+      report["stages"]["fit"]["quality_against_template"] =
+          to_json(measure_mesh_quality(fitted.mesh, tmpl.mesh));
+      report["stages"]["map"] = to_json(mapped.report);
+      report["stages"]["residual"] = to_json(residual.report);
+      SCANRIG_RETURN_IF_ERROR(out.write_mesh_artifact("registered.obj", registered.mesh));
+      SCANRIG_RETURN_IF_ERROR(out.write_mesh_artifact("fitted.obj", fitted.mesh));
+      if (exporting) {
+        export_stage.emplace(settings.export_settings, tmpl, registered.pose, fitted.mesh);
+      }
+      summary +=
+          absl::StrCat("garment   ", tmpl.name, " (", tmpl.mesh.vertex_count(), " vertices; ",
+                       tmpl.provenance, "): fit mean ", 1e3 * fitted.report.final_distances.mean_m,
+                       " mm; map ", format_map_report(mapped.report), "\n");
     }
   }
   report["garment"] = garment;

@@ -187,6 +187,8 @@ FieldTable garment_fields(GarmentChoiceSettings& s) {
   t.number("enabled", &s.enabled)
       .number("min_leg_bridge_area_fraction", &s.min_leg_bridge_area_fraction)
       .number("hem_quantile", &s.hem_quantile)
+      .number("min_arm_bridge_area_fraction", &s.min_arm_bridge_area_fraction)
+      .number("arm_reach_quantile", &s.arm_reach_quantile)
       .number("max_residual_ratio", &s.max_residual_ratio)
       .number("max_fit_distance_ratio", &s.max_fit_distance_ratio)
       .number("straighten_covered_knees", &s.straighten_covered_knees);
