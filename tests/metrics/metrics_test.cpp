@@ -157,7 +157,7 @@ TEST(Evaluate, AgreesWithBruteForceOnThreePairs) {
 }
 
 TEST(Evaluate, SequentialSamplingMeetsItsBoundAgainstADenseReference) {
-  // The default (rounds of samples until mean and RMS are within 0.5 % at 3 standard errors)
+  // The default (rounds of samples until mean and RMS are within 0.9 % at 3 standard errors)
   // against a 3M-sample estimate, over two seeds; the benchmark prints the full table.
   const TriangleMesh scan = make_detailed_sphere_scan(0.4, 128, 64);
   const TriangleMesh control = make_uv_sphere(0.4, 32, 16);

@@ -24,9 +24,13 @@ struct MetricSettings {
   int64_t samples = 0;
   /// Sequential sampling (samples = 0, precise off): rounds of fresh stratified samples until
   /// the confidence bound of both the mean and the RMS is below this fraction of the estimate
-  /// (or below absolute_error_floor_m). 0.005 keeps them within 1 % of a 32M-sample reference
-  /// with room for the reference's own error; cost grows as 1 / target^2.
-  double target_relative_error = 0.005;
+  /// (or below absolute_error_floor_m); cost grows as 1 / target^2. 0.009 keeps them within 1 %
+  /// of a dense reference: a reference of n_ref samples adds its own error, sqrt(n / n_ref) of
+  /// ours (under 0.3 of it against 5M samples, 0.1 against 32M), so the difference's bound is
+  /// at most 0.009 * sqrt(1 + 0.3^2) < 1 %. Measured against `precise` (5-7M samples per
+  /// direction), on every level of a 500k-triangle synthetic subject and of a 140k-triangle
+  /// statue: at most 0.42 % apart, with 2.5 and 1.7 times fewer samples than 0.005 took.
+  double target_relative_error = 0.009;
   /// Width of the bound in standard errors (3: 99.7 % two-sided under the CLT). The bound uses
   /// the i.i.d. variance, which over-covers the stratified estimate.
   double confidence_z = 3;
