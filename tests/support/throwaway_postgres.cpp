@@ -114,7 +114,9 @@ bool ThrowawayPostgres::start() {
   const std::string cmd =
       as_postgres("'" + bin_ + "/pg_ctl' -D '" + dir_ + "/data' -l '" + dir_ +
                   "/server.log' -w -t 60 -s -o \"-k " + dir_ + " -p " + std::to_string(port_) +
-                  " -c listen_addresses= -c fsync=off -c full_page_writes=off\" "
+                  " -c listen_addresses= -c fsync=" + (fsync_ ? "on" : "off") +
+                  " -c full_page_writes=" + (fsync_ ? "on" : "off") +
+                  "\" "
                   "start > /dev/null 2>&1");
   return std::system(cmd.c_str()) == 0;
 }
@@ -123,6 +125,13 @@ bool ThrowawayPostgres::stop(const std::string& mode) {
   const std::string cmd = as_postgres("'" + bin_ + "/pg_ctl' -D '" + dir_ + "/data' -m " + mode +
                                       " -w -s stop > /dev/null 2>&1");
   return std::system(cmd.c_str()) == 0;
+}
+
+bool ThrowawayPostgres::set_fsync(bool on) {
+  if (on == fsync_) return true;
+  if (!stop("fast")) return false;
+  fsync_ = on;
+  return start();
 }
 
 std::string ThrowawayPostgres::conninfo(const std::string& database) const {

@@ -32,6 +32,9 @@ class ThrowawayPostgres {
   bool stop(const std::string& mode = "fast");
   /// pg_ctl start (waits until it accepts connections); true if it started.
   bool start();
+  /// Restarts the server with fsync (and full_page_writes) on or off: off by default, on
+  /// for a benchmark whose commits must reach the disk as in production.
+  bool set_fsync(bool on);
 
  private:
   ThrowawayPostgres();
@@ -39,6 +42,7 @@ class ThrowawayPostgres {
   std::string bin_, dir_, why_;
   int port_ = 0;
   bool as_root_ = false;
+  bool fsync_ = false;
 };
 
 }  // namespace scanrig::testing
