@@ -16,6 +16,7 @@ add_library(scanrig_service_core STATIC
   storage_budget.cpp
   retention.cpp
   idle_cutter.cpp
+  upload_sessions.cpp
   config.cpp)
 target_include_directories(scanrig_service_core PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(scanrig_service_core
@@ -28,10 +29,11 @@ scanrig_warnings(scanrig_service_core)
 add_subdirectory(http)
 
 # The gRPC front end as a library (tests and the benchmark start it in-process) ...
-add_library(scanrig_front_end STATIC services.cpp job_streams.cpp submit_header.cpp front_end.cpp)
+add_library(scanrig_front_end STATIC services.cpp job_streams.cpp submit_header.cpp
+                                     http_gateway.cpp front_end.cpp)
 target_link_libraries(scanrig_front_end
   PUBLIC scanrig_service_core
-  PRIVATE scanrig_proto gRPC::grpc++ spdlog::spdlog)
+  PRIVATE scanrig_proto scanrig_http gRPC::grpc++ spdlog::spdlog nlohmann_json::nlohmann_json)
 scanrig_warnings(scanrig_front_end)
 
 # ... and the scanrig-server executable.

@@ -90,6 +90,10 @@ Status ServerConfig::validate() const {
   }
   if (templates.empty()) return absl::InvalidArgumentError("templates: none configured");
   SCANRIG_RETURN_IF_ERROR(limits.validate());
+  if (!http_listen.empty() && http_listen.rfind(':') == std::string::npos) {
+    return absl::InvalidArgumentError("http.listen '" + http_listen + "' is not host:port");
+  }
+  if (http_threads < 4) return absl::InvalidArgumentError("http.threads must be at least 4");
   SCANRIG_RETURN_IF_ERROR(queue.validate());
   SCANRIG_RETURN_IF_ERROR(retention.validate());
   if (drain_grace_ms < 0) return absl::InvalidArgumentError("drain_grace_ms must be >= 0");
@@ -129,6 +133,12 @@ StatusOr<ServerConfig> load_config(const std::string& path) {
     c.tls_key_file = resolve(base, c.tls_key_file);
     c.tls_client_ca_file = resolve(base, c.tls_client_ca_file);
   }
+  if (j.contains("http")) {
+    const json& h = j["http"];
+    SCANRIG_RETURN_IF_ERROR(read_field(h, "listen", c.http_listen, "http"));
+    SCANRIG_RETURN_IF_ERROR(read_field(h, "threads", c.http_threads, "http"));
+    SCANRIG_RETURN_IF_ERROR(read_field(h, "cors_allowed_origins", c.cors_allowed_origins, "http"));
+  }
   if (j.contains("tokens")) {
     if (!j["tokens"].is_array()) return absl::InvalidArgumentError("tokens must be an array");
     for (const json& t : j["tokens"]) {
@@ -166,6 +176,8 @@ StatusOr<ServerConfig> load_config(const std::string& path) {
     SCANRIG_RETURN_IF_ERROR(read_field(l, "max_watch_ms", m.max_watch_ms, "limits"));
     SCANRIG_RETURN_IF_ERROR(
         read_field(l, "upload_idle_timeout_ms", m.upload_idle_timeout_ms, "limits"));
+    SCANRIG_RETURN_IF_ERROR(
+        read_field(l, "upload_session_idle_ms", m.upload_session_idle_ms, "limits"));
     SCANRIG_RETURN_IF_ERROR(read_field(l, "max_stored_bytes", m.max_stored_bytes, "limits"));
     SCANRIG_RETURN_IF_ERROR(
         read_field(l, "max_stored_bytes_per_tenant", m.max_stored_bytes_per_tenant, "limits"));

@@ -17,6 +17,8 @@
 //    "queue": {"lease_ttl_ms": 60000, "heartbeat_interval_ms": 10000, ...},  // QueueSettings
 //    "retention": {"files_ms": 2592000000, "records_ms": 0,                // RetentionSettings
 //                  "tenants": {"booth-7": {"files_ms": 604800000}}, "sweep_interval_ms": 60000},
+//    "http": {"listen": "127.0.0.1:8080", "threads": 16,   // HTTP/JSON gateway; "" = off
+//             "cors_allowed_origins": ["https://portal.example"]},   // docs/http_api.md
 //    "drain_grace_ms": 30000}
 //
 //   StatusOr<ServerConfig> config = load_config("scanrig-server.json");
@@ -73,6 +75,14 @@ struct ServerConfig {
   ServiceLimits limits;
   QueueSettings queue;
   RetentionSettings retention;
+  /// The HTTP/JSON gateway's address (docs/http_api.md); "" = no gateway. Port 0 picks a free
+  /// one (written to data_dir/http.addr). TLS with the same certificate as gRPC when set.
+  std::string http_listen;
+  /// Its request threads; event streams and downloads are capped at half of them, so plain
+  /// calls always find one.
+  int http_threads = 16;
+  /// Origins browsers may call the gateway from ("*" = any); empty = none (no CORS).
+  std::vector<std::string> cors_allowed_origins;
   /// After SIGTERM: how long in-flight calls (uploads) may run before they are cancelled.
   int64_t drain_grace_ms = 30'000;
 

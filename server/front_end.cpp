@@ -11,6 +11,8 @@
 
 #include "core/file_io.h"
 #include "server/blob_store.h"
+#include "server/http/http_server.h"
+#include "server/http_gateway.h"
 #include "server/job_streams.h"
 #include "server/pg_blob_store.h"
 #include "server/pg_job_store.h"
@@ -92,11 +94,13 @@ struct FrontEnd::Impl {
   // Declared before the servers: they outlive every call the servers run.
   std::unique_ptr<IdleCutter> cutter;
   std::unique_ptr<WatchHub> watch_hub;
+  std::unique_ptr<UploadSessions> upload_sessions;
   std::unique_ptr<scanrig::v1::JobService::Service> job_service;
   std::unique_ptr<scanrig::v1::WorkerService::Service> worker_service;
   std::unique_ptr<grpc::Server> server;         ///< clients: JobService
   std::unique_ptr<grpc::Server> worker_server;  ///< workers: WorkerService, its own threads
-  std::string address, worker_address;
+  std::unique_ptr<HttpGateway> http;            ///< config.http_listen; null when off
+  std::string address, worker_address, http_address;
   std::thread sweeper, storage_sweeper, health_checker;
   bool serving = true;  // what grpc.health.v1 says (health_checker only)
 
@@ -119,6 +123,7 @@ struct FrontEnd::Impl {
   }
 
   void sweep_leases() {
+    upload_sessions->sweep_idle();  // frees an abandoned upload's slot, quota and file
     auto n = queue->sweep_expired();
     if (!n.ok()) {
       spdlog::error("lease sweep failed: {}", std::string(n.status().message()));
@@ -209,8 +214,11 @@ StatusOr<std::unique_ptr<FrontEnd>> FrontEnd::start(const ServerConfig& config) 
                                               limits.max_stored_bytes_per_tenant);
   m.cutter = std::make_unique<IdleCutter>();
   m.watch_hub = std::make_unique<WatchHub>(*m.queue);
-  ServiceDeps deps{*m.queue,     *m.blobs,   *m.auth,   m.config,     *m.uploads, *m.watches,
-                   *m.downloads, *m.storage, *m.cutter, *m.watch_hub, m.draining};
+  m.upload_sessions = std::make_unique<UploadSessions>(*m.queue, *m.blobs, *m.storage, *m.uploads,
+                                                       limits, config.template_names(), m.clock);
+  ServiceDeps deps{*m.queue,           *m.blobs,     *m.auth,    m.config,  *m.uploads,
+                   *m.watches,         *m.downloads, *m.storage, *m.cutter, *m.watch_hub,
+                   *m.upload_sessions, m.draining};
   m.job_service = make_job_service(deps);
   m.worker_service = make_worker_service(deps);
 
@@ -222,6 +230,19 @@ StatusOr<std::unique_ptr<FrontEnd>> FrontEnd::start(const ServerConfig& config) 
   SCANRIG_ASSIGN_OR_RETURN(m.worker_server,
                            build_server(config.worker_listen, worker_creds, m.worker_service.get(),
                                         "scanrig-workers", &m.worker_address));
+  if (!config.http_listen.empty()) {
+    HttpServerSettings http;
+    http.listen = config.http_listen;
+    http.threads = config.http_threads;
+    http.cors_allowed_origins = config.cors_allowed_origins;
+    http.tls_cert_file = config.tls_cert_file;
+    http.tls_key_file = config.tls_key_file;
+    // A PATCH of an upload is streamed but still bounded by this: scans go in several.
+    http.max_body_bytes = 8 << 20;
+    m.http = std::make_unique<HttpGateway>(deps, http);
+    SCANRIG_RETURN_IF_ERROR(m.http->start());
+    m.http_address = m.http->address();
+  }
   m.server->GetHealthCheckService()->SetServingStatus(true);
   m.worker_server->GetHealthCheckService()->SetServingStatus(true);
   m.sweeper =
@@ -229,8 +250,9 @@ StatusOr<std::unique_ptr<FrontEnd>> FrontEnd::start(const ServerConfig& config) 
   m.storage_sweeper = std::thread(
       [&m] { m.every(m.config.retention.sweep_interval_ms, [&m] { m.sweep_storage_once(); }); });
   m.health_checker = std::thread([&m] { m.every(1000, [&m] { m.check_health(); }); });
-  // worker.addr first: whoever waits for server.addr finds both.
+  // worker.addr and http.addr first: whoever waits for server.addr finds them all.
   write_address(fs::path(config.data_dir) / "worker.addr", m.worker_address);
+  if (m.http) write_address(fs::path(config.data_dir) / "http.addr", m.http_address);
   write_address(fs::path(config.data_dir) / "server.addr", m.address);
   spdlog::info("front end listening on {} for clients and {} for workers ({}), data in {}",
                m.address, m.worker_address, config.tls_cert_file.empty() ? "plaintext" : "TLS",
@@ -242,6 +264,8 @@ const std::string& FrontEnd::address() const { return impl_->address; }
 
 const std::string& FrontEnd::worker_address() const { return impl_->worker_address; }
 
+const std::string& FrontEnd::http_address() const { return impl_->http_address; }
+
 void FrontEnd::drain() {
   Impl& m = *impl_;
   {
@@ -252,6 +276,8 @@ void FrontEnd::drain() {
                m.config.drain_grace_ms);
   m.server->GetHealthCheckService()->SetServingStatus(false);
   m.worker_server->GetHealthCheckService()->SetServingStatus(false);
+  // The HTTP gateway first: its event streams end at once, then its handlers return.
+  if (m.http) m.http->stop();
   m.queue->shutdown();  // ends lease long-polls and watches at once
   const auto deadline =
       std::chrono::system_clock::now() + std::chrono::milliseconds(m.config.drain_grace_ms);

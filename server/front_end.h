@@ -31,6 +31,8 @@ class FrontEnd {
   const std::string& address() const;
   /// The WorkerService's own address (config.worker_listen as bound).
   const std::string& worker_address() const;
+  /// The HTTP/JSON gateway's address (config.http_listen as bound); "" when it is off.
+  const std::string& http_address() const;
   /// Stops accepting work and shuts down gracefully (idempotent). Returns when stopped.
   void drain();
   /// Blocks until drain() has finished (from another thread).

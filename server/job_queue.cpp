@@ -64,8 +64,12 @@ std::string SubmitSpec::request_digest() const {
 JobQueue::JobQueue(JobStore& store, const Clock& clock, QueueSettings settings)
     : store_(store), clock_(clock), settings_(settings) {}
 
+bool visible_to(const Principal& who, const TenantId& owner) {
+  return who.role == Role::kOperator || owner == who.tenant;
+}
+
 Status JobQueue::ensure_visible(const Principal& who, const JobRecord& job) const {
-  if (who.role == Role::kOperator || job.tenant == who.tenant) return absl::OkStatus();
+  if (visible_to(who, job.tenant)) return absl::OkStatus();
   // Exactly the answer for a missing job: nothing tells the caller the id exists.
   return absl::NotFoundError("job " + job.id.value() + " not found");
 }
@@ -113,6 +117,27 @@ StatusOr<JobRecord> JobQueue::get(const Principal& who, const JobId& id) {
   if (!job) return absl::NotFoundError("job " + id.value() + " not found");
   SCANRIG_RETURN_IF_ERROR(ensure_visible(who, *job));
   return std::move(*job);
+}
+
+StatusOr<ArtifactRecord> JobQueue::artifact(const Principal& who, const JobId& id,
+                                            const std::string& name) {
+  SCANRIG_ASSIGN_OR_RETURN(JobRecord job, get(who, id));
+  if (job.state != JobState::kSucceeded) {
+    return absl::FailedPreconditionError("job " + job.id.value() + " is " +
+                                         std::string(state_name(job.state)) +
+                                         "; artifacts exist only once it SUCCEEDED");
+  }
+  if (job.files_deleted_ms > 0) {
+    return absl::NotFoundError("job " + job.id.value() +
+                               "'s scan and artifacts were deleted by the retention policy");
+  }
+  auto it = std::find_if(job.artifacts.begin(), job.artifacts.end(),
+                         [&](const ArtifactRecord& a) { return a.name == name; });
+  if (it == job.artifacts.end()) {
+    return absl::NotFoundError("job " + job.id.value() + " has no artifact '" +
+                               name.substr(0, 128) + "'");
+  }
+  return *it;
 }
 
 StatusOr<std::vector<JobRecord>> JobQueue::list(const Principal& who, std::optional<JobState> state,

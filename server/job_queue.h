@@ -36,6 +36,10 @@ struct Principal {
   Role role = Role::kClient;
 };
 
+/// Whether `who` may see what tenant `owner` owns: its own tenant's, anything for an operator.
+/// The one tenant-isolation rule (jobs, upload sessions); what is not visible is NotFound.
+bool visible_to(const Principal& who, const TenantId& owner);
+
 struct QueueSettings {
   /// A lease ends this long after the last heartbeat. Longer tolerates slow networks and GC
   /// pauses; shorter re-runs the job of a dead worker sooner.
@@ -124,6 +128,9 @@ class JobQueue {
                                         int page_size, const std::string& page_token,
                                         std::string* next_page_token);
   StatusOr<CancelOutcome> cancel(const Principal& who, const JobId& id);
+  /// One artifact of a SUCCEEDED job whose files are still kept: FailedPrecondition before
+  /// it SUCCEEDED, NotFound for a name it lacks or files the retention policy deleted.
+  StatusOr<ArtifactRecord> artifact(const Principal& who, const JobId& id, const std::string& name);
 
   // ---- worker API (fenced by the lease token) ----
   /// Leases the oldest eligible job, waiting up to `wait_ms` (capped) for one; nullopt if

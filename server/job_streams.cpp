@@ -337,32 +337,18 @@ class DownloadStream final : public grpc::ServerWriteReactor<v1::GetArtifactResp
   Status open(grpc::CallbackServerContext* ctx, const v1::GetArtifactRequest* req) {
     SCANRIG_ASSIGN_OR_RETURN(Principal who,
                              authorize(ctx, d_.auth, {Role::kClient, Role::kOperator}));
-    SCANRIG_ASSIGN_OR_RETURN(JobRecord job, d_.queue.get(who, JobId(req->job_id())));
-    if (job.state != JobState::kSucceeded) {
-      return absl::FailedPreconditionError("job " + job.id.value() + " is " +
-                                           std::string(state_name(job.state)) +
-                                           "; artifacts exist only once it SUCCEEDED");
-    }
-    if (job.files_deleted_ms > 0) {
-      return absl::NotFoundError("job " + job.id.value() +
-                                 "'s scan and artifacts were deleted by the retention policy");
-    }
-    auto it = std::find_if(job.artifacts.begin(), job.artifacts.end(),
-                           [&](const ArtifactRecord& a) { return a.name == req->name(); });
-    if (it == job.artifacts.end()) {
-      return absl::NotFoundError("job " + job.id.value() + " has no artifact '" +
-                                 req->name().substr(0, 128) + "'");
-    }
+    SCANRIG_ASSIGN_OR_RETURN(ArtifactRecord artifact,
+                             d_.queue.artifact(who, JobId(req->job_id()), req->name()));
     SCANRIG_ASSIGN_OR_RETURN(slot_, d_.downloads.acquire(who.tenant));
-    auto reader = d_.blobs.open(it->digest);
+    auto reader = d_.blobs.open(artifact.digest);
     if (!reader.ok()) {
-      return absl::DataLossError("artifact '" + it->name + "' is missing from the blob store");
+      return absl::DataLossError("artifact '" + artifact.name + "' is missing from the blob store");
     }
     reader_ = std::move(*reader);
     auto* a = msg_.mutable_artifact();
-    a->set_name(it->name);
-    a->set_size(it->size);
-    a->set_sha256(it->digest.value());
+    a->set_name(artifact.name);
+    a->set_size(artifact.size);
+    a->set_sha256(artifact.digest.value());
     return absl::OkStatus();
   }
 

@@ -20,6 +20,9 @@ Status ServiceLimits::validate() const {
   if (max_download_streams_per_tenant <= 0) {
     return absl::InvalidArgumentError("max_download_streams_per_tenant must be positive");
   }
+  if (upload_session_idle_ms <= 0) {
+    return absl::InvalidArgumentError("upload_session_idle_ms must be positive");
+  }
   if (upload_idle_timeout_ms <= 0) {
     return absl::InvalidArgumentError("upload_idle_timeout_ms must be positive");
   }

@@ -39,6 +39,10 @@ struct ServiceLimits {
   /// An upload (SubmitJob or a worker's UploadArtifact) that sends nothing for this long is
   /// cut with DEADLINE_EXCEEDED and nothing of it is stored, ms.
   int64_t upload_idle_timeout_ms = 30'000;
+  /// A resumable upload session (server/upload_sessions.h) that receives nothing for this long
+  /// is dropped with its bytes, ms. Long enough for a booth to reconnect; it holds one of the
+  /// tenant's upload slots and its declared bytes of the storage quota meanwhile.
+  int64_t upload_session_idle_ms = 15 * 60 * 1000;
   /// Bytes of blobs the service keeps in all (scans, artifacts, uploads in flight); 0: no cap
   /// but the disk's. An upload that would pass it is refused before it is stored.
   int64_t max_stored_bytes = 0;

@@ -154,8 +154,10 @@ class WorkerSupervisor {
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"scanrig-server: the scanrig front end (gRPC job and worker services)"};
-  std::string config_path, data_dir = "scanrig-data", listen, worker_listen, log_level = "info";
+  CLI::App app{
+      "scanrig-server: the scanrig front end (gRPC job and worker services, HTTP/JSON gateway)"};
+  std::string config_path, data_dir = "scanrig-data", listen, worker_listen, http_listen;
+  std::string log_level = "info";
   std::string worker_exe = self_dir() + "/../worker/scanrig-worker";
   std::string runner_exe = self_dir() + "/../worker/scanrig-runner";
   int workers = 0;
@@ -168,6 +170,9 @@ int main(int argc, char** argv) {
   app.add_option("--worker-listen", worker_listen,
                  "host:port of the worker service (overrides the config; default 127.0.0.1:0, "
                  "written to DATA/worker.addr)");
+  app.add_option("--http-listen", http_listen,
+                 "host:port of the HTTP/JSON gateway (docs/http_api.md; overrides the config's "
+                 "http.listen; port 0 picks a free one, written to DATA/http.addr)");
   app.add_option("--workers", workers, "start and supervise this many scanrig-worker processes")
       ->check(CLI::Range(0, 64));
   app.add_option("--worker-exe", worker_exe, "the scanrig-worker executable")
@@ -202,6 +207,7 @@ int main(int argc, char** argv) {
   }
   if (!listen.empty()) config->listen = listen;
   if (!worker_listen.empty()) config->worker_listen = worker_listen;
+  if (!http_listen.empty()) config->http_listen = http_listen;
 
   // A blob write past the file size limit (RLIMIT_FSIZE) must fail that upload with EFBIG,
   // not kill the front end with SIGXFSZ.
@@ -238,8 +244,10 @@ int main(int argc, char** argv) {
         token, config->data_dir + "/work", workers);
     supervisor->start(original);
   }
-  std::printf("scanrig-server listening on %s (workers: %s)\n", (*front_end)->address().c_str(),
-              (*front_end)->worker_address().c_str());
+  std::printf(
+      "scanrig-server listening on %s (workers: %s%s%s)\n", (*front_end)->address().c_str(),
+      (*front_end)->worker_address().c_str(),
+      (*front_end)->http_address().empty() ? "" : ", HTTP: ", (*front_end)->http_address().c_str());
   std::fflush(stdout);
 
   int sig = 0;

@@ -8,6 +8,7 @@
 
 #include "proto/contract/level_report_proto.h"
 #include "server/job_streams.h"
+#include "server/submit_header.h"
 
 namespace scanrig::service {
 namespace {
@@ -94,6 +95,62 @@ class JobServiceImpl final : public JobServiceBase {
       info->set_name(t.name);
       info->set_description(t.description);
     }
+    return grpc::Status::OK;
+  }
+
+  // ---- resumable uploads: thin over UploadSessions, shared with the HTTP gateway ----
+
+  grpc::Status CreateUpload(grpc::ServerContext* ctx, const v1::CreateUploadRequest* req,
+                            v1::CreateUploadResponse* response) override {
+    auto who = authorize(ctx, d_.auth, {Role::kClient, Role::kOperator});
+    if (!who.ok()) return to_grpc(who.status());
+    if (d_.draining.load()) return {grpc::StatusCode::UNAVAILABLE, "front end is draining"};
+    auto made = d_.upload_sessions.create(*who, submit_spec_from_header(req->header()));
+    if (!made.ok()) return to_grpc(made.status());
+    if (made->upload) to_proto(*made->upload, response->mutable_upload());
+    if (made->existing_job) to_proto(*made->existing_job, response->mutable_job());
+    return grpc::Status::OK;
+  }
+
+  grpc::Status GetUpload(grpc::ServerContext* ctx, const v1::GetUploadRequest* req,
+                         v1::Upload* response) override {
+    auto who = authorize(ctx, d_.auth, {Role::kClient, Role::kOperator});
+    if (!who.ok()) return to_grpc(who.status());
+    auto info = d_.upload_sessions.get(*who, UploadId(req->upload_id()));
+    if (!info.ok()) return to_grpc(info.status());
+    to_proto(*info, response);
+    return grpc::Status::OK;
+  }
+
+  grpc::Status AppendUpload(grpc::ServerContext* ctx, const v1::AppendUploadRequest* req,
+                            v1::Upload* response) override {
+    auto who = authorize(ctx, d_.auth, {Role::kClient, Role::kOperator});
+    if (!who.ok()) return to_grpc(who.status());
+    if (static_cast<int64_t>(req->chunk().size()) > d_.config.limits.max_chunk_bytes) {
+      return {grpc::StatusCode::INVALID_ARGUMENT,
+              "a chunk of " + std::to_string(req->chunk().size()) + " bytes exceeds " +
+                  std::to_string(d_.config.limits.max_chunk_bytes) + " bytes"};
+    }
+    const UploadId id(req->upload_id());
+    {
+      auto appender = d_.upload_sessions.begin_append(*who, id, req->offset());
+      if (!appender.ok()) return to_grpc(appender.status());
+      if (Status s = appender->append(req->chunk()); !s.ok()) return to_grpc(s);
+    }
+    auto info = d_.upload_sessions.get(*who, id);
+    if (!info.ok()) return to_grpc(info.status());
+    to_proto(*info, response);
+    return grpc::Status::OK;
+  }
+
+  grpc::Status FinishUpload(grpc::ServerContext* ctx, const v1::FinishUploadRequest* req,
+                            v1::SubmitJobResponse* response) override {
+    auto who = authorize(ctx, d_.auth, {Role::kClient, Role::kOperator});
+    if (!who.ok()) return to_grpc(who.status());
+    auto made = d_.upload_sessions.finish(*who, UploadId(req->upload_id()));
+    if (!made.ok()) return to_grpc(made.status());
+    to_proto(made->job, response->mutable_job());
+    response->set_deduplicated(made->deduplicated);
     return grpc::Status::OK;
   }
 
@@ -274,7 +331,12 @@ StatusOr<Principal> authorize(const grpc::ServerContextBase* ctx, const Authenti
   auto it = md.find("authorization");
   const std::string value =
       it == md.end() ? std::string() : std::string(it->second.data(), it->second.size());
-  SCANRIG_ASSIGN_OR_RETURN(Principal who, auth.authenticate(value));
+  return authorize(value, auth, allowed);
+}
+
+StatusOr<Principal> authorize(std::string_view authorization, const Authenticator& auth,
+                              std::initializer_list<Role> allowed) {
+  SCANRIG_ASSIGN_OR_RETURN(Principal who, auth.authenticate(authorization));
   if (std::find(allowed.begin(), allowed.end(), who.role) == allowed.end()) {
     return absl::PermissionDeniedError("a " + std::string(role_name(who.role)) +
                                        " token may not call this method");
@@ -315,6 +377,15 @@ void to_proto(const JobRecord& j, v1::Job* out) {
   out->set_updated_ms(j.updated_ms);
   out->set_finished_ms(j.finished_ms);
   out->set_not_before_ms(j.not_before_ms);
+}
+
+void to_proto(const UploadInfo& u, v1::Upload* out) {
+  out->Clear();
+  out->set_upload_id(u.id.value());
+  out->set_size(u.size);
+  out->set_committed_bytes(u.committed_bytes);
+  out->set_scan_sha256(u.scan_digest.value());
+  out->set_expires_ms(u.expires_ms);
 }
 
 std::unique_ptr<v1::JobService::Service> make_job_service(ServiceDeps deps) {

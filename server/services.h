@@ -17,6 +17,7 @@
 #include "server/job_queue.h"
 #include "server/limits.h"
 #include "server/storage_budget.h"
+#include "server/upload_sessions.h"
 
 namespace scanrig::service {
 
@@ -34,6 +35,7 @@ struct ServiceDeps {
   StorageBudget& storage;
   IdleCutter& cutter;
   WatchHub& watch_hub;
+  UploadSessions& upload_sessions;
   std::atomic<bool>& draining;
 };
 
@@ -42,11 +44,15 @@ std::unique_ptr<scanrig::v1::WorkerService::Service> make_worker_service(Service
 
 /// Record -> wire.
 void to_proto(const JobRecord& job, scanrig::v1::Job* out);
+void to_proto(const UploadInfo& upload, scanrig::v1::Upload* out);
 
 grpc::Status to_grpc(const Status& s);
 
 /// The caller's principal, if its token is valid and its role is one of `allowed`.
 StatusOr<Principal> authorize(const grpc::ServerContextBase* ctx, const Authenticator& auth,
+                              std::initializer_list<Role> allowed);
+/// The same from the value of an `authorization` header ("Bearer <token>"), for HTTP.
+StatusOr<Principal> authorize(std::string_view authorization, const Authenticator& auth,
                               std::initializer_list<Role> allowed);
 
 }  // namespace scanrig::service

@@ -36,6 +36,7 @@ struct LeaseTokenTag {};
 struct BlobDigestTag {};
 struct TenantIdTag {};
 struct WorkerIdTag {};
+struct UploadIdTag {};
 
 /// A job's id: "j-" + 24 hex digits (96 random bits), unguessable so ids do not leak counts.
 struct JobId : StrongId<JobIdTag> {
@@ -52,6 +53,12 @@ struct BlobDigest : StrongId<BlobDigestTag> {
   using StrongId::StrongId;
   /// True for exactly 64 lowercase hex digits.
   bool well_formed() const;
+};
+/// A resumable upload session: "u-" + 32 hex digits (128 random bits), unguessable because
+/// whoever holds it may append to the upload (with the tenant's token).
+struct UploadId : StrongId<UploadIdTag> {
+  using StrongId::StrongId;
+  static UploadId generate() { return UploadId("u-" + random_hex(16)); }
 };
 /// The tenant a token belongs to; jobs are visible only to their tenant (and operators).
 struct TenantId : StrongId<TenantIdTag> {

@@ -130,8 +130,13 @@ void set_json(httplib::Response& res, const std::string& json_text, int status) 
   res.set_content(json_text, "application/json");
 }
 
-HttpServer::HttpServer(HttpServerSettings settings)
-    : settings_(std::move(settings)), server_(std::make_unique<httplib::Server>()) {
+HttpServer::HttpServer(HttpServerSettings settings) : settings_(std::move(settings)) {
+  if (!settings_.tls_cert_file.empty() && !settings_.tls_key_file.empty()) {
+    server_ = std::make_unique<httplib::SSLServer>(settings_.tls_cert_file.c_str(),
+                                                   settings_.tls_key_file.c_str());
+  } else {
+    server_ = std::make_unique<httplib::Server>();
+  }
   const int threads = std::max(settings_.threads, 2);
   server_->new_task_queue = [threads] { return new httplib::ThreadPool(threads); };
   server_->set_read_timeout(settings_.read_timeout_s, 0);
@@ -267,6 +272,10 @@ void HttpServer::route(HttpMethod method, const std::string& path_template, Hand
 
 Status HttpServer::start() {
   SCANRIG_RETURN_IF_ERROR(settings_.validate());
+  if (!server_->is_valid()) {
+    return absl::InvalidArgumentError("cannot load the HTTPS certificate " +
+                                      settings_.tls_cert_file + " or its key");
+  }
   const size_t colon = settings_.listen.rfind(':');
   std::string host = settings_.listen.substr(0, colon);
   if (host.size() >= 2 && host.front() == '[' && host.back() == ']') {

@@ -52,6 +52,9 @@ struct HttpServerSettings {
   int keep_alive_timeout_s = 5;
   /// Largest request body read into memory, bytes (streamed bodies are the handler's).
   int64_t max_body_bytes = 4 << 20;
+  /// PEM files; HTTPS when both are set.
+  std::string tls_cert_file = {};
+  std::string tls_key_file = {};
   /// Origins a browser may call from ("https://portal.example"); "*" allows any. Empty: no
   /// CORS headers, so browsers refuse cross-origin calls.
   std::vector<std::string> cors_allowed_origins = {};

@@ -4,9 +4,16 @@ scanrig_test(service_integration_test
           service_postgres_test.cpp service_cluster.cpp ../support/throwaway_postgres.cpp
   LIBS scanrig_proto scanrig_service_core nlohmann_json::nlohmann_json PostgreSQL::PostgreSQL
   LABELS integration)
-target_compile_definitions(service_integration_test PRIVATE
-  SCANRIG_SERVER_EXE="$<TARGET_FILE:scanrig-server>"
-  SCANRIG_WORKER_EXE="$<TARGET_FILE:scanrig-worker>"
-  SCANRIG_RUNNER_EXE="$<TARGET_FILE:scanrig-runner>"
-  SCANRIG_CLI_EXE="$<TARGET_FILE:scanrig>")
-add_dependencies(service_integration_test scanrig-server scanrig-worker scanrig-runner scanrig)
+# The HTTP/JSON gateway (docs/http_api.md) against the same processes.
+scanrig_test(http_gateway_test
+  SOURCES http_gateway_test.cpp service_cluster.cpp
+  LIBS scanrig_proto scanrig_service_core scanrig_http nlohmann_json::nlohmann_json
+  LABELS integration)
+foreach(t service_integration_test http_gateway_test)
+  target_compile_definitions(${t} PRIVATE
+    SCANRIG_SERVER_EXE="$<TARGET_FILE:scanrig-server>"
+    SCANRIG_WORKER_EXE="$<TARGET_FILE:scanrig-worker>"
+    SCANRIG_RUNNER_EXE="$<TARGET_FILE:scanrig-runner>"
+    SCANRIG_CLI_EXE="$<TARGET_FILE:scanrig>")
+  add_dependencies(${t} scanrig-server scanrig-worker scanrig-runner scanrig)
+endforeach()

@@ -12,6 +12,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cctype>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
@@ -164,6 +165,10 @@ Cluster::Cluster(ClusterOptions options) : options_(options) {
       << (options_.database.empty() ? "" : R"( "database": ")" + options_.database + "\",\n")
       << (options_.blob_dir.empty() ? "" : R"( "blob_dir": ")" + options_.blob_dir + "\",\n")
       << (options_.blob_store.empty() ? "" : R"( "blob_store": ")" + options_.blob_store + "\",\n")
+      << (options_.http ? R"( "http": {"listen": "127.0.0.1:0", "threads": 8,
+          "cors_allowed_origins": ["https://portal.example"]},
+)"
+                        : "")
       << R"( "drain_grace_ms": 5000,
  "tokens": [
   {"token": "client-token-tenant-a", "tenant": "tenant-a", "role": "client"},
@@ -209,6 +214,7 @@ void Cluster::start_server() {
   ASSERT_LE(server_, 0) << "server already running";
   std::error_code ec;
   fs::remove(dir_ + "/data/server.addr", ec);
+  fs::remove(dir_ + "/data/http.addr", ec);
   std::vector<std::string> argv = {SCANRIG_SERVER_EXE, "--config", dir_ + "/config.json",
                                    "--log-level", "info"};
   if (options_.embedded_workers > 0) {
@@ -222,6 +228,14 @@ void Cluster::start_server() {
   }
   ASSERT_TRUE(fs::exists(dir_ + "/data/server.addr"))
       << "scanrig-server did not start: " << slurp(dir_ + "/server.log");
+  if (options_.http) {
+    http_address_ = slurp(dir_ + "/data/http.addr");  // written before server.addr
+    while (!http_address_.empty() &&
+           std::isspace(static_cast<unsigned char>(http_address_.back()))) {
+      http_address_.pop_back();
+    }
+    ASSERT_FALSE(http_address_.empty()) << "no http.addr: " << slurp(dir_ + "/server.log");
+  }
 }
 
 int Cluster::stop_server(int sig) {

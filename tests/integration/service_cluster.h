@@ -52,6 +52,9 @@ struct ClusterOptions {
   /// (tls_dir()/ca.pem, server.pem, worker.pem); `mtls` also asks workers for a certificate.
   bool tls = false;
   bool mtls = false;
+  /// The HTTP/JSON gateway on a free port (http_address()), 8 threads, CORS for
+  /// https://portal.example only.
+  bool http = false;
 };
 
 struct CliResult {
@@ -91,6 +94,8 @@ class Cluster {
   const std::string& address() const { return address_; }
   /// The WorkerService's own port.
   const std::string& worker_address() const { return worker_address_; }
+  /// The HTTP gateway's "127.0.0.1:<port>" (options.http), read once the server started.
+  const std::string& http_address() const { return http_address_; }
   pid_t server_pid() const { return server_; }
   const std::string& dir() const { return dir_; }
   std::string tls_dir() const { return dir_ + "/tls"; }
@@ -120,6 +125,7 @@ class Cluster {
   std::string dir_;
   std::string address_;
   std::string worker_address_;
+  std::string http_address_;
   pid_t server_ = -1;
   std::vector<pid_t> workers_;
 };
