@@ -16,8 +16,9 @@
 //   StatusOr<SubmitOutcome> job = uploads.finish(who, id);         // digest checked, job queued
 //
 // Thread-safe. A session lives in this front end's memory: it does not survive a restart (its
-// bytes are a temporary blob file, deleted then), and a client of several front ends must
-// keep to one for an upload. Another tenant's session is NotFound, like a missing one.
+// bytes are an uncommitted blob, which the blob store removes then), and a client of several
+// front ends must keep to one for an upload. Another tenant's session is NotFound, like a
+// missing one.
 #include <cstdint>
 #include <map>
 #include <memory>
