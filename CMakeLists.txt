@@ -101,6 +101,7 @@ if(SCANRIG_UNITY_BUILD AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
   # that file whose member's type is in its anonymous namespace (the pimpl classes' Impl).
   add_compile_options(-Wno-subobject-linkage)
 endif()
+add_subdirectory(telemetry)  # metrics endpoints of the front end and the worker
 add_subdirectory(worker)
 add_subdirectory(server)
 add_subdirectory(client)

@@ -17,6 +17,11 @@ packages=(
   clang libclang-rt-14-dev
 )
 
+# kubectl parses the Kubernetes manifests in the tests (deploy/k8s/). Debian's
+# kubernetes-client, unless a kubectl is already installed (a cloud SDK's package owns
+# /usr/bin/kubectl and the two conflict).
+command -v kubectl >/dev/null 2>&1 || packages+=(kubernetes-client)
+
 # Node.js runs the Khronos glTF-Validator in the tests. The machine image ships Node.js with
 # npm bundled (which conflicts with Debian's npm package), so only add Debian's when absent.
 command -v npm >/dev/null 2>&1 || packages+=(nodejs npm)

@@ -17,10 +17,11 @@ add_library(scanrig_service_core STATIC
   retention.cpp
   idle_cutter.cpp
   upload_sessions.cpp
+  front_end_metrics.cpp
   config.cpp)
 target_include_directories(scanrig_service_core PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(scanrig_service_core
-  PUBLIC scanrig_core scanrig_contract
+  PUBLIC scanrig_core scanrig_contract scanrig_telemetry
   PRIVATE scanrig_settings SQLite::SQLite3 PostgreSQL::PostgreSQL nlohmann_json::nlohmann_json spdlog::spdlog)
 scanrig_warnings(scanrig_service_core)
 

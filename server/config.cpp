@@ -26,6 +26,39 @@ Status read_field(const json& obj, const char* key, T& out, const std::string& w
   return absl::OkStatus();
 }
 
+// A key the parser does not know is a typo or a setting of another version: refused, so that
+// a deployment never runs with a setting it believes it has.
+Status only_known(const json& obj, std::initializer_list<const char*> keys,
+                  const std::string& where) {
+  if (!obj.is_object()) return absl::InvalidArgumentError(where + " must be an object");
+  for (const auto& [key, value] : obj.items()) {
+    bool known = false;
+    for (const char* k : keys) known = known || key == k;
+    if (!known) {
+      std::string list;
+      for (const char* k : keys) list += (list.empty() ? "" : ", ") + std::string(k);
+      return absl::InvalidArgumentError(where + ": unknown key '" + key + "' (known: " + list +
+                                        ")");
+    }
+  }
+  return absl::OkStatus();
+}
+
+Status read_tokens(const json& array, const std::string& where, std::vector<TokenEntry>& out) {
+  if (!array.is_array()) return absl::InvalidArgumentError(where + " must be an array");
+  for (const json& t : array) {
+    SCANRIG_RETURN_IF_ERROR(only_known(t, {"token", "tenant", "role"}, where + "[]"));
+    TokenEntry e;
+    std::string role = "client";
+    SCANRIG_RETURN_IF_ERROR(read_field(t, "token", e.token, where + "[]"));
+    SCANRIG_RETURN_IF_ERROR(read_field(t, "tenant", e.tenant, where + "[]"));
+    SCANRIG_RETURN_IF_ERROR(read_field(t, "role", role, where + "[]"));
+    SCANRIG_ASSIGN_OR_RETURN(e.role, parse_role(role));
+    out.push_back(std::move(e));
+  }
+  return absl::OkStatus();
+}
+
 std::string resolve(const std::string& base, const std::string& p) {
   if (p.empty() || fs::path(p).is_absolute()) return p;
   return (fs::path(base) / p).string();
@@ -114,6 +147,12 @@ StatusOr<ServerConfig> load_config(const std::string& path) {
     return absl::InvalidArgumentError("config file " + path + " is not a JSON object");
   }
   const std::string base = fs::path(path).parent_path().string();
+  SCANRIG_RETURN_IF_ERROR(
+      only_known(j,
+                 {"listen", "worker_listen", "data_dir", "database", "blob_dir", "tls", "tokens",
+                  "tokens_file", "templates", "limits", "queue", "retention", "drain_grace_ms",
+                  "http", "metrics_listen", "blob_store"},
+                 "config"));
   ServerConfig c;
   SCANRIG_RETURN_IF_ERROR(read_field(j, "listen", c.listen, "config"));
   SCANRIG_RETURN_IF_ERROR(read_field(j, "worker_listen", c.worker_listen, "config"));
@@ -123,9 +162,11 @@ StatusOr<ServerConfig> load_config(const std::string& path) {
   c.blob_dir = resolve(base, c.blob_dir);
   SCANRIG_RETURN_IF_ERROR(read_field(j, "blob_store", c.blob_store, "config"));
   SCANRIG_RETURN_IF_ERROR(read_field(j, "drain_grace_ms", c.drain_grace_ms, "config"));
+  SCANRIG_RETURN_IF_ERROR(read_field(j, "metrics_listen", c.metrics_listen, "config"));
   c.data_dir = resolve(base, c.data_dir);
   if (j.contains("tls")) {
     const json& t = j["tls"];
+    SCANRIG_RETURN_IF_ERROR(only_known(t, {"cert_file", "key_file", "client_ca_file"}, "tls"));
     SCANRIG_RETURN_IF_ERROR(read_field(t, "cert_file", c.tls_cert_file, "tls"));
     SCANRIG_RETURN_IF_ERROR(read_field(t, "key_file", c.tls_key_file, "tls"));
     SCANRIG_RETURN_IF_ERROR(read_field(t, "client_ca_file", c.tls_client_ca_file, "tls"));
@@ -135,25 +176,29 @@ StatusOr<ServerConfig> load_config(const std::string& path) {
   }
   if (j.contains("http")) {
     const json& h = j["http"];
+    SCANRIG_RETURN_IF_ERROR(only_known(h, {"listen", "threads", "cors_allowed_origins"}, "http"));
     SCANRIG_RETURN_IF_ERROR(read_field(h, "listen", c.http_listen, "http"));
     SCANRIG_RETURN_IF_ERROR(read_field(h, "threads", c.http_threads, "http"));
     SCANRIG_RETURN_IF_ERROR(read_field(h, "cors_allowed_origins", c.cors_allowed_origins, "http"));
   }
-  if (j.contains("tokens")) {
-    if (!j["tokens"].is_array()) return absl::InvalidArgumentError("tokens must be an array");
-    for (const json& t : j["tokens"]) {
-      TokenEntry e;
-      std::string role = "client";
-      SCANRIG_RETURN_IF_ERROR(read_field(t, "token", e.token, "tokens[]"));
-      SCANRIG_RETURN_IF_ERROR(read_field(t, "tenant", e.tenant, "tokens[]"));
-      SCANRIG_RETURN_IF_ERROR(read_field(t, "role", role, "tokens[]"));
-      SCANRIG_ASSIGN_OR_RETURN(e.role, parse_role(role));
-      c.tokens.push_back(std::move(e));
+  if (j.contains("tokens")) SCANRIG_RETURN_IF_ERROR(read_tokens(j["tokens"], "tokens", c.tokens));
+  if (j.contains("tokens_file")) {
+    // The tokens kept apart from the rest (a Kubernetes Secret beside a ConfigMap).
+    std::string file;
+    SCANRIG_RETURN_IF_ERROR(read_field(j, "tokens_file", file, "config"));
+    file = resolve(base, file);
+    const StatusOr<std::string> tokens_text = read_file(file);
+    if (!tokens_text.ok()) return absl::NotFoundError("cannot read tokens_file " + file);
+    const json tokens = json::parse(*tokens_text, nullptr, false);
+    if (tokens.is_discarded()) {
+      return absl::InvalidArgumentError("tokens_file " + file + " is not JSON");
     }
+    SCANRIG_RETURN_IF_ERROR(read_tokens(tokens, "tokens_file", c.tokens));
   }
   if (j.contains("templates")) {
     c.templates.clear();
     for (const json& t : j["templates"]) {
+      SCANRIG_RETURN_IF_ERROR(only_known(t, {"name", "description"}, "templates[]"));
       TemplateEntry e;
       SCANRIG_RETURN_IF_ERROR(read_field(t, "name", e.name, "templates[]"));
       SCANRIG_RETURN_IF_ERROR(read_field(t, "description", e.description, "templates[]"));
@@ -162,6 +207,13 @@ StatusOr<ServerConfig> load_config(const std::string& path) {
   }
   if (j.contains("limits")) {
     const json& l = j["limits"];
+    SCANRIG_RETURN_IF_ERROR(
+        only_known(l,
+                   {"max_scan_bytes", "max_landmarks", "max_landmarks_bytes", "max_settings_bytes",
+                    "max_concurrent_uploads_per_tenant", "max_watch_streams_per_tenant",
+                    "max_download_streams_per_tenant", "max_watch_ms", "upload_idle_timeout_ms",
+                    "max_stored_bytes", "max_stored_bytes_per_tenant", "upload_session_idle_ms"},
+                   "limits"));
     ServiceLimits& m = c.limits;
     SCANRIG_RETURN_IF_ERROR(read_field(l, "max_scan_bytes", m.max_scan_bytes, "limits"));
     SCANRIG_RETURN_IF_ERROR(read_field(l, "max_landmarks", m.max_landmarks, "limits"));
@@ -184,6 +236,9 @@ StatusOr<ServerConfig> load_config(const std::string& path) {
   }
   if (j.contains("retention")) {
     const json& r = j["retention"];
+    SCANRIG_RETURN_IF_ERROR(
+        only_known(r, {"files_ms", "records_ms", "sweep_interval_ms", "blob_grace_ms", "tenants"},
+                   "retention"));
     RetentionSettings& s = c.retention;
     SCANRIG_RETURN_IF_ERROR(read_field(r, "files_ms", s.defaults.files_ms, "retention"));
     SCANRIG_RETURN_IF_ERROR(read_field(r, "records_ms", s.defaults.records_ms, "retention"));
@@ -196,6 +251,7 @@ StatusOr<ServerConfig> load_config(const std::string& path) {
       for (const auto& [tenant, t] : r["tenants"].items()) {
         RetentionPolicy p;
         const std::string where = "retention.tenants." + tenant;
+        SCANRIG_RETURN_IF_ERROR(only_known(t, {"files_ms", "records_ms"}, where));
         SCANRIG_RETURN_IF_ERROR(read_field(t, "files_ms", p.files_ms, where));
         SCANRIG_RETURN_IF_ERROR(read_field(t, "records_ms", p.records_ms, where));
         s.tenants[tenant] = p;
@@ -204,6 +260,11 @@ StatusOr<ServerConfig> load_config(const std::string& path) {
   }
   if (j.contains("queue")) {
     const json& q = j["queue"];
+    SCANRIG_RETURN_IF_ERROR(
+        only_known(q,
+                   {"lease_ttl_ms", "heartbeat_interval_ms", "sweep_interval_ms", "max_attempts",
+                    "retry_base_ms", "retry_cap_ms", "max_lease_wait_ms", "poll_interval_ms"},
+                   "queue"));
     QueueSettings& s = c.queue;
     SCANRIG_RETURN_IF_ERROR(read_field(q, "lease_ttl_ms", s.lease_ttl_ms, "queue"));
     SCANRIG_RETURN_IF_ERROR(

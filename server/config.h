@@ -12,6 +12,7 @@
 //            "client_ca_file": ""},                        // optional: require client certs
 //    "tokens": [{"token": "s3cret", "tenant": "booth-7", "role": "client"},   // client |
 //               {"token": "w0rker", "tenant": "ops", "role": "worker"}],     // operator | worker
+//    "tokens_file": "secret/tokens.json",   // optional: more tokens, the same array in a file
 //    "templates": [{"name": "mannequin", "description": "..."}],
 //    "limits": {"max_scan_bytes": 536870912, "max_landmarks": 256, ...},     // ServiceLimits
 //    "queue": {"lease_ttl_ms": 60000, "heartbeat_interval_ms": 10000, ...},  // QueueSettings
@@ -19,7 +20,8 @@
 //                  "tenants": {"booth-7": {"files_ms": 604800000}}, "sweep_interval_ms": 60000},
 //    "http": {"listen": "127.0.0.1:8080", "threads": 16,   // HTTP/JSON gateway; "" = off
 //             "cors_allowed_origins": ["https://portal.example"]},   // docs/http_api.md
-//    "drain_grace_ms": 30000}
+//    "drain_grace_ms": 30000,
+//    "metrics_listen": "0.0.0.0:9464"}                     // optional: Prometheus /metrics
 //
 //   StatusOr<ServerConfig> config = load_config("scanrig-server.json");
 //   Authenticator auth(config->tokens);
@@ -85,12 +87,16 @@ struct ServerConfig {
   std::vector<std::string> cors_allowed_origins;
   /// After SIGTERM: how long in-flight calls (uploads) may run before they are cancelled.
   int64_t drain_grace_ms = 30'000;
+  /// host:port of the Prometheus /metrics endpoint, an HTTP server of its own ("" = none;
+  /// port 0 picks a free one, written to data_dir/metrics.addr).
+  std::string metrics_listen;
 
   Status validate() const;
   std::vector<std::string> template_names() const;
 };
 
-/// Reads and validates a config file; relative paths are relative to the file's folder.
+/// Reads and validates a config file; relative paths are relative to the file's folder. An
+/// unknown key at any level is refused (InvalidArgument naming it and the known ones).
 StatusOr<ServerConfig> load_config(const std::string& path);
 /// Writes a config for a single-machine deployment with fresh random tokens for a client
 /// (tenant "local"), an operator and a worker; the client and worker tokens are also written

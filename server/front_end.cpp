@@ -20,6 +20,8 @@
 #include "server/retention.h"
 #include "server/services.h"
 #include "server/sqlite_job_store.h"
+#include "telemetry/metrics_server.h"
+#include "telemetry/rpc_metrics.h"
 
 namespace scanrig::service {
 namespace fs = std::filesystem;
@@ -46,8 +48,10 @@ StatusOr<std::shared_ptr<grpc::ServerCredentials>> credentials(const ServerConfi
 // and a thread quota of its own.
 StatusOr<std::unique_ptr<grpc::Server>> build_server(
     const std::string& listen, const std::shared_ptr<grpc::ServerCredentials>& creds,
-    grpc::Service* service, const char* quota_name, std::string* bound) {
+    grpc::Service* service, const char* quota_name, telemetry::RpcMetrics& rpc_metrics,
+    std::string* bound) {
   grpc::ServerBuilder builder;
+  builder.experimental().SetInterceptorCreators(rpc_metrics.interceptor_creators());
   int port = 0;
   builder.AddListeningPort(listen, creds, &port);
   builder.RegisterService(service);
@@ -91,6 +95,10 @@ struct FrontEnd::Impl {
   std::unique_ptr<StreamSlots> uploads, watches, downloads;
   std::unique_ptr<StorageBudget> storage;
   std::atomic<bool> draining{false};
+  // Declared before the servers that record into them; the metrics server goes first.
+  telemetry::MetricsRegistry registry;
+  std::unique_ptr<telemetry::RpcMetrics> rpc_metrics;
+  std::unique_ptr<FrontEndMetrics> metrics;
   // Declared before the servers: they outlive every call the servers run.
   std::unique_ptr<IdleCutter> cutter;
   std::unique_ptr<WatchHub> watch_hub;
@@ -100,7 +108,8 @@ struct FrontEnd::Impl {
   std::unique_ptr<grpc::Server> server;         ///< clients: JobService
   std::unique_ptr<grpc::Server> worker_server;  ///< workers: WorkerService, its own threads
   std::unique_ptr<HttpGateway> http;            ///< config.http_listen; null when off
-  std::string address, worker_address, http_address;
+  std::unique_ptr<telemetry::MetricsServer> metrics_server;  ///< /metrics, when configured
+  std::string address, worker_address, http_address, metrics_address;
   std::thread sweeper, storage_sweeper, health_checker;
   bool serving = true;  // what grpc.health.v1 says (health_checker only)
 
@@ -140,11 +149,21 @@ struct FrontEnd::Impl {
     serving = ping.ok();
     server->GetHealthCheckService()->SetServingStatus(serving);
     worker_server->GetHealthCheckService()->SetServingStatus(serving);
+    set_live();
     if (serving) {
       spdlog::info("health: the job store answers again; SERVING");
     } else {
       spdlog::error("health: the job store does not answer ({}); NOT_SERVING",
                     std::string(ping.message()));
+    }
+  }
+
+  // The liveness service stays SERVING while the process serves, whatever the store does: a
+  // liveness probe that followed the store would restart every front end when the database is
+  // down, which cures nothing. (SetServingStatus(bool) sets every service; this comes after.)
+  void set_live() {
+    for (grpc::Server* s : {server.get(), worker_server.get()}) {
+      s->GetHealthCheckService()->SetServingStatus(std::string(kLivenessService), true);
     }
   }
 
@@ -216,9 +235,11 @@ StatusOr<std::unique_ptr<FrontEnd>> FrontEnd::start(const ServerConfig& config) 
   m.watch_hub = std::make_unique<WatchHub>(*m.queue);
   m.upload_sessions = std::make_unique<UploadSessions>(*m.queue, *m.blobs, *m.storage, *m.uploads,
                                                        limits, config.template_names(), m.clock);
+  m.rpc_metrics = std::make_unique<telemetry::RpcMetrics>(m.registry);
+  m.metrics = std::make_unique<FrontEndMetrics>(m.registry, *m.store, *m.queue, m.clock);
   ServiceDeps deps{*m.queue,           *m.blobs,     *m.auth,    m.config,  *m.uploads,
                    *m.watches,         *m.downloads, *m.storage, *m.cutter, *m.watch_hub,
-                   *m.upload_sessions, m.draining};
+                   *m.upload_sessions, m.draining,   *m.metrics};
   m.job_service = make_job_service(deps);
   m.worker_service = make_worker_service(deps);
 
@@ -226,10 +247,10 @@ StatusOr<std::unique_ptr<FrontEnd>> FrontEnd::start(const ServerConfig& config) 
   SCANRIG_ASSIGN_OR_RETURN(auto worker_creds, credentials(config, /*for_workers=*/true));
   grpc::EnableDefaultHealthCheckService(true);
   SCANRIG_ASSIGN_OR_RETURN(m.server, build_server(config.listen, creds, m.job_service.get(),
-                                                  "scanrig-clients", &m.address));
+                                                  "scanrig-clients", *m.rpc_metrics, &m.address));
   SCANRIG_ASSIGN_OR_RETURN(m.worker_server,
                            build_server(config.worker_listen, worker_creds, m.worker_service.get(),
-                                        "scanrig-workers", &m.worker_address));
+                                        "scanrig-workers", *m.rpc_metrics, &m.worker_address));
   if (!config.http_listen.empty()) {
     HttpServerSettings http;
     http.listen = config.http_listen;
@@ -243,20 +264,29 @@ StatusOr<std::unique_ptr<FrontEnd>> FrontEnd::start(const ServerConfig& config) 
     SCANRIG_RETURN_IF_ERROR(m.http->start());
     m.http_address = m.http->address();
   }
+  if (!config.metrics_listen.empty()) {
+    SCANRIG_ASSIGN_OR_RETURN(m.metrics_server,
+                             telemetry::MetricsServer::start(config.metrics_listen, m.registry));
+    m.metrics_address = m.metrics_server->address();
+  }
   m.server->GetHealthCheckService()->SetServingStatus(true);
   m.worker_server->GetHealthCheckService()->SetServingStatus(true);
+  m.set_live();
   m.sweeper =
       std::thread([&m] { m.every(m.config.queue.sweep_interval_ms, [&m] { m.sweep_leases(); }); });
   m.storage_sweeper = std::thread(
       [&m] { m.every(m.config.retention.sweep_interval_ms, [&m] { m.sweep_storage_once(); }); });
   m.health_checker = std::thread([&m] { m.every(1000, [&m] { m.check_health(); }); });
-  // worker.addr and http.addr first: whoever waits for server.addr finds them all.
+  // worker.addr, http.addr and metrics.addr first: whoever waits for server.addr finds them.
   write_address(fs::path(config.data_dir) / "worker.addr", m.worker_address);
   if (m.http) write_address(fs::path(config.data_dir) / "http.addr", m.http_address);
+  if (m.metrics_server)
+    write_address(fs::path(config.data_dir) / "metrics.addr", m.metrics_address);
   write_address(fs::path(config.data_dir) / "server.addr", m.address);
-  spdlog::info("front end listening on {} for clients and {} for workers ({}), data in {}",
+  spdlog::info("front end listening on {} for clients and {} for workers ({}), data in {}{}",
                m.address, m.worker_address, config.tls_cert_file.empty() ? "plaintext" : "TLS",
-               config.data_dir);
+               config.data_dir,
+               m.metrics_server ? ", metrics on http://" + m.metrics_address + "/metrics" : "");
   return std::unique_ptr<FrontEnd>(new FrontEnd(std::move(impl)));
 }
 
@@ -265,6 +295,8 @@ const std::string& FrontEnd::address() const { return impl_->address; }
 const std::string& FrontEnd::worker_address() const { return impl_->worker_address; }
 
 const std::string& FrontEnd::http_address() const { return impl_->http_address; }
+
+const std::string& FrontEnd::metrics_address() const { return impl_->metrics_address; }
 
 void FrontEnd::drain() {
   Impl& m = *impl_;
@@ -292,6 +324,7 @@ void FrontEnd::drain() {
   if (m.storage_sweeper.joinable()) m.storage_sweeper.join();
   if (m.health_checker.joinable()) m.health_checker.join();
   if (m.listener) m.listener->stop();
+  m.metrics_server.reset();  // scraped until the end of the drain
   {
     std::lock_guard lock(m.mutex);
     m.stopped = true;

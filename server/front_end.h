@@ -17,6 +17,11 @@
 
 namespace scanrig::service {
 
+/// grpc.health.v1 on both ports answers for two services: "" (readiness) follows the job store,
+/// NOT_SERVING while it does not answer and from the start of a drain; kLivenessService
+/// (liveness) is SERVING from the start until the drain, whatever the store does.
+inline constexpr const char* kLivenessService = "liveness";
+
 class FrontEnd {
  public:
   /// Opens the store under config.data_dir (jobs.db, blobs/), binds config.listen and
@@ -33,6 +38,8 @@ class FrontEnd {
   const std::string& worker_address() const;
   /// The HTTP/JSON gateway's address (config.http_listen as bound); "" when it is off.
   const std::string& http_address() const;
+  /// The /metrics endpoint's address (config.metrics_listen as bound; "" when not configured).
+  const std::string& metrics_address() const;
   /// Stops accepting work and shuts down gracefully (idempotent). Returns when stopped.
   void drain();
   /// Blocks until drain() has finished (from another thread).

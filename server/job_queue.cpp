@@ -108,6 +108,7 @@ StatusOr<SubmitOutcome> JobQueue::submit(const Principal& who, const SubmitSpec&
                                     "' was already used for a different request (job " +
                                     made.job.id.value() + ")");
   }
+  count(made.created ? &QueueCounters::submitted : &QueueCounters::deduplicated);
   if (made.created) notify();
   return SubmitOutcome{std::move(made.job), !made.created};
 }
@@ -191,7 +192,10 @@ StatusOr<CancelOutcome> JobQueue::cancel(const Principal& who, const JobId& id) 
     }
     return job.status();
   }
-  if (!was_terminal) notify();
+  if (!was_terminal) {
+    count(&QueueCounters::cancelled);
+    notify();
+  }
   return CancelOutcome{std::move(*job), was_terminal};
 }
 
@@ -218,6 +222,7 @@ StatusOr<std::optional<Lease>> JobQueue::lease(const WorkerId& worker, int64_t w
       return absl::OkStatus();
     }));
     if (claimed) {
+      count(&QueueCounters::leases);
       notify();
       return std::optional<Lease>(
           Lease{std::move(*claimed), settings_.lease_ttl_ms, settings_.heartbeat_interval_ms});
@@ -276,7 +281,8 @@ Status JobQueue::add_artifact(const JobId& id, const LeaseToken& token,
 
 StatusOr<JobRecord> JobQueue::complete(const JobId& id, const LeaseToken& token,
                                        const std::vector<std::string>& artifact_names,
-                                       const std::vector<LevelRecord>& levels) {
+                                       const std::vector<LevelRecord>& levels, bool* accepted_now) {
+  if (accepted_now != nullptr) *accepted_now = false;
   SCANRIG_ASSIGN_OR_RETURN(auto current, store_.find_job(id));
   if (!current) return lease_lost(id, "does not exist");
   if (current->state == JobState::kSucceeded && !token.empty() && current->lease_token == token) {
@@ -311,6 +317,8 @@ StatusOr<JobRecord> JobQueue::complete(const JobId& id, const LeaseToken& token,
     j.progress_ms = j.updated_ms = j.finished_ms = now;
     return absl::OkStatus();
   }));
+  count(&QueueCounters::succeeded);
+  if (accepted_now != nullptr) *accepted_now = true;
   notify();
   return done;
 }
@@ -362,6 +370,7 @@ StatusOr<JobState> JobQueue::fail(const JobId& id, const LeaseToken& token,
     end_attempt(j, why, retryable, now, backoff_ms(j.attempt));
     return absl::OkStatus();
   }));
+  count_attempt_end(job.state);
   notify();
   return job.state;
 }
@@ -379,8 +388,27 @@ StatusOr<int> JobQueue::sweep_expired() {
     end_attempt(j, why, true, now, backoff_ms(j.attempt));
     return absl::OkStatus();
   }));
+  for (const JobRecord& j : rescued) {
+    count(&QueueCounters::lease_expiries);
+    if (j.state == JobState::kQueued) count(&QueueCounters::lease_rescues);
+    count_attempt_end(j.state);
+  }
   if (!rescued.empty()) notify();
   return static_cast<int>(rescued.size());
+}
+
+QueueCounters JobQueue::counters() const {
+  std::lock_guard lock(mutex_);
+  return counters_;
+}
+
+void JobQueue::count(uint64_t QueueCounters::*counter) {
+  std::lock_guard lock(mutex_);
+  ++(counters_.*counter);
+}
+
+void JobQueue::count_attempt_end(JobState state) {
+  count(state == JobState::kQueued ? &QueueCounters::failed_retried : &QueueCounters::failed_final);
 }
 
 uint64_t JobQueue::version() const {

@@ -105,6 +105,21 @@ struct FailureReport {
   bool retryable = true;
 };
 
+/// What this queue (one front end) has done since it started: the metrics endpoint's counters.
+/// An expired lease counts once, on the front end whose sweep ended it (the rescue is a
+/// conditional update: the others find nothing left to end).
+struct QueueCounters {
+  uint64_t submitted = 0;       ///< jobs created (an idempotent repeat is not one)
+  uint64_t deduplicated = 0;    ///< submits answered with the job their key names
+  uint64_t leases = 0;          ///< attempts started
+  uint64_t succeeded = 0;       ///< attempts completed
+  uint64_t failed_retried = 0;  ///< attempts failed or expired, the job queued again
+  uint64_t failed_final = 0;    ///< attempts failed or expired, the job FAILED
+  uint64_t lease_expiries = 0;  ///< expired leases this queue's sweeps ended
+  uint64_t lease_rescues = 0;   ///< ... of which the job was queued for another attempt
+  uint64_t cancelled = 0;       ///< jobs cancelled
+};
+
 struct CancelOutcome {
   JobRecord job;
   bool was_terminal = false;
@@ -143,10 +158,12 @@ class JobQueue {
   /// Records an uploaded artifact of the current attempt.
   Status add_artifact(const JobId& id, const LeaseToken& token, const ArtifactRecord& artifact);
   /// The job becomes SUCCEEDED with the named artifacts of this attempt. Repeating it with the
-  /// same token after it was accepted returns the job unchanged.
+  /// same token after it was accepted returns the job unchanged; `accepted_now`, when given,
+  /// tells the first acceptance (true) from such a repeat (false).
   StatusOr<JobRecord> complete(const JobId& id, const LeaseToken& token,
                                const std::vector<std::string>& artifact_names,
-                               const std::vector<LevelRecord>& levels);
+                               const std::vector<LevelRecord>& levels,
+                               bool* accepted_now = nullptr);
   /// Ends the attempt: QUEUED again after a backoff if retryable and attempts remain, else
   /// FAILED. Returns the new state.
   StatusOr<JobState> fail(const JobId& id, const LeaseToken& token, const FailureReport& why);
@@ -154,6 +171,8 @@ class JobQueue {
   // ---- maintenance ----
   /// Ends every expired lease as a retryable failure. Returns how many.
   StatusOr<int> sweep_expired();
+  /// A snapshot of the counters.
+  QueueCounters counters() const;
   /// A counter that increases with every change made through this queue.
   uint64_t version() const;
   /// Waits until version() != seen, the deadline (ms, clock-independent steady wait of at
@@ -168,6 +187,10 @@ class JobQueue {
 
  private:
   void notify();
+  /// Adds 1 to a counter (under the queue's mutex).
+  void count(uint64_t QueueCounters::*counter);
+  /// Counts the end of an attempt by the state it left the job in.
+  void count_attempt_end(JobState state);
   int64_t backoff_ms(int attempt_just_failed);
   Status ensure_visible(const Principal& who, const JobRecord& job) const;
 
@@ -178,6 +201,7 @@ class JobQueue {
   std::condition_variable changed_;
   uint64_t version_ = 0;
   bool shutdown_ = false;
+  QueueCounters counters_;  // under mutex_
 };
 
 }  // namespace scanrig::service

@@ -14,6 +14,7 @@
 // Every change of a job's state or attempt is also appended to a transitions log (job, attempt,
 // from, to, time, reason) in the same transaction: the invariant checks of the tests read it.
 #include <functional>
+#include <map>
 #include <optional>
 #include <vector>
 
@@ -51,6 +52,12 @@ struct FinishedPage {
   int limit = 500;
 };
 
+/// How many jobs each state holds, for the metrics endpoint (docs/architecture.md, "Metrics").
+struct JobCounts {
+  std::map<JobState, int64_t> by_state;  ///< states with no job are absent
+  int64_t eligible = 0;                  ///< QUEUED with not_before_ms <= the time asked about
+};
+
 using JobMutation = std::function<Status(JobRecord&)>;
 
 class JobStore {
@@ -81,6 +88,8 @@ class JobStore {
                                                           const JobMutation& mutate) = 0;
   /// The earliest not_before_ms among QUEUED jobs, nullopt if none is queued.
   virtual StatusOr<std::optional<int64_t>> next_eligible_ms() = 0;
+  /// Jobs per state, and the QUEUED ones a lease at now_ms could take (one scan of the table).
+  virtual StatusOr<JobCounts> job_counts(int64_t now_ms) = 0;
 
   /// Records an artifact uploaded during `attempt` (replacing one of the same name).
   virtual Status put_attempt_artifact(const JobId& id, int attempt,

@@ -251,6 +251,7 @@ class SubmitStream final : public grpc::ServerReadReactor<v1::SubmitJobRequest> 
           "a chunk of " + std::to_string(msg_.chunk().size()) + " bytes exceeds " +
           std::to_string(d_.config.limits.max_chunk_bytes) + " bytes");
     }
+    d_.metrics.upload_bytes.add({"scan"}, static_cast<double>(msg_.chunk().size()));
     return writer_->append(msg_.chunk());
   }
 

@@ -341,6 +341,20 @@ StatusOr<std::optional<int64_t>> PgJobStore::next_eligible_ms() {
   return std::optional<int64_t>(r.i64(0, 0));
 }
 
+StatusOr<JobCounts> PgJobStore::job_counts(int64_t now_ms) {
+  SCANRIG_ASSIGN_OR_RETURN(Session s, impl_->session());
+  SCANRIG_ASSIGN_OR_RETURN(Result r,
+                           s.exec("SELECT state, COUNT(*), COUNT(*) FILTER (WHERE state = 1 AND "
+                                  "not_before_ms <= $1) FROM jobs GROUP BY state",
+                                  {num(now_ms)}));
+  JobCounts counts;
+  for (int row = 0; row < r.rows(); ++row) {
+    counts.by_state[static_cast<JobState>(r.i64(row, 0))] = r.i64(row, 1);
+    counts.eligible += r.i64(row, 2);
+  }
+  return counts;
+}
+
 Status PgJobStore::put_attempt_artifact(const JobId& id, int attempt,
                                         const ArtifactRecord& artifact) {
   SCANRIG_ASSIGN_OR_RETURN(Session s, impl_->session());

@@ -157,10 +157,12 @@ int main(int argc, char** argv) {
   CLI::App app{
       "scanrig-server: the scanrig front end (gRPC job and worker services, HTTP/JSON gateway)"};
   std::string config_path, data_dir = "scanrig-data", listen, worker_listen, http_listen;
+  std::string metrics_listen;
   std::string log_level = "info";
   std::string worker_exe = self_dir() + "/../worker/scanrig-worker";
   std::string runner_exe = self_dir() + "/../worker/scanrig-runner";
   int workers = 0;
+  bool check_config = false;
   app.add_option("--config", config_path,
                  "config file (JSON); default: DATA/config.json, created with fresh tokens");
   app.add_option("--data", data_dir, "data folder for the generated config")->capture_default_str();
@@ -173,6 +175,9 @@ int main(int argc, char** argv) {
   app.add_option("--http-listen", http_listen,
                  "host:port of the HTTP/JSON gateway (docs/http_api.md; overrides the config's "
                  "http.listen; port 0 picks a free one, written to DATA/http.addr)");
+  app.add_option("--metrics-listen", metrics_listen,
+                 "host:port of the Prometheus /metrics endpoint (overrides the config's "
+                 "metrics_listen; port 0 picks a free one, written to DATA/metrics.addr)");
   app.add_option("--workers", workers, "start and supervise this many scanrig-worker processes")
       ->check(CLI::Range(0, 64));
   app.add_option("--worker-exe", worker_exe, "the scanrig-worker executable")
@@ -181,6 +186,9 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
       ->capture_default_str();
+  app.add_flag("--check-config", check_config,
+               "read and validate the config (with the command line's overrides), print a "
+               "summary and exit: 0 valid, 1 not; nothing is opened or bound");
   CLI11_PARSE(app, argc, argv);
   if (!scanrig::set_log_level_or_complain(log_level, "scanrig-server")) return 2;
 
@@ -208,6 +216,18 @@ int main(int argc, char** argv) {
   if (!listen.empty()) config->listen = listen;
   if (!worker_listen.empty()) config->worker_listen = worker_listen;
   if (!http_listen.empty()) config->http_listen = http_listen;
+  if (!metrics_listen.empty()) config->metrics_listen = metrics_listen;
+  if (check_config) {
+    if (auto s = config->validate(); !s.ok()) {
+      std::fprintf(stderr, "scanrig-server: %s\n", std::string(s.message()).c_str());
+      return 1;
+    }
+    std::printf("%s: valid; listen %s, workers %s, metrics %s, %zu token(s), jobs in %s\n",
+                config_path.c_str(), config->listen.c_str(), config->worker_listen.c_str(),
+                config->metrics_listen.empty() ? "off" : config->metrics_listen.c_str(),
+                config->tokens.size(), config->database.empty() ? "SQLite" : "PostgreSQL");
+    return 0;
+  }
 
   // A blob write past the file size limit (RLIMIT_FSIZE) must fail that upload with EFBIG,
   // not kill the front end with SIGXFSZ.

@@ -265,6 +265,7 @@ class WorkerServiceImpl final : public v1::WorkerService::Service {
       if (msg.chunk().size() > kChunkBytes) {
         return {grpc::StatusCode::INVALID_ARGUMENT, "a chunk exceeds 1 MiB"};
       }
+      d_.metrics.upload_bytes.add({"artifact"}, static_cast<double>(msg.chunk().size()));
       if (Status s = (*writer)->append(msg.chunk()); !s.ok()) return to_grpc(s);
     }
     if (idle.fired()) {
@@ -289,14 +290,20 @@ class WorkerServiceImpl final : public v1::WorkerService::Service {
     std::vector<std::string> names(req->artifact_names().begin(), req->artifact_names().end());
     std::vector<LevelRecord> levels;
     for (const auto& l : req->levels()) levels.push_back(from_proto(l));
-    auto job =
-        d_.queue.complete(JobId(req->job_id()), LeaseToken(req->lease_token()), names, levels);
+    bool accepted_now = false;
+    auto job = d_.queue.complete(JobId(req->job_id()), LeaseToken(req->lease_token()), names,
+                                 levels, &accepted_now);
     if (!job.ok()) {
       spdlog::warn("job={} Complete rejected: {}", req->job_id(),
                    std::string(job.status().message()));
       return to_grpc(job.status());
     }
     to_proto(*job, response->mutable_job());
+    if (accepted_now) {  // a repeated Complete must not count the attempt's stages twice
+      std::vector<std::pair<std::string, double>> stages;
+      for (const auto& s : req->stage_durations()) stages.emplace_back(s.stage(), s.seconds());
+      d_.metrics.observe_stages(stages);
+    }
     spdlog::info("job={} SUCCEEDED (attempt {})", job->id.value(), job->attempt);
     return grpc::Status::OK;
   }

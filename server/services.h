@@ -13,6 +13,7 @@
 #include "scanrig/v1/worker_service.grpc.pb.h"
 #include "server/blob_store.h"
 #include "server/config.h"
+#include "server/front_end_metrics.h"
 #include "server/idle_cutter.h"
 #include "server/job_queue.h"
 #include "server/limits.h"
@@ -37,6 +38,7 @@ struct ServiceDeps {
   WatchHub& watch_hub;
   UploadSessions& upload_sessions;
   std::atomic<bool>& draining;
+  FrontEndMetrics& metrics;
 };
 
 std::unique_ptr<scanrig::v1::JobService::Service> make_job_service(ServiceDeps deps);

@@ -511,6 +511,23 @@ StatusOr<std::optional<int64_t>> SqliteJobStore::next_eligible_ms() {
   return std::optional<int64_t>(s.i64(0));
 }
 
+StatusOr<JobCounts> SqliteJobStore::job_counts(int64_t now_ms) {
+  std::lock_guard lock(mutex_);
+  Stmt s(impl_->db,
+         "SELECT state, COUNT(*), SUM(CASE WHEN state = 1 AND not_before_ms <= ?1 THEN 1 ELSE 0 "
+         "END) FROM jobs GROUP BY state");
+  SCANRIG_RETURN_IF_ERROR(s.prepared());
+  s.bind(1, now_ms);
+  JobCounts counts;
+  while (true) {
+    SCANRIG_ASSIGN_OR_RETURN(const bool row, s.step());
+    if (!row) break;
+    counts.by_state[static_cast<JobState>(s.i64(0))] = s.i64(1);
+    counts.eligible += s.i64(2);
+  }
+  return counts;
+}
+
 Status SqliteJobStore::put_attempt_artifact(const JobId& id, int attempt,
                                             const ArtifactRecord& artifact) {
   std::lock_guard lock(mutex_);

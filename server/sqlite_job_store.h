@@ -44,6 +44,7 @@ class SqliteJobStore final : public JobStore {
   StatusOr<std::vector<JobRecord>> rescue_expired(int64_t now_ms, int limit,
                                                   const JobMutation& mutate) override;
   StatusOr<std::optional<int64_t>> next_eligible_ms() override;
+  StatusOr<JobCounts> job_counts(int64_t now_ms) override;
   Status put_attempt_artifact(const JobId& id, int attempt,
                               const ArtifactRecord& artifact) override;
   StatusOr<std::vector<ArtifactRecord>> attempt_artifacts(const JobId& id, int attempt) override;

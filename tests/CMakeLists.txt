@@ -29,6 +29,6 @@ function(scanrig_benchmark name)
 endfunction()
 
 foreach(module core mesh io model synth register fit map reconstruct metrics render animate pipeline
-               contract server worker integration fuzz bench)
+               contract server worker telemetry integration fuzz bench)
   add_subdirectory(${module})
 endforeach()

@@ -1,8 +1,10 @@
 # Tests of integration: the service with real processes on 127.0.0.1 (docs/architecture.md).
 scanrig_test(service_integration_test
   SOURCES service_test.cpp service_hardening_test.cpp service_storage_test.cpp service_abuse_test.cpp
-          service_postgres_test.cpp service_cluster.cpp ../support/throwaway_postgres.cpp
+          service_postgres_test.cpp service_metrics_test.cpp deploy_files_test.cpp service_cluster.cpp
+          ../support/throwaway_postgres.cpp
   LIBS scanrig_proto scanrig_service_core nlohmann_json::nlohmann_json PostgreSQL::PostgreSQL
+       PkgConfig::HTTPLIB
   LABELS integration)
 # The HTTP/JSON gateway (docs/http_api.md) against the same processes.
 scanrig_test(http_gateway_test

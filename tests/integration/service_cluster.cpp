@@ -36,8 +36,6 @@ std::string slurp(const std::string& path) {
   return s.str();
 }
 
-namespace {
-
 int free_port() {
   const int fd = socket(AF_INET, SOCK_STREAM, 0);
   sockaddr_in addr{};
@@ -53,7 +51,7 @@ int free_port() {
 }
 
 pid_t spawn(const std::vector<std::string>& argv, const std::vector<std::string>& env,
-            const std::string& out_path, const std::string& err_path, int64_t file_size_limit = 0) {
+            const std::string& out_path, const std::string& err_path, int64_t file_size_limit) {
   std::vector<std::string> args = argv;
   std::vector<char*> cargs;
   for (auto& a : args) cargs.push_back(a.data());
@@ -91,8 +89,6 @@ int wait_for(pid_t pid, int timeout_ms) {
   waitpid(pid, &status, 0);
   return -1;
 }
-
-}  // namespace
 
 void prepare_call(grpc::ClientContext& ctx, const std::string& token) {
   if (!token.empty()) ctx.AddMetadata("authorization", "Bearer " + token);
@@ -169,6 +165,9 @@ Cluster::Cluster(ClusterOptions options) : options_(options) {
           "cors_allowed_origins": ["https://portal.example"]},
 )"
                         : "")
+      << (options_.metrics_listen.empty()
+              ? ""
+              : R"( "metrics_listen": ")" + options_.metrics_listen + "\",\n")
       << R"( "drain_grace_ms": 5000,
  "tokens": [
   {"token": "client-token-tenant-a", "tenant": "tenant-a", "role": "client"},

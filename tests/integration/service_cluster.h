@@ -55,6 +55,9 @@ struct ClusterOptions {
   /// The HTTP/JSON gateway on a free port (http_address()), 8 threads, CORS for
   /// https://portal.example only.
   bool http = false;
+  /// The config's metrics_listen ("" = no /metrics endpoint); the bound address is then in
+  /// dir()/data/metrics.addr.
+  std::string metrics_listen;
 };
 
 struct CliResult {
@@ -132,6 +135,16 @@ class Cluster {
 
 /// Runs a shell command line; its exit code.
 int run_shell(const std::string& command);
+
+/// A free TCP port on 127.0.0.1 (free when asked: bind it soon).
+int free_port();
+/// Starts argv[0] (a path) with `env` ("NAME=value") added, stdin from /dev/null, stdout and
+/// stderr appended to the two files (RLIMIT_FSIZE when file_size_limit > 0).
+pid_t spawn(const std::vector<std::string>& argv, const std::vector<std::string>& env,
+            const std::string& out_path, const std::string& err_path, int64_t file_size_limit = 0);
+/// Waits up to timeout_ms for `pid` to exit: its exit code (128 + signal if killed), or -1
+/// after killing it with SIGKILL when it did not exit in time.
+int wait_for(pid_t pid, int timeout_ms);
 
 /// A whole file's bytes ("" if it cannot be read).
 std::string slurp(const std::string& path);

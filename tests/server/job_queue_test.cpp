@@ -119,6 +119,47 @@ TEST_P(JobQueueTest, ExpiredLeaseIsRequeuedWithBackoffAndTheOldTokenIsStale) {
       << "the current token works";
 }
 
+TEST_P(JobQueueTest, CountersCountEachSubmitLeaseAndAttemptEndOnce) {
+  ASSERT_TRUE(queue_->submit(alice_, spec("k")).ok());
+  ASSERT_TRUE(queue_->submit(alice_, spec("k")).ok()) << "the idempotent repeat";
+  ASSERT_TRUE(queue_->submit(alice_, spec()).ok());
+  ASSERT_TRUE(queue_->submit(alice_, spec()).ok());
+  // Attempt 1 of job A succeeds, attempt 1 of job B fails retryably, its lease of attempt 2
+  // expires and a second front end (another queue on the same store) finds nothing left to
+  // rescue after the first swept it.
+  const Lease a = lease_now();
+  ASSERT_TRUE(queue_->add_artifact(a.job.id, a.job.lease_token, {"r", 1, sha256_of("r")}).ok());
+  ASSERT_TRUE(queue_->complete(a.job.id, a.job.lease_token, {"r"}, {}).ok());
+  ASSERT_TRUE(queue_->complete(a.job.id, a.job.lease_token, {"r"}, {}).ok()) << "repeated";
+  const Lease b = lease_now();
+  ASSERT_TRUE(queue_->fail(b.job.id, b.job.lease_token, {"UNAVAILABLE", "flaky", true}).ok());
+  clock_.advance_ms(settings_.retry_cap_ms);
+  const Lease b2 = lease_now();
+  EXPECT_EQ(b2.job.id, b.job.id) << "the failed job is retried first (the older one)";
+  clock_.advance_ms(settings_.lease_ttl_ms + 1);
+  JobQueue other(*owned_, clock_, settings_);
+  ASSERT_TRUE(queue_->sweep_expired().ok());
+  ASSERT_TRUE(other.sweep_expired().ok());
+  const Lease c = lease_now();
+  ASSERT_TRUE(queue_->fail(c.job.id, c.job.lease_token, {"INVALID_ARGUMENT", "bad", false}).ok());
+  ASSERT_TRUE(queue_->submit(alice_, spec()).ok());
+  ASSERT_TRUE(queue_->cancel(alice_, c.job.id).ok()) << "cancelling a FAILED job changes nothing";
+
+  const QueueCounters n = queue_->counters();
+  EXPECT_EQ(n.submitted, 4u) << "four jobs created";
+  EXPECT_EQ(n.deduplicated, 1u) << "one repeat answered with its job";
+  EXPECT_EQ(n.leases, 4u) << "A, B twice, and the third job";
+  EXPECT_EQ(n.succeeded, 1u) << "the repeated Complete is not a second success";
+  EXPECT_EQ(n.failed_retried, 2u) << "B's failure and its expired lease queued it again";
+  EXPECT_EQ(n.failed_final, 1u) << "the non-retryable failure";
+  EXPECT_EQ(n.lease_expiries, 1u) << "one expired lease, ended by this front end";
+  EXPECT_EQ(n.lease_rescues, 1u) << "and its job queued again";
+  EXPECT_EQ(n.cancelled, 0u) << "nothing was cancelled";
+  EXPECT_EQ(other.counters().lease_expiries, 0u) << "the other front end ended nothing";
+  EXPECT_EQ(n.leases, n.succeeded + n.failed_retried + n.failed_final)
+      << "every attempt started ended one way";
+}
+
 TEST_P(JobQueueTest, RetryableFailuresEndFailedAfterMaxAttempts) {
   ASSERT_TRUE(queue_->submit(alice_, spec()).ok());
   for (int attempt = 1; attempt <= settings_.max_attempts; ++attempt) {

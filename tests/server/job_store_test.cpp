@@ -134,6 +134,29 @@ TEST_P(JobStoreContract, ClaimTakesOldestEligibleAndLogsTransitions) {
   EXPECT_EQ((*log)[1].to, JobState::kRunning) << "the claim is logged as RUNNING";
 }
 
+TEST_P(JobStoreContract, JobCountsByStateAndEligibleNow) {
+  auto empty = store().job_counts(0);
+  ASSERT_TRUE(empty.ok()) << empty.status();
+  EXPECT_TRUE(empty->by_state.empty()) << "an empty store has no state with jobs";
+  EXPECT_EQ(empty->eligible, 0) << "an empty store has nothing eligible";
+  ASSERT_TRUE(store().insert_job(make_job("acme")).ok());
+  JobRecord later = make_job("acme");
+  later.not_before_ms = 5000;
+  ASSERT_TRUE(store().insert_job(later).ok());
+  JobRecord done = make_job("globex");
+  done.state = JobState::kSucceeded;
+  ASSERT_TRUE(store().insert_job(done).ok());
+  auto c = store().job_counts(2000);
+  ASSERT_TRUE(c.ok()) << c.status();
+  EXPECT_EQ(c->by_state[JobState::kQueued], 2) << "both queued jobs are counted";
+  EXPECT_EQ(c->by_state[JobState::kSucceeded], 1) << "the finished job is counted";
+  EXPECT_EQ(c->by_state.count(JobState::kRunning), 0u) << "no job runs";
+  EXPECT_EQ(c->eligible, 1) << "the backed-off job is not eligible at t=2000";
+  auto after = store().job_counts(6000);
+  ASSERT_TRUE(after.ok());
+  EXPECT_EQ(after->eligible, 2) << "both are eligible after the backoff";
+}
+
 TEST_P(JobStoreContract, FailedMutationRollsBack) {
   const JobRecord j = make_job("acme");
   ASSERT_TRUE(store().insert_job(j).ok());

@@ -1,9 +1,10 @@
 # The worker daemon (docs/architecture.md): lease loop, child process with resource limits, scan
 # pre-check. The pipeline runs in the job runner (worker/runner/), so this links no geometry.
-add_library(scanrig_worker_daemon STATIC child_runner.cpp scan_precheck.cpp worker_loop.cpp)
+add_library(scanrig_worker_daemon STATIC child_runner.cpp scan_precheck.cpp worker_metrics.cpp
+                                         worker_loop.cpp)
 target_include_directories(scanrig_worker_daemon PUBLIC ${CMAKE_SOURCE_DIR})
 target_link_libraries(scanrig_worker_daemon
-  PUBLIC scanrig_core
+  PUBLIC scanrig_core scanrig_telemetry
   PRIVATE scanrig_proto scanrig_contract scanrig_runner_protocol gRPC::grpc++ spdlog::spdlog)
 scanrig_warnings(scanrig_worker_daemon)
 

@@ -27,7 +27,9 @@
 #include "proto/rpc_util.h"
 #include "scanrig/v1/job_runner.pb.h"
 #include "scanrig/v1/worker_service.grpc.pb.h"
+#include "telemetry/metrics_server.h"
 #include "worker/daemon/scan_precheck.h"
+#include "worker/daemon/worker_metrics.h"
 #include "worker/runner/runner_protocol.h"
 
 namespace scanrig::worker {
@@ -160,6 +162,12 @@ struct Worker::Impl {
   /// The attempt's folder as passed to the runner and as an absolute path: cut out of the
   /// messages sent to the server.
   std::vector<std::string> private_dirs;
+  telemetry::MetricsRegistry registry;
+  WorkerMetrics metrics{registry};
+  std::unique_ptr<telemetry::MetricsServer> metrics_server;  ///< when s.metrics_listen is set
+  /// How the attempt in progress ended, for metrics: fail() and complete() set it.
+  const char* attempt_outcome = "abandoned";
+  StageTimer stages;  ///< the attempt in progress
 
   Status take_work_dir();
 
@@ -241,6 +249,14 @@ void Worker::wake() {
 Status Worker::run(const std::atomic<bool>& stop) {
   Impl& m = *impl_;
   SCANRIG_RETURN_IF_ERROR(m.take_work_dir());
+  if (!m.s.metrics_listen.empty()) {
+    SCANRIG_ASSIGN_OR_RETURN(m.metrics_server,
+                             telemetry::MetricsServer::start(m.s.metrics_listen, m.registry));
+    // Whole or not at all, as the front end's address files: a port-0 address is found there.
+    SCANRIG_RETURN_IF_ERROR(write_file_atomically(
+        (fs::path(m.s.work_dir) / "metrics.addr").string(), m.metrics_server->address() + "\n"));
+    spdlog::info("metrics on http://{}/metrics", m.metrics_server->address());
+  }
   spdlog::info("worker {} serving {} (runner limits: {} MiB address space, {} s CPU)",
                m.s.worker_id, m.s.server, m.s.limits.address_space_bytes >> 20,
                m.s.limits.cpu_seconds);
@@ -278,7 +294,15 @@ Status Worker::run(const std::atomic<bool>& stop) {
     failures = 0;
     if (lease.job_id().empty()) continue;
     set_log_context("job=" + lease.job_id() + " ");
+    m.metrics.busy.set({}, 1);
+    m.attempt_outcome = "abandoned";
+    m.stages = StageTimer();
+    const auto started = steady_clock::now();
     m.run_job(lease, stop);
+    m.metrics.attempts.add({m.attempt_outcome});
+    m.metrics.attempt_seconds.observe(
+        {}, std::chrono::duration<double>(steady_clock::now() - started).count());
+    m.metrics.busy.set({}, 0);
     set_log_context("");
     if (m.s.max_jobs > 0 && ++m.jobs_done >= m.s.max_jobs) break;
   }
@@ -307,6 +331,7 @@ void Worker::Impl::fail(const v1::LeaseResponse& lease, const std::string& code,
   const grpc::Status st = rpc::with_retry(
       [&](grpc::ClientContext& ctx) { return stub->Fail(&ctx, request, &response); }, options());
   if (st.ok()) {
+    attempt_outcome = "failed";
     spdlog::info("attempt {} failed ({}: {}); job is now {}", lease.attempt(), code, message,
                  v1::JobState_Name(response.state()));
   } else {
@@ -337,6 +362,7 @@ Status Worker::Impl::fetch_input(const v1::LeaseResponse& lease, const fs::path&
       head->append(piece.chunk(), 0, kDracoPreambleBytes - head->size());
     }
     out.write(piece.chunk().data(), static_cast<std::streamsize>(piece.chunk().size()));
+    metrics.fetched_bytes.add({}, static_cast<double>(piece.chunk().size()));
   }
   const grpc::Status st = reader->Finish();
   if (!st.ok()) return rpc::to_absl(st);
@@ -377,6 +403,7 @@ Status Worker::Impl::upload(const v1::LeaseResponse& lease, const fs::path& file
           msg.Clear();
           msg.set_chunk(buffer.substr(0, n));
           ok = writer->Write(msg);
+          if (ok) metrics.uploaded_bytes.add({}, static_cast<double>(n));
         }
         writer->WritesDone();
         return writer->Finish();
@@ -456,7 +483,10 @@ void Worker::Impl::run_job(const v1::LeaseResponse& lease, const std::atomic<boo
     if (bytes.empty()) return;
     reader.append(bytes);
     last_event = steady_clock::now();
-    take_events(reader, report, [&](const v1::JobProgress& p) { keeper.set_progress(p); });
+    take_events(reader, report, [&](const v1::JobProgress& p) {
+      stages.on_progress(p.stage(), steady_clock::now());
+      keeper.set_progress(p);
+    });
   };
   while (true) {
     read_events();
@@ -536,6 +566,8 @@ void Worker::Impl::run_job(const v1::LeaseResponse& lease, const std::atomic<boo
 void Worker::Impl::complete(const v1::LeaseResponse& lease, const fs::path& out,
                             const v1::RunnerOutcome& outcome, const LeaseKeeper& keeper) {
   std::error_code ec;
+  // The pipeline's stages end here; the uploads are timed as a stage of their own.
+  stages.on_progress("upload", steady_clock::now());
   std::vector<std::string> names;
   for (const auto& entry : fs::recursive_directory_iterator(out, ec)) {
     if (!entry.is_regular_file()) continue;
@@ -564,10 +596,18 @@ void Worker::Impl::complete(const v1::LeaseResponse& lease, const fs::path& out,
   for (const v1::LevelReport& level : outcome.levels()) {
     service::to_proto(service::from_proto(level), done.add_levels());
   }
+  const StageDurations durations = stages.finish(steady_clock::now());
+  for (const auto& [stage, seconds] : durations) {
+    v1::StageDuration* d = done.add_stage_durations();
+    d->set_stage(stage);
+    d->set_seconds(seconds);
+  }
   v1::CompleteResponse response;
   const grpc::Status st = rpc::with_retry(
       [&](grpc::ClientContext& ctx) { return stub->Complete(&ctx, done, &response); }, options());
   if (st.ok()) {
+    attempt_outcome = "succeeded";
+    metrics.observe_stages(durations);
     spdlog::info("completed with {} artifact(s)", names.size());
   } else {
     spdlog::warn("Complete rejected: {} ({})", st.error_message(), rpc::code_name(st.error_code()));

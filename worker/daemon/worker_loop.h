@@ -48,6 +48,9 @@ struct WorkerSettings {
   std::string pipeline_until;
   /// Stop after this many jobs (0 = never); tests and one-shot runs.
   int max_jobs = 0;
+  /// host:port of the Prometheus /metrics endpoint ("" = none; port 0 picks a free one,
+  /// written to work_dir/metrics.addr).
+  std::string metrics_listen;
 };
 
 class Worker {

@@ -59,6 +59,9 @@ int main(int argc, char** argv) {
                  "stop each job's pipeline after this stage (fast test mode; default: all)");
   app.add_option("--max-jobs", s.max_jobs, "exit after this many jobs (0 = never)");
   app.add_flag("--keep-work", s.keep_work, "keep each job's folder");
+  app.add_option("--metrics-listen", s.metrics_listen,
+                 "host:port of the Prometheus /metrics endpoint (port 0 picks a free one, "
+                 "written to WORK/metrics.addr; default: none)");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error")
       ->capture_default_str();
   CLI11_PARSE(app, argc, argv);
