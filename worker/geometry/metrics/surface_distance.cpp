@@ -14,6 +14,7 @@
 #include "core/parallel.h"
 #include "core/stopwatch.h"
 #include "mesh/regions.h"
+#include "mesh/topology.h"
 #include "mesh/validate.h"
 #include "metrics/closest_point_index.h"
 
@@ -214,32 +215,16 @@ struct RoundStats {
 // to corner k + 1 when no other face has that edge, bit 3 + k for corner k on any boundary
 // edge. Empty when the mesh is closed.
 std::vector<uint8_t> boundary_features(const TriangleMesh& mesh) {
-  std::vector<std::pair<uint64_t, int32_t>> edges;  // (undirected key, 3 * face + k)
-  edges.reserve(3 * mesh.faces.size());
-  for (int32_t f = 0; f < mesh.face_count(); ++f) {
-    for (int k = 0; k < 3; ++k) {
-      uint32_t a = static_cast<uint32_t>(mesh.faces[f][k]);
-      uint32_t b = static_cast<uint32_t>(mesh.faces[f][(k + 1) % 3]);
-      if (a > b) std::swap(a, b);
-      edges.emplace_back((static_cast<uint64_t>(a) << 32) | b, 3 * f + k);
-    }
-  }
-  std::sort(edges.begin(), edges.end());
+  const EdgeTopology topology = build_edge_topology(mesh);
+  const std::vector<int32_t> boundary = boundary_edges(topology);
+  if (boundary.empty()) return {};
   std::vector<uint8_t> boundary_vertex(mesh.positions.size(), 0);
-  std::vector<int32_t> boundary_edges;
-  for (size_t i = 0; i < edges.size();) {
-    size_t j = i + 1;
-    while (j < edges.size() && edges[j].first == edges[i].first) ++j;
-    if (j - i == 1) {
-      boundary_edges.push_back(edges[i].second);
-      boundary_vertex[edges[i].first >> 32] = 1;
-      boundary_vertex[edges[i].first & 0xffffffffULL] = 1;
-    }
-    i = j;
-  }
-  if (boundary_edges.empty()) return {};
   std::vector<uint8_t> features(mesh.faces.size(), 0);
-  for (const int32_t e : boundary_edges) features[e / 3] |= static_cast<uint8_t>(1u << (e % 3));
+  for (const int32_t e : boundary) {
+    const int32_t h = topology.edge_halfedges[topology.edge_offsets[e]];  // its one half-edge
+    features[h / 3] |= static_cast<uint8_t>(1u << (h % 3));
+    boundary_vertex[topology.edges[e][0]] = boundary_vertex[topology.edges[e][1]] = 1;
+  }
   for (int32_t f = 0; f < mesh.face_count(); ++f) {
     for (int k = 0; k < 3; ++k) {
       if (boundary_vertex[mesh.faces[f][k]]) features[f] |= static_cast<uint8_t>(8u << k);
