@@ -81,6 +81,11 @@ Status check_submit(const SubmitSpec& spec, const ServiceLimits& limits,
     return absl::InvalidArgumentError("landmarks_json is not valid JSON (at byte " +
                                       std::to_string(e.byte) +
                                       "; NaN and Infinity are not JSON numbers)");
+  } catch (const nlohmann::json::exception&) {
+    // The parser's other refusal is a number too large for a double (out_of_range 406, such as
+    // 1E999): still the client's bytes, so still InvalidArgument, never an escaped exception.
+    return absl::InvalidArgumentError(
+        "landmarks_json is not valid JSON (a number does not fit in a double)");
   }
   if (!landmarks.is_object()) {
     return absl::InvalidArgumentError("landmarks_json must be a JSON object, not " +

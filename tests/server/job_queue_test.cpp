@@ -273,6 +273,13 @@ TEST(CheckSubmit, InvalidLandmarkJsonSaysWhere) {
   EXPECT_EQ(bad.code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(bad.message().find("not valid JSON (at byte "), std::string_view::npos)
       << bad.message();
+  // Found by fuzz_submit_header: an overflowing number made the parser throw out_of_range,
+  // which check_submit let escape and the front end's thread terminated on.
+  s.landmarks_json = R"({"points": {"left_knee": [0.3E999999999999997, 0, 0]}})";
+  const Status overflow = check_submit(s, ServiceLimits{}, {"mannequin"});
+  EXPECT_EQ(overflow.code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(overflow.message().find("does not fit in a double"), std::string_view::npos)
+      << overflow.message();
   s.landmarks_json = "[1, 2]";
   EXPECT_NE(check_submit(s, ServiceLimits{}, {"mannequin"}).message().find("not array"),
             std::string_view::npos);
