@@ -1,6 +1,6 @@
 // Benchmark of reconstruction (paper section 5 end): levels 0-4 from a ~1100-vertex control
 // mesh and a 2048 x 2048 displacement image (L4 ~ 280k vertices). Target: L0-L4 <= 0.5 s.
-// Also the adaptive mesh at the default settings.
+// Also the adaptive mesh at the default settings and to the default triangle budget.
 //   build-*/tests/bench/reconstruct_bench
 #include <chrono>
 #include <cstdio>
@@ -37,14 +37,20 @@ int main() {
     }
     std::printf("| L0-L4 | | | %.3f | %.3f |\n\n", total_wall, total_cpu);
   }
-  AdaptiveReport report;
-  const std::clock_t c0 = std::clock();
-  auto ad = reconstruct_adaptive(control, mapped->image, AdaptiveSettings{}, &report);
-  if (!ad.ok()) return 1;
-  std::printf(
-      "adaptive (target %.2f mm): %lld triangles, %lld vertices, %s, %.3f s wall, %.3f s CPU\n",
-      AdaptiveSettings{}.target_error_m * 1e3, static_cast<long long>(report.triangles),
-      static_cast<long long>(report.vertices), report.termination.c_str(), report.seconds,
-      static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC);
+  // The default target, then one so fine that the triangle budget ends the refinement (as on a
+  // full-body scan: 300k triangles).
+  for (const double target_m : {AdaptiveSettings{}.target_error_m, 1e-6}) {
+    AdaptiveSettings settings;
+    settings.target_error_m = target_m;
+    AdaptiveReport report;
+    const std::clock_t c0 = std::clock();
+    auto ad = reconstruct_adaptive(control, mapped->image, settings, &report);
+    if (!ad.ok()) return 1;
+    std::printf(
+        "adaptive (target %.4f mm): %lld triangles, %lld vertices, %s, %.3f s wall, %.3f s CPU\n",
+        target_m * 1e3, static_cast<long long>(report.triangles),
+        static_cast<long long>(report.vertices), report.termination.c_str(), report.seconds,
+        static_cast<double>(std::clock() - c0) / CLOCKS_PER_SEC);
+  }
   return 0;
 }

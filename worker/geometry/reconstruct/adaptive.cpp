@@ -17,17 +17,18 @@ uint64_t refinement_edge_key(int32_t a, int32_t b) {
 }
 
 // A triangle (v0, v1, v2), counter-clockwise, whose refinement edge is (v0, v1) and whose
-// newest vertex is v2; `ab` holds each corner's (a, b) in the control face it lies in.
+// newest vertex is v2; `ab` holds each corner's (a, b) in the control face it lies in, and
+// nbr[k] the triangle across edge (v[k], v[k+1]) (-1: none). The neighbours are kept on the
+// triangles, not in an edge table: a bisection touches only the triangles it replaces and
+// their neighbours, where a hash table of edges cost a third of the refinement's time.
 struct Tri {
   int32_t v[3];
   Vec2 ab[3];
+  int32_t nbr[3];
   int32_t face;
   int depth;
   bool alive;
-};
-
-struct EdgeTris {
-  int32_t t[2] = {-1, -1};
+  double error;  // error() when the triangle was made: queued once, reported at the end
 };
 
 class Refiner {
@@ -37,10 +38,12 @@ class Refiner {
       : control_(control), normals_(normals), image_(image), settings_(settings) {}
 
   Status run(ReconstructedMesh& out, AdaptiveReport& report) {
-    init();
+    SCANRIG_RETURN_IF_ERROR(init());
     using Entry = std::pair<double, int32_t>;
-    std::priority_queue<Entry> queue;
-    for (int32_t t = 0; t < static_cast<int32_t>(tris_.size()); ++t) queue.push({error(t), t});
+    std::vector<Entry> storage;
+    storage.reserve(tris_.capacity());
+    std::priority_queue<Entry> queue(std::less<Entry>(), std::move(storage));
+    for (int32_t t = 0; t < static_cast<int32_t>(tris_.size()); ++t) queue.push({measure(t), t});
     report.termination = "target_error";
     while (!queue.empty()) {
       const auto [e, t] = queue.top();
@@ -58,7 +61,8 @@ class Refiner {
       const size_t before = tris_.size();
       SCANRIG_RETURN_IF_ERROR(refine(t, 0));
       for (size_t c = before; c < tris_.size(); ++c) {
-        if (tris_[c].alive) queue.push({error(static_cast<int32_t>(c)), static_cast<int32_t>(c)});
+        const int32_t child = static_cast<int32_t>(c);
+        if (tris_[c].alive) queue.push({measure(child), child});
       }
     }
     emit(out, report);
@@ -83,29 +87,34 @@ class Refiner {
     return static_cast<int32_t>(positions_.size() - 1);
   }
 
-  void link(int32_t t) {
+  // Stores and returns triangle t's error.
+  double measure(int32_t t) { return tris_[t].error = error(t); }
+
+  // In triangle x, the neighbour across edge {a, b} becomes `now`.
+  void repoint(int32_t x, int32_t a, int32_t b, int32_t now) {
+    if (x < 0) return;
+    Tri& X = tris_[x];
     for (int k = 0; k < 3; ++k) {
-      EdgeTris& e = edges_[refinement_edge_key(tris_[t].v[k], tris_[t].v[(k + 1) % 3])];
-      (e.t[0] < 0 ? e.t[0] : e.t[1]) = t;
+      if (refinement_edge_key(X.v[k], X.v[(k + 1) % 3]) == refinement_edge_key(a, b)) {
+        X.nbr[k] = now;
+        return;
+      }
     }
   }
-  void unlink(int32_t t) {
-    for (int k = 0; k < 3; ++k) {
-      EdgeTris& e = edges_[refinement_edge_key(tris_[t].v[k], tris_[t].v[(k + 1) % 3])];
-      if (e.t[0] == t)
-        e.t[0] = e.t[1], e.t[1] = -1;
-      else if (e.t[1] == t)
-        e.t[1] = -1;
-    }
-  }
-  int32_t neighbour(int32_t t, int32_t a, int32_t b) const {
-    const auto it = edges_.find(refinement_edge_key(a, b));
-    if (it == edges_.end()) return -1;
-    return it->second.t[0] == t ? it->second.t[1] : it->second.t[0];
+  void join(int32_t x, int kx, int32_t y, int ky) {
+    tris_[x].nbr[kx] = y;
+    tris_[y].nbr[ky] = x;
   }
 
-  void init() {
+  Status init() {
     const int32_t nv = control_.vertex_count();
+    // A bisection replaces one triangle by two and each takes a queue entry: the triangle
+    // budget bounds them (closure may add a few more; the vectors grow then).
+    const size_t expected = static_cast<size_t>(control_.face_count()) +
+                            2 * static_cast<size_t>(std::max<int64_t>(settings_.max_triangles, 0));
+    tris_.reserve(expected);
+    positions_.reserve(expected / 4 + nv);
+    binding_.reserve(expected / 4 + nv);
     std::vector<double> d_sum(nv, 0.0);
     std::vector<int> d_n(nv, 0);
     std::vector<NormalVolumeCoordinates> where(nv);
@@ -140,13 +149,33 @@ class Refiner {
         t.v[k] = control_.faces[f][(best + k) % 3];
         t.ab[k] = corner_ab[(best + k) % 3];
       }
+      t.nbr[0] = t.nbr[1] = t.nbr[2] = -1;
       t.face = f;
       t.depth = 0;
       t.alive = true;
+      t.error = 0;
       tris_.push_back(t);
-      link(static_cast<int32_t>(tris_.size() - 1));
+    }
+    // The control mesh's edge adjacency, by vertex pairs.
+    std::unordered_map<uint64_t, std::pair<int32_t, int>> open;  // edge -> (triangle, k) so far
+    open.reserve(2 * tris_.size());
+    for (int32_t t = 0; t < static_cast<int32_t>(tris_.size()); ++t) {
+      for (int k = 0; k < 3; ++k) {
+        const uint64_t key = refinement_edge_key(tris_[t].v[k], tris_[t].v[(k + 1) % 3]);
+        const auto [it, first] = open.try_emplace(key, t, k);
+        if (first) continue;
+        const auto [other, other_k] = it->second;
+        if (other < 0 || tris_[other].nbr[other_k] >= 0) {
+          return absl::InvalidArgumentError(
+              "reconstruct_adaptive: the control mesh has an edge shared by more than two "
+              "triangles (face " +
+              std::to_string(tris_[t].face) + ")");
+        }
+        join(t, k, other, other_k);
+      }
     }
     alive_ = control_.face_count();
+    return absl::OkStatus();
   }
 
   // Deviation of the displaced surface from the flat triangle at the edge midpoints and the
@@ -170,7 +199,7 @@ class Refiner {
     }
     while (true) {
       const int32_t a = tris_[t].v[0], b = tris_[t].v[1];
-      const int32_t n = neighbour(t, a, b);
+      const int32_t n = tris_[t].nbr[0];
       if (n < 0) {
         split_pair(t, -1);
         return absl::OkStatus();
@@ -202,23 +231,48 @@ class Refiner {
       }
     }
     const int32_t mid = add_vertex(m.p, {T.face, ab_t.x, ab_t.y, m.d});
-    split_one(t, mid, ab_t);
-    if (n >= 0) split_one(n, mid, ab_n);
+    const int32_t c1 = split_one(t, mid, ab_t);  // (c, a, m), then c1 + 1 = (b, c, m)
+    if (n >= 0) {
+      const int32_t n0 = tris_[n].v[0];
+      const int32_t d1 = split_one(n, mid, ab_n);  // the same for n = (n0, n1, n2)
+      // The halves of the split edge: (a, m) is edge 1 of c1 and (m, b) edge 2 of c1 + 1; on
+      // n's side (n0, m) is edge 1 of d1 and (m, n1) edge 2 of d1 + 1.
+      if (n0 == T.v[1]) {  // n = (b, a, .): the orientations agree
+        join(c1, 1, d1 + 1, 2);
+        join(c1 + 1, 2, d1, 1);
+      } else {
+        join(c1, 1, d1, 1);
+        join(c1 + 1, 2, d1 + 1, 2);
+      }
+    }
     ++bisections_;
   }
 
-  void split_one(int32_t t, int32_t mid, Vec2 ab_mid) {
-    unlink(t);
+  // Replaces t by its two halves; returns the first's index (the second's is one more). The
+  // halves' neighbours across the split edge are set by the caller.
+  int32_t split_one(int32_t t, int32_t mid, Vec2 ab_mid) {
     const Tri T = tris_[t];
     tris_[t].alive = false;
+    const int32_t c1 = static_cast<int32_t>(tris_.size()), c2 = c1 + 1;
     // (a, b, c) -> (c, a, m) and (b, c, m): refinement edges opposite the new vertex.
-    Tri c1{{T.v[2], T.v[0], mid}, {T.ab[2], T.ab[0], ab_mid}, T.face, T.depth + 1, true};
-    Tri c2{{T.v[1], T.v[2], mid}, {T.ab[1], T.ab[2], ab_mid}, T.face, T.depth + 1, true};
-    tris_.push_back(c1);
-    link(static_cast<int32_t>(tris_.size() - 1));
-    tris_.push_back(c2);
-    link(static_cast<int32_t>(tris_.size() - 1));
+    tris_.push_back(Tri{{T.v[2], T.v[0], mid},
+                        {T.ab[2], T.ab[0], ab_mid},
+                        {T.nbr[2], -1, c2},
+                        T.face,
+                        T.depth + 1,
+                        true,
+                        0});
+    tris_.push_back(Tri{{T.v[1], T.v[2], mid},
+                        {T.ab[1], T.ab[2], ab_mid},
+                        {T.nbr[1], c1, -1},
+                        T.face,
+                        T.depth + 1,
+                        true,
+                        0});
+    repoint(T.nbr[2], T.v[2], T.v[0], c1);
+    repoint(T.nbr[1], T.v[1], T.v[2], c2);
     ++alive_;
+    return c1;
   }
 
   void emit(ReconstructedMesh& out, AdaptiveReport& report) const {
@@ -229,6 +283,9 @@ class Refiner {
     disp.resize(binding_.size());
     for (size_t v = 0; v < binding_.size(); ++v) disp[v] = binding_[v].d;
     double worst = 0;
+    mesh.faces.reserve(static_cast<size_t>(alive_));
+    mesh.uvs.reserve(3 * static_cast<size_t>(alive_));
+    mesh.uv_faces.reserve(static_cast<size_t>(alive_));
     for (size_t t = 0; t < tris_.size(); ++t) {
       if (!tris_[t].alive) continue;
       const Tri& T = tris_[t];
@@ -237,7 +294,7 @@ class Refiner {
       for (int k = 0; k < 3; ++k)
         mesh.uvs.push_back(chart_point(control_, T.face, T.ab[k].x, T.ab[k].y));
       mesh.uv_faces.push_back({base, base + 1, base + 2});
-      const double e = error(static_cast<int32_t>(t));
+      const double e = T.error;
       worst = std::max(worst, e);
       if (e > settings_.target_error_m && T.depth >= settings_.max_depth) {
         ++report.triangles_at_max_depth;
@@ -256,7 +313,6 @@ class Refiner {
   std::vector<Vec3> positions_;
   std::vector<NormalVolumeCoordinates> binding_;
   std::vector<Tri> tris_;
-  std::unordered_map<uint64_t, EdgeTris> edges_;
   int64_t alive_ = 0;
   int64_t bisections_ = 0;
 };
