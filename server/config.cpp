@@ -176,10 +176,15 @@ StatusOr<ServerConfig> load_config(const std::string& path) {
   }
   if (j.contains("http")) {
     const json& h = j["http"];
-    SCANRIG_RETURN_IF_ERROR(only_known(h, {"listen", "threads", "cors_allowed_origins"}, "http"));
+    SCANRIG_RETURN_IF_ERROR(only_known(
+        h, {"listen", "threads", "cors_allowed_origins", "web_dir", "three_dir"}, "http"));
     SCANRIG_RETURN_IF_ERROR(read_field(h, "listen", c.http_listen, "http"));
     SCANRIG_RETURN_IF_ERROR(read_field(h, "threads", c.http_threads, "http"));
     SCANRIG_RETURN_IF_ERROR(read_field(h, "cors_allowed_origins", c.cors_allowed_origins, "http"));
+    SCANRIG_RETURN_IF_ERROR(read_field(h, "web_dir", c.http_web_dir, "http"));
+    SCANRIG_RETURN_IF_ERROR(read_field(h, "three_dir", c.http_three_dir, "http"));
+    c.http_web_dir = resolve(base, c.http_web_dir);
+    c.http_three_dir = resolve(base, c.http_three_dir);
   }
   if (j.contains("tokens")) SCANRIG_RETURN_IF_ERROR(read_tokens(j["tokens"], "tokens", c.tokens));
   if (j.contains("tokens_file")) {

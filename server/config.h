@@ -19,7 +19,8 @@
 //    "retention": {"files_ms": 2592000000, "records_ms": 0,                // RetentionSettings
 //                  "tenants": {"booth-7": {"files_ms": 604800000}}, "sweep_interval_ms": 60000},
 //    "http": {"listen": "127.0.0.1:8080", "threads": 16,   // HTTP/JSON gateway; "" = off
-//             "cors_allowed_origins": ["https://portal.example"]},   // docs/http_api.md
+//             "cors_allowed_origins": ["https://portal.example"],   // docs/http_api.md
+//             "web_dir": "web", "three_dir": "build/tools/threejs/node_modules/three"},
 //    "drain_grace_ms": 30000,
 //    "metrics_listen": "0.0.0.0:9464"}                     // optional: Prometheus /metrics
 //
@@ -85,6 +86,11 @@ struct ServerConfig {
   int http_threads = 16;
   /// Origins browsers may call the gateway from ("*" = any); empty = none (no CORS).
   std::vector<std::string> cors_allowed_origins;
+  /// The web page's folder (the repository's web/), served under "/" by the gateway; "" =
+  /// no page. Its three.js comes from `three_dir`, the npm package's folder, served under
+  /// "/vendor/three/" (deploy/install-deps.sh installs it): nothing from a CDN.
+  std::string http_web_dir;
+  std::string http_three_dir;
   /// After SIGTERM: how long in-flight calls (uploads) may run before they are cancelled.
   int64_t drain_grace_ms = 30'000;
   /// host:port of the Prometheus /metrics endpoint, an HTTP server of its own ("" = none;

@@ -256,6 +256,11 @@ StatusOr<std::unique_ptr<FrontEnd>> FrontEnd::start(const ServerConfig& config) 
     http.listen = config.http_listen;
     http.threads = config.http_threads;
     http.cors_allowed_origins = config.cors_allowed_origins;
+    // Longest prefix first: the library takes the first folder whose prefix matches.
+    if (!config.http_three_dir.empty()) {
+      http.static_dirs.push_back({"/vendor/three/", config.http_three_dir});
+    }
+    if (!config.http_web_dir.empty()) http.static_dirs.push_back({"/", config.http_web_dir});
     http.tls_cert_file = config.tls_cert_file;
     http.tls_key_file = config.tls_key_file;
     // A PATCH of an upload is streamed but still bounded by this: scans go in several.

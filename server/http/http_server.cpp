@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <filesystem>
 #include <nlohmann/json.hpp>
 #include <regex>
 
@@ -76,6 +77,17 @@ Status HttpServerSettings::validate() const {
     return absl::InvalidArgumentError("http timeouts must be positive");
   }
   if (max_body_bytes <= 0) return absl::InvalidArgumentError("http max_body_bytes must be > 0");
+  for (const StaticDir& s : static_dirs) {
+    if (s.url_prefix.empty() || s.url_prefix.front() != '/' || s.url_prefix.back() != '/') {
+      return absl::InvalidArgumentError("static files' URL prefix '" + s.url_prefix +
+                                        "' must start and end with '/'");
+    }
+    std::error_code ec;
+    if (!std::filesystem::is_directory(s.dir, ec)) {
+      return absl::InvalidArgumentError("static files' folder '" + s.dir + "' (for " +
+                                        s.url_prefix + ") is not a folder");
+    }
+  }
   return absl::OkStatus();
 }
 
@@ -150,6 +162,21 @@ HttpServer::HttpServer(HttpServerSettings settings) : settings_(std::move(settin
     setsockopt(sock, SOL_SOCKET, SO_REUSEADDR, &yes, sizeof(yes));
   });
   install_common_handlers();
+  // The library's own table lacks some of the types a web page loads (modules, WebAssembly,
+  // glTF); a browser refuses a module script or streaming WebAssembly with the wrong one.
+  for (const auto& [ext, type] :
+       std::initializer_list<std::pair<const char*, const char*>>{{"html", "text/html"},
+                                                                  {"js", "text/javascript"},
+                                                                  {"mjs", "text/javascript"},
+                                                                  {"css", "text/css"},
+                                                                  {"json", "application/json"},
+                                                                  {"wasm", "application/wasm"},
+                                                                  {"png", "image/png"},
+                                                                  {"svg", "image/svg+xml"},
+                                                                  {"glb", "model/gltf-binary"},
+                                                                  {"gltf", "model/gltf+json"}}) {
+    server_->set_file_extension_and_mimetype_mapping(ext, type);
+  }
 }
 
 HttpServer::~HttpServer() { stop(); }
@@ -275,6 +302,12 @@ Status HttpServer::start() {
   if (!server_->is_valid()) {
     return absl::InvalidArgumentError("cannot load the HTTPS certificate " +
                                       settings_.tls_cert_file + " or its key");
+  }
+  for (const auto& s : settings_.static_dirs) {
+    // The library answers these before routing, refusing ".." segments in the path.
+    if (!server_->set_mount_point(s.url_prefix, s.dir, {{"Cache-Control", "no-cache"}})) {
+      return absl::InvalidArgumentError("cannot serve the folder " + s.dir);
+    }
   }
   const size_t colon = settings_.listen.rfind(':');
   std::string host = settings_.listen.substr(0, colon);

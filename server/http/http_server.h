@@ -64,6 +64,15 @@ struct HttpServerSettings {
   /// Response headers scripts may read.
   std::vector<std::string> cors_exposed_headers = {"Upload-Offset", "Content-Range", "Location",
                                                    "Content-Length"};
+  /// Folders of static files answered for GET and HEAD under a URL prefix ("/" for a web
+  /// page, "/vendor/three/" for a library), before any route, the first matching prefix
+  /// first. A path with a ".." segment is refused (404), so nothing outside a folder is
+  /// served; a folder's "index.html" answers its own URL.
+  struct StaticDir {
+    std::string url_prefix;  ///< starts and ends with '/'
+    std::string dir;         ///< an existing folder
+  };
+  std::vector<StaticDir> static_dirs = {};
 
   Status validate() const;
 };

@@ -45,6 +45,15 @@ TEST_F(ConfigTest, ReadsMetricsListenAndTokensFromAFileBesideTheInlineOnes) {
   EXPECT_EQ(c->data_dir, (dir_ / "data").string()) << "relative to the config's folder";
 }
 
+TEST_F(ConfigTest, ReadsTheWebPageFoldersRelativeToTheConfig) {
+  auto c = load(std::string(R"({"data_dir": "data", "http": {"listen": "127.0.0.1:0",
+      "web_dir": "web", "three_dir": "/opt/three"}, "tokens": [)") +
+                kToken + "]}");
+  ASSERT_TRUE(c.ok()) << c.status();
+  EXPECT_EQ(c->http_web_dir, (dir_ / "web").string());
+  EXPECT_EQ(c->http_three_dir, "/opt/three");
+}
+
 TEST_F(ConfigTest, UnknownKeysAreRefusedAtEveryLevel) {
   const std::string tokens = std::string(R"("tokens": [)") + kToken + "]";
   struct Case {

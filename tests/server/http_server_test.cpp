@@ -1,10 +1,16 @@
 // The HTTP server wrapper on 127.0.0.1: template routes and their parameters, the route table,
-// the error model as JSON, CORS from the allow-list.
+// the error model as JSON, CORS from the allow-list, static files.
 #include "server/http/http_server.h"
 
+#include <arpa/inet.h>
 #include <gtest/gtest.h>
 #include <httplib.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
+#include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
 
 namespace scanrig::service {
@@ -107,6 +113,90 @@ TEST(HttpServer, SettingsAreChecked) {
   ASSERT_TRUE(a.start().ok());
   HttpServer b({.listen = a.address()});
   EXPECT_EQ(b.start().code(), absl::StatusCode::kUnavailable);
+}
+
+// The status line of a request sent byte for byte as given (a client library would normalise
+// the path first).
+std::string raw_status(const std::string& address, const std::string& target) {
+  const int port = std::stoi(address.substr(address.rfind(':') + 1));
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in to{};
+  to.sin_family = AF_INET;
+  to.sin_port = htons(static_cast<uint16_t>(port));
+  to.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  if (connect(fd, reinterpret_cast<sockaddr*>(&to), sizeof(to)) != 0) {
+    close(fd);
+    return "no connection";
+  }
+  const std::string request =
+      "GET " + target + " HTTP/1.1\r\nHost: 127.0.0.1\r\nConnection: close\r\n\r\n";
+  (void)!write(fd, request.data(), request.size());
+  std::string answer;
+  char buf[4096];
+  for (ssize_t n; (n = read(fd, buf, sizeof(buf))) > 0;) answer.append(buf, n);
+  close(fd);
+  return answer.substr(0, answer.find("\r\n"));
+}
+
+TEST(HttpServer, ServesStaticFoldersWithTheirTypesAndNothingOutside) {
+  namespace fs = std::filesystem;
+  const fs::path root = fs::path(::testing::TempDir()) / "http_static";
+  fs::remove_all(root);
+  fs::create_directories(root / "web" / "pages");
+  fs::create_directories(root / "lib" / "build");
+  const auto put = [](const fs::path& p, const std::string& text) {
+    std::ofstream(p, std::ios::binary) << text;
+  };
+  put(root / "web" / "index.html", "<!doctype html>home");
+  put(root / "web" / "pages" / "app.js", "export const x = 1;");
+  put(root / "lib" / "build" / "lib.module.js", "export const y = 2;");
+  put(root / "lib" / "decoder.wasm", std::string("\0asm", 4));
+  put(root / "lib" / "model.glb", "glTF");
+  put(root / "secret.txt", "outside every folder");
+  Started s = start_with_routes(
+      {.static_dirs = {{"/vendor/lib/", (root / "lib").string()}, {"/", (root / "web").string()}}});
+  const auto get = [&](const std::string& path) { return s.client->Get(path); };
+  struct Expect {
+    std::string path, type, body;
+  };
+  for (const Expect& e : std::vector<Expect>{
+           {"/", "text/html", "<!doctype html>home"},
+           {"/index.html", "text/html", "<!doctype html>home"},
+           {"/pages/app.js", "text/javascript", "export const x = 1;"},
+           {"/vendor/lib/build/lib.module.js", "text/javascript", "export const y = 2;"},
+           {"/vendor/lib/decoder.wasm", "application/wasm", std::string("\0asm", 4)},
+           {"/vendor/lib/model.glb", "model/gltf-binary", "glTF"}}) {
+    auto r = get(e.path);
+    ASSERT_TRUE(r) << e.path;
+    EXPECT_EQ(r->status, 200) << e.path;
+    EXPECT_EQ(r->get_header_value("Content-Type"), e.type) << e.path;
+    EXPECT_EQ(r->body, e.body) << e.path;
+  }
+  // Routes still answer beside a folder served under "/", and a missing file is the JSON 404.
+  auto routed = get("/v1/things/a/parts/b");
+  ASSERT_TRUE(routed);
+  EXPECT_EQ(routed->status, 200);
+  auto missing = get("/pages/none.js");
+  ASSERT_TRUE(missing);
+  EXPECT_EQ(missing->status, 404);
+  EXPECT_EQ(nlohmann::json::parse(missing->body)["error"]["code"], "NOT_FOUND");
+  // No way out of a folder, whatever the spelling of "..".
+  for (const std::string target :
+       {"/../secret.txt", "/%2e%2e/secret.txt", "/pages/../../secret.txt",
+        "/vendor/lib/../../secret.txt", "/vendor/lib/%2E%2E/%2e%2e/secret.txt",
+        "/vendor/lib/..%2f..%2fsecret.txt", "/..\\secret.txt"}) {
+    const std::string status = raw_status(s.server->address(), target);
+    EXPECT_EQ(status.find(" 200 "), std::string::npos) << target << ": " << status;
+    EXPECT_TRUE(status.rfind("HTTP/1.1 4", 0) == 0) << target << ": " << status;
+  }
+  EXPECT_EQ(raw_status(s.server->address(), "/pages/app.js"), "HTTP/1.1 200 OK");
+  // A prefix must be a folder's, and the folder must exist.
+  HttpServerSettings no_slash, no_folder;
+  no_slash.static_dirs = {{"/web", (root / "web").string()}};
+  no_folder.static_dirs = {{"/", (root / "nowhere").string()}};
+  EXPECT_FALSE(no_slash.validate().ok());
+  EXPECT_FALSE(no_folder.validate().ok());
+  fs::remove_all(root);
 }
 
 }  // namespace
