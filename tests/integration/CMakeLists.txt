@@ -11,7 +11,14 @@ scanrig_test(http_gateway_test
   SOURCES http_gateway_test.cpp service_cluster.cpp
   LIBS scanrig_proto scanrig_service_core scanrig_http nlohmann_json::nlohmann_json
   LABELS integration)
-foreach(t service_integration_test http_gateway_test)
+# The web page (web/) in headless Chromium through puppeteer-core (web_page.js), against the same
+# processes; screenshots and the page's report in build/test-outputs/web_page/.
+scanrig_test(web_page_test
+  SOURCES web_page_test.cpp service_cluster.cpp
+  LIBS scanrig_proto scanrig_service_core nlohmann_json::nlohmann_json PkgConfig::HTTPLIB
+  LABELS integration)
+target_compile_definitions(web_page_test PRIVATE SCANRIG_BINARY_DIR="${CMAKE_BINARY_DIR}")
+foreach(t service_integration_test http_gateway_test web_page_test)
   target_compile_definitions(${t} PRIVATE
     SCANRIG_SERVER_EXE="$<TARGET_FILE:scanrig-server>"
     SCANRIG_WORKER_EXE="$<TARGET_FILE:scanrig-worker>"

@@ -161,10 +161,12 @@ Cluster::Cluster(ClusterOptions options) : options_(options) {
       << (options_.database.empty() ? "" : R"( "database": ")" + options_.database + "\",\n")
       << (options_.blob_dir.empty() ? "" : R"( "blob_dir": ")" + options_.blob_dir + "\",\n")
       << (options_.blob_store.empty() ? "" : R"( "blob_store": ")" + options_.blob_store + "\",\n")
-      << (options_.http ? R"( "http": {"listen": "127.0.0.1:0", "threads": 8,
+      << (options_.http
+              ? R"( "http": {"listen": "127.0.0.1:0", "threads": 8, "web_dir": ")" +
+                    options_.http_web_dir + R"(", "three_dir": ")" + options_.http_three_dir + R"(",
           "cors_allowed_origins": ["https://portal.example"]},
 )"
-                        : "")
+              : "")
       << (options_.metrics_listen.empty()
               ? ""
               : R"( "metrics_listen": ")" + options_.metrics_listen + "\",\n")

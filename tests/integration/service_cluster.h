@@ -55,6 +55,10 @@ struct ClusterOptions {
   /// The HTTP/JSON gateway on a free port (http_address()), 8 threads, CORS for
   /// https://portal.example only.
   bool http = false;
+  /// With `http`: the config's http.web_dir and http.three_dir (the web page and three.js's
+  /// npm folder; "" = none).
+  std::string http_web_dir;
+  std::string http_three_dir;
   /// The config's metrics_listen ("" = no /metrics endpoint); the bound address is then in
   /// dir()/data/metrics.addr.
   std::string metrics_listen;

@@ -1,0 +1,230 @@
+// Drives the front end's web page (web/) in Debian's headless Chromium through puppeteer-core,
+// for web_page_test.cpp:
+//
+//   node web_page.js submit BASE_URL TOKEN SCAN LANDMARKS.json OUT_DIR [SETTINGS_JSON]
+//   node web_page.js view BASE_URL TOKEN JOB_ID OUT_DIR
+//
+// submit: chooses SCAN in the page, places the joint centres of kClicked from LANDMARKS.json
+// (the subject's true joints) by a real mouse click at each joint's projection in the page's
+// front view (a ray landmark), skips the rest, submits, follows the job's events to its end; then `view`.
+// view: opens the job's view page and checks what it draws: the avatar's silhouette inside its
+// projected bounds, the triangle count of each level (renderer.info), two walk frames that
+// differ, the heat map; screenshots into OUT_DIR. Prints one JSON object: what was measured,
+// the page's console errors and warnings, failed requests. Exit 0 when it ran (the caller
+// judges the figures), 2 when it could not.
+'use strict';
+const fs = require('fs');
+const path = require('path');
+const puppeteer = require('puppeteer-core');
+
+const [mode, base, token, ...rest] = process.argv.slice(2);
+const kTerminal = ['JOB_STATE_SUCCEEDED', 'JOB_STATE_FAILED', 'JOB_STATE_CANCELLED'];
+// The limb joints and the two on the trunk's axis. vl1 and the sternoclavicular joints lie off
+// the trunk's mid-depth, where a frontal ray resolves (20-22 mm from their exact registration
+// on the test's subject): the page says to click them from the side or skip them.
+const kClicked = new Set(['l_shoulder', 'l_elbow', 'l_wrist', 'r_shoulder', 'r_elbow', 'r_wrist',
+                          'l_hip', 'l_knee', 'l_ankle', 'r_hip', 'r_knee', 'r_ankle',
+                          'humanoid_root', 'skullbase']);
+
+async function newPage(browser, report) {
+  const page = await browser.newPage();
+  await page.setViewport({width: 1280, height: 860});
+  page.on('console', (m) => {
+    if (['error', 'warn', 'warning'].includes(m.type())) report.console.push(`${m.type()}: ${m.text()}`);
+  });
+  page.on('pageerror', (e) => report.console.push(`uncaught: ${e.message}`));
+  page.on('requestfailed', (r) => report.console.push(`request failed: ${r.url()}`));
+  page.on('response', (r) => {
+    if (r.status() >= 400) report.console.push(`HTTP ${r.status()}: ${r.url()}`);
+  });
+  return page;
+}
+
+async function enterToken(page) {
+  await page.type('#token', token);
+  await page.keyboard.press('Tab');  // the field's change event
+}
+
+// The landmark the page offers now: {index, name, required} (index past the list at the end).
+const offered = (page) => page.evaluate(() => {
+  const s = window.scanrig.submit;
+  const lm = document.querySelectorAll('#lm-list li')[s.current];
+  return {index: s.current, name: lm ? lm.textContent : null,
+          required: lm ? lm.classList.contains('required') : false};
+});
+
+async function submit(browser, report, [scan, landmarksFile, outDir, settings = '']) {
+  const truth = JSON.parse(fs.readFileSync(landmarksFile, 'utf8')).points;
+  const page = await newPage(browser, report);
+  await page.goto(`${base}/#submit`);
+  await page.waitForFunction(() => window.scanrig && window.scanrig.submit);
+  await enterToken(page);
+  const input = await page.$('#scan-file');
+  await input.uploadFile(scan);
+  await page.waitForFunction(() => /triangles/.test(document.getElementById('scan-status').textContent),
+                             {timeout: 60000});
+  report.scan_status = await page.$eval('#scan-status', (e) => e.textContent);
+  const clicked = [], missed = [];
+  for (let guard = 0; guard < 100; ++guard) {
+    const lm = await offered(page);
+    if (!lm.name) break;
+    const p = truth[lm.name];
+    if (p && kClicked.has(lm.name)) {
+      // Where the true point is drawn, in page pixels.
+      const [x, y] = await page.evaluate((q) => {
+        const view = window.scanrig.submit.view;
+        const v = view.camera.position.clone().set(q[0], q[1], q[2]).project(view.camera);
+        const r = view.canvas.getBoundingClientRect();
+        return [r.left + (v.x + 1) / 2 * r.width, r.top + (1 - v.y) / 2 * r.height];
+      }, p);
+      await page.mouse.click(x, y);
+      const after = await offered(page);
+      if (after.index !== lm.index) {
+        clicked.push(lm.name);
+        continue;
+      }
+      missed.push(lm.name);
+    }
+    if (lm.required) throw new Error(`required landmark ${lm.name} could not be placed`);
+    await page.click('#lm-skip');
+  }
+  report.clicked = clicked;
+  report.missed = missed;
+  report.landmarks_json = await page.evaluate(() => window.scanrig.submit.landmarksJson());
+  if (settings) await page.type('#settings', settings);
+  await page.screenshot({path: path.join(outDir, 'submit.png')});
+  report.submit_enabled = await page.$eval('#submit-button', (b) => !b.disabled);
+  await page.click('#submit-button');
+  const started = Date.now();
+  await page.waitForFunction((t) => t.includes(document.getElementById('job-status').dataset.state),
+                             {timeout: 15 * 60 * 1000, polling: 500}, kTerminal);
+  report.job_seconds = (Date.now() - started) / 1000;
+  report.state = await page.$eval('#job-status', (e) => e.dataset.state);
+  report.job_status = await page.$eval('#job-status', (e) => e.textContent);
+  report.upload_status = await page.$eval('#upload-status', (e) => e.textContent);
+  report.job_id = report.job_status.match(/job (j-[0-9a-f]+)/)[1];
+  await page.screenshot({path: path.join(outDir, 'submit_done.png')});
+  if (report.state === 'JOB_STATE_SUCCEEDED') {
+    await page.click('#view-link');
+    await viewChecks(page, report, outDir);
+  }
+}
+
+// What the view canvas shows, from its pixels: the avatar's silhouette (the pixels that change
+// when it is hidden), how much of its projected bounding box that fills, how many silhouette
+// pixels lie outside the box, and a sample of the pixels to compare two frames.
+const canvasState = (page) => page.evaluate(() => {
+  const v = window.scanrig.view.view;
+  const object = window.scanrig.view.shown.object;
+  const gl = v.renderer.getContext();
+  const w = gl.drawingBufferWidth, h = gl.drawingBufferHeight;
+  const draw = () => {
+    v.renderer.render(v.scene, v.camera);
+    const px = new Uint8Array(w * h * 4);
+    gl.readPixels(0, 0, w, h, gl.RGBA, gl.UNSIGNED_BYTE, px);
+    return px;
+  };
+  const shown = draw();
+  const triangles = v.renderer.info.render.triangles;
+  object.visible = false;
+  const empty = draw();
+  object.visible = true;
+  // The box from the drawn (skinned) vertices, projected to pixels.
+  object.updateMatrixWorld(true);
+  const p = v.camera.position.clone();
+  let x0 = w, x1 = 0, y0 = h, y1 = 0;
+  object.traverse((o) => {
+    if (!o.isMesh) return;
+    const n = o.geometry.attributes.position.count, step = Math.max(1, Math.floor(n / 4000));
+    for (let i = 0; i < n; i += step) {
+      if (o.isSkinnedMesh) o.getVertexPosition(i, p); else p.fromBufferAttribute(o.geometry.attributes.position, i);
+      p.applyMatrix4(o.matrixWorld).project(v.camera);
+      const x = (p.x + 1) / 2 * w, y = (p.y + 1) / 2 * h;
+      x0 = Math.min(x0, x); x1 = Math.max(x1, x); y0 = Math.min(y0, y); y1 = Math.max(y1, y);
+    }
+  });
+  let inside = 0, outside = 0, boxPixels = 0;
+  for (let y = 0; y < h; ++y) {
+    for (let x = 0; x < w; ++x) {
+      const i = 4 * (y * w + x);
+      const covered = Math.abs(shown[i] - empty[i]) + Math.abs(shown[i + 1] - empty[i + 1]) +
+                      Math.abs(shown[i + 2] - empty[i + 2]) > 6;
+      const inBox = x >= x0 - 2 && x <= x1 + 2 && y >= y0 - 2 && y <= y1 + 2;
+      if (inBox) ++boxPixels;
+      if (covered && inBox) ++inside;
+      if (covered && !inBox) ++outside;
+    }
+  }
+  const signature = [];
+  for (let i = 0; i < shown.length; i += 4 * 97) signature.push(shown[i] + shown[i + 1] + shown[i + 2]);
+  return {box_fill: inside / Math.max(boxPixels, 1), silhouette_pixels: inside + outside,
+          outside_pixels: outside, triangles, signature};
+});
+
+async function showLevel(page, level) {
+  await page.click(`#level-buttons button[data-level="${level}"]`);
+  await page.waitForFunction((l) => document.getElementById('view-status').dataset.level === l &&
+                                    / in \d+ ms$/.test(document.getElementById('view-status').textContent),
+                             {timeout: 120000}, level);
+  return page.$eval('#view-status', (e) => e.textContent);
+}
+
+async function viewChecks(page, report, outDir, started = Date.now()) {
+  await page.waitForFunction(() => document.getElementById('view-status').dataset.level === '0',
+                             {timeout: 120000});
+  report.view_first_level_ms = Date.now() - started;
+  report.levels = {};
+  for (const level of ['0', '1', '2', '3']) {
+    const t0 = Date.now();
+    const status = await showLevel(page, level);
+    const s = await canvasState(page);
+    report.levels[`L${level}`] = {status, load_ms: Date.now() - t0, triangles: s.triangles,
+                                  box_fill: s.box_fill, silhouette_pixels: s.silhouette_pixels,
+                                  outside_pixels: s.outside_pixels};
+    await page.screenshot({path: path.join(outDir, `view_L${level}.png`)});
+  }
+  // Two frames of the walk, 0.3 s apart, on level 1.
+  await showLevel(page, '1');
+  const a = await canvasState(page);
+  await new Promise((r) => setTimeout(r, 300));
+  const b = await canvasState(page);
+  report.walk_changed_samples = a.signature.filter((v, i) => Math.abs(v - b.signature[i]) > 6).length;
+  report.walk_samples = a.signature.length;
+  await showLevel(page, 'heat');
+  await page.screenshot({path: path.join(outDir, 'view_heatmap.png')});
+  report.error_rows = await page.$$eval('#error-table tr', (rows) => rows.length - 1);
+  report.plot_lines = await page.$$eval('#error-plot polyline', (l) => l.length);
+  report.downloads = await page.$$eval('#downloads button', (b) => b.map((x) => x.textContent));
+}
+
+async function view(browser, report, [jobId, outDir]) {
+  const page = await newPage(browser, report);
+  // The token as a returning user's tab has it, so the page's first request carries it.
+  await page.evaluateOnNewDocument((t) => sessionStorage.setItem('scanrig-token', t), token);
+  const t0 = Date.now();
+  await page.goto(`${base}/#view/${jobId}`);
+  await viewChecks(page, report, outDir, t0);  // view_first_level_ms: from the navigation
+}
+
+(async () => {
+  const report = {console: []};
+  const browser = await puppeteer.launch({
+    executablePath: process.env.SCANRIG_CHROMIUM || '/usr/bin/chromium',
+    headless: true,
+    // Root in a container: no sandbox. SwiftShader gives WebGL without a GPU.
+    args: ['--no-sandbox', '--use-angle=swiftshader', '--enable-unsafe-swiftshader'],
+  });
+  try {
+    if (mode === 'submit') await submit(browser, report, rest);
+    else if (mode === 'view') await view(browser, report, rest);
+    else throw new Error(`unknown mode ${mode}`);
+  } catch (e) {
+    report.error = e.message;
+  } finally {
+    await browser.close();
+  }
+  console.log(JSON.stringify(report));
+})().catch((e) => {
+  console.error(`web_page.js: ${e}`);
+  process.exit(2);
+});
