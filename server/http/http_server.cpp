@@ -177,6 +177,20 @@ HttpServer::HttpServer(HttpServerSettings settings) : settings_(std::move(settin
                                                                   {"gltf", "model/gltf+json"}}) {
     server_->set_file_extension_and_mimetype_mapping(ext, type);
   }
+  // Static files go out as they are, not compressed: the library compresses a body with
+  // brotli at its highest quality, which takes seconds for three.js's 1.5 MB module under
+  // load (a web page's first load waited 10 s for it). It does not compress a response of
+  // known length from a content provider, so the file read is handed over as one.
+  server_->set_file_request_handler([](const httplib::Request&, httplib::Response& res) {
+    auto body = std::make_shared<std::string>(std::move(res.body));
+    res.body.clear();
+    const std::string type = res.get_header_value("Content-Type");
+    res.headers.erase("Content-Type");
+    res.set_content_provider(
+        body->size(), type, [body](size_t offset, size_t length, httplib::DataSink& sink) {
+          return sink.write(body->data() + offset, std::min(length, body->size() - offset));
+        });
+  });
 }
 
 HttpServer::~HttpServer() { stop(); }

@@ -147,8 +147,10 @@ TEST(HttpServer, ServesStaticFoldersWithTheirTypesAndNothingOutside) {
   const auto put = [](const fs::path& p, const std::string& text) {
     std::ofstream(p, std::ios::binary) << text;
   };
+  // Large enough for the library to compress it, were it compressing files.
+  const std::string script = "export const x = '" + std::string(20'000, 'x') + "';";
   put(root / "web" / "index.html", "<!doctype html>home");
-  put(root / "web" / "pages" / "app.js", "export const x = 1;");
+  put(root / "web" / "pages" / "app.js", script);
   put(root / "lib" / "build" / "lib.module.js", "export const y = 2;");
   put(root / "lib" / "decoder.wasm", std::string("\0asm", 4));
   put(root / "lib" / "model.glb", "glTF");
@@ -156,19 +158,21 @@ TEST(HttpServer, ServesStaticFoldersWithTheirTypesAndNothingOutside) {
   Started s = start_with_routes(
       {.static_dirs = {{"/vendor/lib/", (root / "lib").string()}, {"/", (root / "web").string()}}});
   const auto get = [&](const std::string& path) { return s.client->Get(path); };
+  s.client->set_decompress(false);  // what the server sent, as it sent it
   struct Expect {
     std::string path, type, body;
   };
   for (const Expect& e : std::vector<Expect>{
            {"/", "text/html", "<!doctype html>home"},
            {"/index.html", "text/html", "<!doctype html>home"},
-           {"/pages/app.js", "text/javascript", "export const x = 1;"},
+           {"/pages/app.js", "text/javascript", script},
            {"/vendor/lib/build/lib.module.js", "text/javascript", "export const y = 2;"},
            {"/vendor/lib/decoder.wasm", "application/wasm", std::string("\0asm", 4)},
            {"/vendor/lib/model.glb", "model/gltf-binary", "glTF"}}) {
-    auto r = get(e.path);
+    auto r = s.client->Get(e.path, {{"Accept-Encoding", "br, gzip"}});
     ASSERT_TRUE(r) << e.path;
     EXPECT_EQ(r->status, 200) << e.path;
+    EXPECT_FALSE(r->has_header("Content-Encoding")) << e.path << ": files are sent as they are";
     EXPECT_EQ(r->get_header_value("Content-Type"), e.type) << e.path;
     EXPECT_EQ(r->body, e.body) << e.path;
   }
