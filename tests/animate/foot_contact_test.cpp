@@ -22,64 +22,85 @@ double rotation_angle(const Mat3& r) {
   return std::acos(std::clamp(0.5 * (r(0, 0) + r(1, 1) + r(2, 2) - 1.0), -1.0, 1.0));
 }
 
-TEST(FootContact, BvhWithAReferenceFrameFirstIsDetected) {
-  // Frame 0 stands still in the reference pose, frames 1.. rotate the joint by 1 degree a frame
-  // from 60 degrees on: the first step is a 60-degree jump.
+// A one-joint clip: frame f's knee angle (degrees) is `angles[f]`.
+std::string knee_clip(const std::vector<double>& angles) {
   std::string bvh =
       "HIERARCHY\nROOT hips\n{\n  OFFSET 0 0 0\n  CHANNELS 6 Xposition Yposition Zposition "
       "Zrotation Xrotation Yrotation\n  JOINT knee\n  {\n    OFFSET 0 -40 0\n    CHANNELS 3 "
       "Zrotation Xrotation Yrotation\n    End Site\n    {\n      OFFSET 0 -40 0\n    }\n  }\n}\n"
-      "MOTION\nFrames: 6\nFrame Time: 0.1\n0 90 0 0 0 0 0 0 0\n";
-  for (int f = 1; f < 6; ++f) bvh += "0 90 0 0 0 0 " + std::to_string(60 + f) + " 0 0\n";
-  auto clip = parse_bvh(bvh);
+      "MOTION\nFrames: " +
+      std::to_string(angles.size()) + "\nFrame Time: 0.1\n";
+  for (double a : angles) bvh += "0 90 0 0 0 0 " + std::to_string(a) + " 0 0\n";
+  return bvh;
+}
+
+TEST(FootContact, BvhReferenceFramesBeforeTheMotionAreDetected) {
+  // Frame 0 stands still in the reference pose, frames 1.. rotate the joint by 1 degree a frame
+  // from 60 degrees on: the first step is a 60-degree jump.
+  std::vector<double> angles = {0};
+  for (int f = 1; f < 12; ++f) angles.push_back(60 + f);
+  auto clip = parse_bvh(knee_clip(angles));
   ASSERT_TRUE(clip.ok()) << clip.status();
-  EXPECT_TRUE(starts_with_reference_frame(*clip));
+  EXPECT_EQ(reference_lead_in_frames(*clip), 1);
   EXPECT_NEAR(bvh_frame_change_rad(*clip, 0, 1), 61 * M_PI / 180, 1e-9);
-  // The same motion without the still first frame: nothing to drop.
-  bvh.replace(bvh.find("Frames: 6"), 9, "Frames: 5");
-  bvh.erase(bvh.find("0 90 0 0 0 0 0 0 0\n"), 19);
-  clip = parse_bvh(bvh);
-  ASSERT_TRUE(clip.ok()) << clip.status();
-  EXPECT_FALSE(starts_with_reference_frame(*clip));
+  // A glitch later in the clip (a 90-degree flip and back) does not hide it.
+  angles[8] += 90;
+  clip = parse_bvh(knee_clip(angles));
+  ASSERT_TRUE(clip.ok());
+  EXPECT_EQ(reference_lead_in_frames(*clip), 1);
+  // A blend from the reference pose into the motion over three frames: all three go.
+  angles = {0, 25, 50, 75};
+  for (int f = 4; f < 14; ++f) angles.push_back(72 + f);
+  clip = parse_bvh(knee_clip(angles));
+  ASSERT_TRUE(clip.ok());
+  EXPECT_EQ(reference_lead_in_frames(*clip), 3);
+  // The motion without the reference frame: nothing to drop.
+  angles.clear();
+  for (int f = 1; f < 12; ++f) angles.push_back(60 + f);
+  clip = parse_bvh(knee_clip(angles));
+  ASSERT_TRUE(clip.ok());
+  EXPECT_EQ(reference_lead_in_frames(*clip), 0);
+}
+
+// The walk clips' lead-ins, read off the files: cmu_12_03 starts with a T-pose frame; cmu_02_02
+// with a near-rest pose its arms leave at 20-31 degrees per 120 Hz frame for four frames (the
+// elbow then jumped 100.7 degrees in the first 30 Hz step); makehuman_walk1 starts in motion.
+int known_lead_in(const std::string& file) {
+  if (file == "cmu_12_03.bvh") return 1;
+  if (file == "cmu_02_02.bvh") return 4;
+  return 0;
 }
 
 TEST(FootContact, WalkClipsKeepTheStandingFootOnTheFloorWithoutJumps) {
   SCANRIG_SHARED_DATA_OR_SKIP(data);
   const Template tmpl = make_mannequin();
   const Skeleton& s = tmpl.skeleton;
-  std::printf("%-22s %6s %5s %9s %9s %9s %9s %9s\n", "clip", "frames", "ref", "float_cm", "sink_cm",
-              "after_cm", "jump_deg", "clip_deg");
+  std::printf("%-22s %6s %5s %9s %9s %9s %9s %9s\n", "clip", "frames", "lead", "float_cm",
+              "sink_cm", "after_cm", "jump_deg", "clip_deg");
   for (testing::WalkClip& walk : testing::retargeted_walks(data, s)) {
     const char* file = walk.file.c_str();
     const BvhClip* clip = &walk.clip;
     const RetargetSettings& rs = walk.settings;
     RetargetResult* motion = &walk.motion;
+    EXPECT_EQ(motion->report.dropped_reference_frames, known_lead_in(walk.file))
+        << file << ": the reference frames before the motion";
     const auto planted = plant_feet(s, tmpl.mesh, &motion->poses);
     ASSERT_TRUE(planted.ok()) << planted.status();
 
-    // Left and right foot vertices as plant_feet picks them.
-    std::vector<int> feet[2];
-    for (int v = 0; v < tmpl.mesh.vertex_count(); ++v)
-      for (int k = 0; k < 4; ++k) {
-        if (tmpl.mesh.skin[v].weight[k] < 0.5) continue;
-        if (tmpl.mesh.skin[v].bone[k] == kLAnkle) feet[0].push_back(v);
-        if (tmpl.mesh.skin[v].bone[k] == kRAnkle) feet[1].push_back(v);
-      }
     double worst_standing = 0, worst_sink = 0;
-    for (size_t f = 0; f < motion->poses.size(); ++f) {
-      const auto low = lowest_foot_points(s, tmpl.mesh, feet[0], feet[1], motion->poses[f]);
-      const double standing = std::min(low[0], low[1]) - planted->floor_y_m;
-      const double other = std::max(low[0], low[1]) - planted->floor_y_m;
-      worst_standing = std::max(worst_standing, std::abs(standing));
-      worst_sink = std::max(worst_sink, -other);
-      EXPECT_LT(std::abs(standing), 0.01) << file << " frame " << f << ": the standing foot (m)";
+    const auto feet = testing::foot_heights(s, tmpl.mesh, motion->poses, planted->floor_y_m);
+    for (size_t f = 0; f < feet.size(); ++f) {
+      worst_standing = std::max(worst_standing, std::abs(feet[f].standing_m));
+      worst_sink = std::max(worst_sink, -feet[f].other_m);
+      EXPECT_LT(std::abs(feet[f].standing_m), 0.01)
+          << file << " frame " << f << ": the standing foot (m)";
     }
     EXPECT_LT(worst_sink, 0.01) << file << ": the swinging foot never sinks into the floor";
 
     // Frame-to-frame rotation of every joint (global) against the clip's own largest one over
-    // the frames used.
+    // its motion (from the first frame after the known lead-in, at the same frame step).
     double ours = 0, theirs = 0;
-    const int first = motion->report.dropped_reference_frame ? 1 : 0;
+    const int first = known_lead_in(walk.file);
     for (size_t f = 0; f + 1 < motion->poses.size(); ++f) {
       const auto a = global_rotations(s, motion->poses[f]);
       const auto b = global_rotations(s, motion->poses[f + 1]);
@@ -88,12 +109,10 @@ TEST(FootContact, WalkClipsKeepTheStandingFootOnTheFloorWithoutJumps) {
       const int fa = first + int(f) * rs.frame_step;
       theirs = std::max(theirs, bvh_frame_change_rad(*clip, fa, fa + rs.frame_step));
     }
-    std::printf("%-22s %6zu %5s %9.2f %9.2f %9.3f %9.1f %9.1f\n", file, motion->poses.size(),
-                motion->report.dropped_reference_frame ? "drop" : "-",
-                100 * planted->max_float_before_m, 100 * planted->max_sink_before_m,
-                100 * worst_standing, ours * 180 / M_PI, theirs * 180 / M_PI);
-    // 0.02 rad (~1 degree): the swing onto the clip's bone direction and the DOF projection
-    // shift single frames by a fraction of a degree.
+    std::printf("%-22s %6zu %5d %9.2f %9.2f %9.3f %9.2f %9.2f\n", file, motion->poses.size(),
+                motion->report.dropped_reference_frames, 100 * planted->max_float_before_m,
+                100 * planted->max_sink_before_m, 100 * worst_standing, ours * 180 / M_PI,
+                theirs * 180 / M_PI);
     EXPECT_LE(ours, theirs + 0.02) << file << ": a joint jumps more than the clip ever does";
   }
 }

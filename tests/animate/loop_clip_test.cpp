@@ -102,6 +102,12 @@ TEST(LoopClip, WalkClipsLoopWithoutAJumpAndTheirFeetCanBePlanted) {
     ASSERT_TRUE(loop.ok()) << file << ": " << loop.status();
     const auto planted = plant_feet(s, tmpl.mesh, &motion->poses);
     ASSERT_TRUE(planted.ok()) << planted.status();
+    const auto feet = testing::foot_heights(s, tmpl.mesh, motion->poses, planted->floor_y_m);
+    for (size_t f = 0; f < feet.size(); ++f) {
+      EXPECT_LT(std::abs(feet[f].standing_m), 0.01)
+          << file << " frame " << f << " of the loop: the standing foot (m)";
+      EXPECT_GT(feet[f].other_m, -0.01) << file << " frame " << f << ": the other foot sinks";
+    }
     const auto [inside, seam] = steps(s, motion->poses);
     std::printf("%-22s %7d %7d %9.2f %9.2f %9.2f %9.2f\n", file, loop->frames_before, loop->frames,
                 clip_max * 180 / M_PI, loop->seam_step_before_rad * 180 / M_PI, seam * 180 / M_PI,

@@ -4,6 +4,7 @@
 #include <charconv>
 #include <cmath>
 #include <sstream>
+#include <vector>
 
 #include "absl/strings/str_cat.h"
 #include "absl/strings/string_view.h"
@@ -322,15 +323,16 @@ double bvh_frame_change_rad(const BvhClip& clip, int a, int b) {
   return worst;
 }
 
-bool starts_with_reference_frame(const BvhClip& clip, double factor, double min_jump_rad) {
-  if (clip.frame_count < 3) return false;
-  const double first = bvh_frame_change_rad(clip, 0, 1);
-  if (first <= min_jump_rad) return false;
-  double rest = 0;
-  for (int f = 1; f + 1 < clip.frame_count; ++f) {
-    rest = std::max(rest, bvh_frame_change_rad(clip, f, f + 1));
-  }
-  return first > factor * rest;
+int reference_lead_in_frames(const BvhClip& clip, double factor, double min_jump_rad) {
+  if (clip.frame_count < 3) return 0;
+  std::vector<double> change(clip.frame_count - 1);
+  for (int f = 0; f + 1 < clip.frame_count; ++f) change[f] = bvh_frame_change_rad(clip, f, f + 1);
+  std::vector<double> sorted = change;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const double jump = std::max(min_jump_rad, factor * sorted[sorted.size() / 2]);
+  int lead_in = 0;
+  while (lead_in < clip.frame_count / 2 && change[lead_in] > jump) ++lead_in;
+  return lead_in;
 }
 
 }  // namespace scanrig

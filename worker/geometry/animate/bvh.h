@@ -81,12 +81,14 @@ BvhFramePose bvh_frame_pose(const BvhClip& clip, int frame);
 /// Largest rotation (rad) of any joint's global frame between frames `a` and `b` (valid frames).
 double bvh_frame_change_rad(const BvhClip& clip, int a, int b);
 
-/// Whether frame 0 is a reference pose put before the motion (many exporters write the rig's
-/// T-pose as the first frame): its change to frame 1 exceeds both `min_jump_rad` and `factor`
-/// times the largest change between any later neighbouring frames. A clip of fewer than 3
-/// frames has none.
-bool starts_with_reference_frame(const BvhClip& clip, double factor = 3.0,
-                                 double min_jump_rad = 0.35);
+/// How many leading frames are a reference pose put before the motion, with the jump out of it:
+/// many exporters write the rig's T-pose or rest pose as frame 0, and some blend from it into
+/// the motion over a few frames (the CMU walk 02_02: arms swinging 20-31 degrees per 120 Hz
+/// frame for four frames). The longest run of leading frames each of whose change to the next
+/// exceeds both `min_jump_rad` and `factor` times the clip's median change between neighbouring
+/// frames -- the median, not the largest: one glitch later in a clip must not hide the lead-in.
+/// At most half the clip; a clip of fewer than 3 frames has none.
+int reference_lead_in_frames(const BvhClip& clip, double factor = 3.0, double min_jump_rad = 0.35);
 
 /// Rotation about a principal axis (0 = X, 1 = Y, 2 = Z) by `degrees`.
 Mat3 axis_rotation(int axis, double degrees);

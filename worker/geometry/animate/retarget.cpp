@@ -358,10 +358,10 @@ StatusOr<RetargetResult> retarget(const BvhClip& clip, const Skeleton& skeleton,
                                             absl::StrJoin(rm.missing, "', '"), "'"));
   }
 
-  int first = settings.first_frame;
-  const bool dropped =
-      settings.drop_reference_frame && first == 0 && starts_with_reference_frame(clip);
-  if (dropped) first = 1;
+  const int dropped = settings.drop_reference_frame && settings.first_frame == 0
+                          ? reference_lead_in_frames(clip)
+                          : 0;
+  const int first = settings.first_frame + dropped;
   if (first >= clip.frame_count) {
     return absl::InvalidArgumentError(
         absl::StrCat("first_frame ", first, " is past the clip's ", clip.frame_count, " frames"));
@@ -466,7 +466,7 @@ StatusOr<RetargetResult> retarget(const BvhClip& clip, const Skeleton& skeleton,
   rep.frames = frames;
   rep.frame_time_s = clip.frame_time_s * settings.frame_step;
   rep.leg_scale = scale;
-  rep.dropped_reference_frame = dropped;
+  rep.dropped_reference_frames = dropped;
   result.poses.reserve(frames);
   const Matrix3d Wt = W.transpose();
   for (int i = 0; i < frames; ++i) {

@@ -66,8 +66,9 @@ struct RetargetSettings {
   /// Weight of the full-rotation pull against the bone-direction fit for 1-2 DOF joints: small
   /// keeps the bone direction exact, larger keeps more of the clip's twist.
   double twist_weight = 0.1;
-  /// Drop frame 0 when it is the rig's reference pose rather than motion
-  /// (starts_with_reference_frame): a looping player would snap to it every loop.
+  /// Drop the leading frames that are the rig's reference pose and the jump out of it rather
+  /// than motion (reference_lead_in_frames): a looping player would snap to them every loop.
+  /// Only with first_frame = 0; a given first frame is taken as it is.
   bool drop_reference_frame = true;
   int first_frame = 0;
   int frame_count = -1;  ///< -1 = to the end of the clip
@@ -79,9 +80,10 @@ struct RetargetSettings {
 struct RetargetReport {
   std::string rig;
   int frames = 0;
-  double frame_time_s = 0;               ///< of the output (clip frame time * frame_step)
-  double leg_scale = 1;                  ///< our leg length / the clip's, in m per clip unit
-  bool dropped_reference_frame = false;  ///< frame 0 was the reference pose and was skipped
+  double frame_time_s = 0;  ///< of the output (clip frame time * frame_step)
+  double leg_scale = 1;     ///< our leg length / the clip's, in m per clip unit
+  /// Leading frames skipped as the reference pose and the jump out of it (drop_reference_frame).
+  int dropped_reference_frames = 0;
   /// Per joint: largest angle (rad) between our posed bone and the clip's bone over the frames
   /// (DOF limits and 1-2 DOF joints make it non-zero), and how many frames hit a bound.
   std::array<double, kJointCount> max_direction_error_rad{};
