@@ -5,10 +5,13 @@
 #include <cstring>
 #include <nlohmann/json.hpp>
 
+#include <cctype>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <map>
+#include <set>
 #include <sstream>
 #include <tuple>
 
@@ -84,6 +87,87 @@ TEST(ExportGlb, MannequinWithDisplacementAndAnimationIsValidGltf) {
 
   // The skin and mesh are checked by the validator above; read_rigged_glb's in-process
   // tinygltf file read is not used here (see the report: "FS callback not set" in this binary).
+}
+
+// Every joint node names its bone in Mixamo, Unity Humanoid and VRM 1.0 (node extras), each
+// scheme's required bones are there once, and the names mean what they say in glTF's frame: the
+// avatar faces +Z (its toes point there) and the "left" bones are on its left, +X.
+TEST(ExportGlb, EveryJointNodeCarriesItsHumanoidNamesAndTheAvatarFacesPlusZ) {
+  const Template t = mannequin_with_chart();
+  const fs::path out = fs::path(::testing::TempDir()) / "humanoid_names.glb";
+  GlbExportSettings gs;
+  gs.root_bone = true;
+  const Status s = export_rigged_glb(t.mesh, t.skeleton, nullptr, nullptr, out.string(), gs);
+  ASSERT_TRUE(s.ok()) << s;
+  const nlohmann::json g = testing::glb_json_chunk(out);
+  ASSERT_FALSE(g.is_discarded());
+  const nlohmann::json& nodes = g["nodes"];
+  std::vector<int> parent(nodes.size(), -1);
+  for (size_t n = 0; n < nodes.size(); ++n)
+    for (const auto& c : nodes[n].value("children", nlohmann::json::array())) parent[c] = int(n);
+  // World positions from the translations (the rest rotations are identity: see the T-pose test).
+  auto world = [&](int n) {
+    Vec3 p{};
+    for (; n >= 0; n = parent[n]) {
+      const nlohmann::json& tr = nodes[n].value("translation", nlohmann::json::array({0, 0, 0}));
+      p += Vec3{tr[0].get<double>(), tr[1].get<double>(), tr[2].get<double>()};
+    }
+    return p;
+  };
+  std::map<std::string, int> vrm;  // VRM name -> skin joint index
+  std::set<std::string> mixamo, unity;
+  const nlohmann::json& joints = g["skins"][0]["joints"];
+  for (size_t i = 0; i < joints.size(); ++i) {
+    const nlohmann::json& node = nodes[joints[i].get<int>()];
+    if (node["name"] == kRootBoneName) {
+      EXPECT_FALSE(node.contains("extras")) << "the root bone is no humanoid bone";
+      continue;
+    }
+    ASSERT_TRUE(node.contains("extras") && node["extras"].contains("humanoid")) << node["name"];
+    const nlohmann::json& h = node["extras"]["humanoid"];
+    const std::string m = h["mixamo"], u = h["unity"], v = h["vrm"];
+    EXPECT_EQ(m.rfind("mixamorig:", 0), 0u) << m;
+    EXPECT_TRUE(mixamo.insert(m).second) << m << " twice";
+    EXPECT_TRUE(unity.insert(u).second) << u << " twice";
+    EXPECT_TRUE(vrm.emplace(v, int(i)).second) << v << " twice";
+    EXPECT_EQ(v, std::string(1, char(std::tolower(u[0]))) + u.substr(1))
+        << "Unity's HumanBodyBones and VRM's humanBones name the same bone";
+  }
+  EXPECT_EQ(vrm.size(), size_t(kJointCount));
+  // The bones Unity's Humanoid avatar and VRM 1.0 require (the spine, head and limbs).
+  for (const char* b : {"hips", "spine", "head", "leftUpperArm", "leftLowerArm", "leftHand",
+                        "rightUpperArm", "rightLowerArm", "rightHand", "leftUpperLeg",
+                        "leftLowerLeg", "leftFoot", "rightUpperLeg", "rightLowerLeg", "rightFoot"})
+    EXPECT_TRUE(vrm.count(b)) << b << " is required";
+  ASSERT_TRUE(vrm.count("hips") && vrm.count("leftFoot") && vrm.count("head"));
+
+  const auto node_of = [&](const std::string& name) { return joints[vrm[name]].get<int>(); };
+  const Vec3 hips = world(node_of("hips"));
+  for (const auto& [name, joint] : vrm) {
+    const double x = world(joints[joint].get<int>()).x - hips.x;
+    if (name.rfind("left", 0) == 0) {
+      EXPECT_GT(x, 0.01) << name << " on the avatar's left (+X)";
+    } else if (name.rfind("right", 0) == 0) {
+      EXPECT_LT(x, -0.01) << name << " on the avatar's right";
+    }
+  }
+  EXPECT_GT(world(node_of("head")).y, hips.y + 0.3) << "+Y up";
+  // The toes: the left foot's vertices lie ahead of its ankle, along +Z.
+  const auto read = testing::read_standard_primitive(out);
+  ASSERT_TRUE(read.ok()) << read.status();
+  const Vec3 ankle = world(node_of("leftFoot"));
+  Vec3 ahead{};
+  int count = 0;
+  for (size_t v = 0; v < read->mesh.skin.size(); ++v)
+    for (int k = 0; k < SkinInfluences::kMaxInfluences; ++k)
+      if (read->mesh.skin[v].bone[k] == vrm["leftFoot"] && read->mesh.skin[v].weight[k] >= 0.5) {
+        ahead += read->mesh.positions[v] - ankle;
+        ++count;
+      }
+  ASSERT_GT(count, 0) << "vertices on the left foot";
+  ahead = ahead / count;
+  EXPECT_GT(ahead.z, 0.02) << "the foot reaches forward of the ankle: the avatar faces +Z";
+  EXPECT_GT(ahead.z, 3 * std::abs(ahead.x)) << "facing +Z, not turned";
 }
 
 // The float values of accessor `index` of a glb (tightly packed, as the export writes them).

@@ -4,6 +4,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
@@ -49,6 +50,24 @@ int run_logged(const std::string& cmd, const std::string& log_name, std::string*
   if (log.find(" 0 errors, 0 warnings") == std::string::npos) {
     return ::testing::AssertionFailure() << "gltf-validator warnings for " << path << ":\n" << log;
   }
+  return result;
+}
+
+::testing::AssertionResult passes_gltf_validator_decompressed(const std::filesystem::path& path) {
+  ::testing::AssertionResult result = passes_gltf_validator_without_warnings(path);
+  if (!result) return result;
+  const nlohmann::json g = glb_json_chunk(path);
+  const bool compressed = !g.is_discarded() && g.contains("extensionsUsed") &&
+                          std::find(g["extensionsUsed"].begin(), g["extensionsUsed"].end(),
+                                    "KHR_draco_mesh_compression") != g["extensionsUsed"].end();
+  if (!compressed) return result;
+  std::string error;
+  const std::filesystem::path decoded = decompress_draco_glb(path, &error);
+  if (decoded.empty()) {
+    return ::testing::AssertionFailure() << path << " does not decompress: " << error;
+  }
+  result = passes_gltf_validator_without_warnings(decoded);
+  std::filesystem::remove(decoded);
   return result;
 }
 

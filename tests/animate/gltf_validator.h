@@ -23,6 +23,12 @@ int run_logged(const std::string& cmd, const std::string& log_name, std::string*
 ::testing::AssertionResult passes_gltf_validator_without_warnings(
     const std::filesystem::path& path);
 
+/// passes_gltf_validator_without_warnings on `path` and, where it has Draco-compressed
+/// primitives, on its decompressed copy too (decompress_draco_glb, removed afterwards): the
+/// validator cannot look into Draco buffers, where zero-weight joint references or unnormalised
+/// normals would hide.
+::testing::AssertionResult passes_gltf_validator_decompressed(const std::filesystem::path& path);
+
 /// The JSON chunk of a .glb (12-byte header, then chunk length, type "JSON", text), read
 /// directly; a discarded value if the file is not a glb.
 nlohmann::json glb_json_chunk(const std::filesystem::path& path);

@@ -1,10 +1,12 @@
 // End to end through the CLI: `scanrig run` on a synthetic subject into a folder, then
 // `scanrig animate FOLDER --bvh cmu_12_03.bvh --level 2 --out DIR --frames 5`, for both
-// templates: exit codes, the frame meshes closed and manifold, both .glb files valid glTF, the
-// animated one loaded by assimp and three.js.
+// templates: exit codes, the frame meshes closed and manifold, every .glb of the run (the Draco
+// levels decompressed too) and the animated one valid without warnings, and all of them loaded
+// by assimp and three.js.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -73,7 +75,15 @@ void run_then_animate(const Template& tmpl, const std::string& makehuman_dir, co
         "preview_levels.png", "preview_heatmap_L2.png", "preview_displacement.png"}) {
     EXPECT_TRUE(fs::exists(result / name)) << tmpl.name << ": scanrig run wrote no " << name;
   }
-  EXPECT_TRUE(testing::passes_gltf_validator(result / "avatar.glb")) << tmpl.name;
+  // Every glb of the run, the Draco levels decompressed too.
+  std::vector<fs::path> glbs;
+  for (const auto& e : fs::directory_iterator(result))
+    if (e.path().extension() == ".glb") glbs.push_back(e.path());
+  std::sort(glbs.begin(), glbs.end());
+  EXPECT_EQ(glbs.size(), 7u)
+      << "avatar.glb and levels 1-3 (export.draco_max_level), plain and Draco";
+  for (const fs::path& glb : glbs)
+    EXPECT_TRUE(testing::passes_gltf_validator_decompressed(glb)) << tmpl.name;
 
   const fs::path frames = dir / "frames";
   const int animate_rc =
@@ -107,10 +117,12 @@ void run_then_animate(const Template& tmpl, const std::string& makehuman_dir, co
     }
     vertices = frame->vertex_count();
   }
-  EXPECT_TRUE(testing::passes_gltf_validator(frames / "animated.glb")) << tmpl.name;
-  // The animated level in the clients: the clip binds to the bones in three.js (no
-  // PropertyBinding warnings) and assimp reads each joint's channel.
-  const std::string missing = testing::expect_clients_load({frames / "animated.glb"});
+  EXPECT_TRUE(testing::passes_gltf_validator_without_warnings(frames / "animated.glb"))
+      << tmpl.name;
+  // The run's files and the animated one in the clients: the clip binds to the bones in three.js
+  // (no PropertyBinding warnings) and assimp reads each joint's channel.
+  glbs.push_back(frames / "animated.glb");
+  const std::string missing = testing::expect_clients_load(glbs);
   if (!missing.empty()) GTEST_SKIP() << "glTF clients not run: " << missing;
 }
 

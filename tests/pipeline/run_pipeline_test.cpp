@@ -117,16 +117,12 @@ TEST(RunPipeline, MannequinSubjectGivesAValidAvatarAndPreviewPictures) {
   for (int level = 1; level <= 3; ++level) {
     for (const std::string suffix : {".glb", ".draco.glb"}) {
       const fs::path file = out / ("avatar_L" + std::to_string(level) + suffix);
-      EXPECT_TRUE(testing::passes_gltf_validator_without_warnings(file)) << file;
+      EXPECT_TRUE(testing::passes_gltf_validator_decompressed(file)) << file;
       const json lg = testing::glb_json_chunk(file);
       ASSERT_FALSE(lg.is_discarded()) << file << " has a JSON chunk";
       EXPECT_EQ(lg["meshes"].size(), 1u) << file << ": one level";
-      if (suffix == ".glb") continue;
-      std::string error;
-      const fs::path decoded = testing::decompress_draco_glb(file, &error);
-      ASSERT_FALSE(decoded.empty()) << error;
-      EXPECT_TRUE(testing::passes_gltf_validator_without_warnings(decoded)) << decoded;
-      fs::remove(decoded);
+      EXPECT_EQ(lg.contains("extensionsRequired"), suffix == ".draco.glb")
+          << file << ": Draco only where compressed";
     }
   }
   EXPECT_EQ(stage["levels_glb_triangles"].get<int64_t>(), tmpl->mesh.face_count() * (4 + 16 + 64))
@@ -371,7 +367,7 @@ TEST(ExportStage, WithoutAMapWritesTheRiggedAvatarAndThePosedPicture) {
       << "no levels, heat map or map without a displacement image";
   EXPECT_FALSE(report->glb_has_displacement);
   EXPECT_LT(report->unpose_residual_m, 1e-12) << "inverse LBS of an exactly skinned mesh";
-  EXPECT_TRUE(testing::passes_gltf_validator(out / "avatar.glb"));
+  EXPECT_TRUE(testing::passes_gltf_validator_without_warnings(out / "avatar.glb"));
   const json g = testing::glb_json_chunk(out / "avatar.glb");
   ASSERT_FALSE(g.is_discarded());
   EXPECT_FALSE(g.contains("extensionsUsed")) << "no map, no extension";
@@ -396,7 +392,8 @@ TEST(ExportStage, WithoutAMapWritesTheRiggedAvatarAndThePosedPicture) {
 }
 
 // export.root_bone and export.t_pose: avatar.glb and the level files share one rig with the
-// root bone, bound with the upper arms horizontal, valid without warnings.
+// root bone, bound with the upper arms horizontal, valid without warnings (the Draco level
+// decompressed too).
 TEST(ExportStage, RootBoneAndTPoseRestInEveryFile) {
   const StatusOr<Template> tmpl = load_template("mannequin");
   ASSERT_TRUE(tmpl.ok()) << tmpl.status();
@@ -418,7 +415,7 @@ TEST(ExportStage, RootBoneAndTPoseRestInEveryFile) {
   const StatusOr<ExportReport> report = stage.finish(out.string(), &map, nullptr);
   ASSERT_TRUE(report.ok()) << report.status();
   for (const char* name : {"avatar.glb", "avatar_L1.glb", "avatar_L1.draco.glb"}) {
-    EXPECT_TRUE(testing::passes_gltf_validator_without_warnings(out / name)) << name;
+    EXPECT_TRUE(testing::passes_gltf_validator_decompressed(out / name)) << name;
     const json g = testing::glb_json_chunk(out / name);
     ASSERT_FALSE(g.is_discarded()) << name;
     EXPECT_EQ(g["nodes"][g["scenes"][0]["nodes"][0].get<int>()]["name"], kRootBoneName)
