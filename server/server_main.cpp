@@ -157,7 +157,7 @@ int main(int argc, char** argv) {
   CLI::App app{
       "scanrig-server: the scanrig front end (gRPC job and worker services, HTTP/JSON gateway)"};
   std::string config_path, data_dir = "scanrig-data", listen, worker_listen, http_listen;
-  std::string metrics_listen;
+  std::string metrics_listen, web_dir, three_dir;
   std::string log_level = "info";
   std::string worker_exe = self_dir() + "/../worker/scanrig-worker";
   std::string runner_exe = self_dir() + "/../worker/scanrig-runner";
@@ -175,6 +175,13 @@ int main(int argc, char** argv) {
   app.add_option("--http-listen", http_listen,
                  "host:port of the HTTP/JSON gateway (docs/http_api.md; overrides the config's "
                  "http.listen; port 0 picks a free one, written to DATA/http.addr)");
+  app.add_option("--web-dir", web_dir,
+                 "the web page's folder (the repository's web/), served by the HTTP gateway "
+                 "under / (overrides the config's http.web_dir)");
+  app.add_option("--three-dir", three_dir,
+                 "three.js's npm package folder, served under /vendor/three/ for the web page "
+                 "(overrides http.three_dir; deploy/install-deps.sh installs it in "
+                 "build/tools/threejs/node_modules/three)");
   app.add_option("--metrics-listen", metrics_listen,
                  "host:port of the Prometheus /metrics endpoint (overrides the config's "
                  "metrics_listen; port 0 picks a free one, written to DATA/metrics.addr)");
@@ -216,6 +223,8 @@ int main(int argc, char** argv) {
   if (!listen.empty()) config->listen = listen;
   if (!worker_listen.empty()) config->worker_listen = worker_listen;
   if (!http_listen.empty()) config->http_listen = http_listen;
+  if (!web_dir.empty()) config->http_web_dir = fs::absolute(web_dir).string();
+  if (!three_dir.empty()) config->http_three_dir = fs::absolute(three_dir).string();
   if (!metrics_listen.empty()) config->metrics_listen = metrics_listen;
   if (check_config) {
     if (auto s = config->validate(); !s.ok()) {
