@@ -29,11 +29,13 @@ add_dependencies(pipeline_cli_test scanrig)
 scanrig_test(pipeline_subject_levels_test SOURCES subject_levels_test.cpp
   LIBS scanrig_pipeline scanrig_synth scanrig_model nlohmann_json::nlohmann_json)
 
-# A shared statue (../shared/data/scans_fullbody, skipped where absent) through run_pipeline, and
-# avatar.glb read as standard glTF, skinned into the registered pose and rendered beside the scan.
+# A shared statue (../shared/data/scans_fullbody, skipped where absent) and a synthetic subject
+# through run_pipeline, and avatar.glb read as standard glTF, skinned into the registered pose and
+# rendered beside the scan.
 scanrig_test(pipeline_statue_render_test
   SOURCES statue_render_test.cpp ../animate/standard_gltf.cpp ../animate/gltf_validator.cpp
-  LIBS scanrig_pipeline scanrig_animate_export scanrig_model scanrig_render scanrig_io scanrig_mesh
+  LIBS scanrig_pipeline scanrig_animate_export scanrig_synth scanrig_model scanrig_render scanrig_io
+       scanrig_mesh
        scanrig_map_image_io draco::draco nlohmann_json::nlohmann_json)
 target_compile_definitions(pipeline_statue_render_test PRIVATE SCANRIG_BINARY_DIR="${CMAKE_BINARY_DIR}")
 
