@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <future>
+#include <optional>
 
 #include "absl/strings/str_cat.h"
 #include "animate/animate_result.h"
@@ -157,6 +159,91 @@ StatusOr<ExportReport> ExportStage::finish(const std::string& out_dir,
     report_.seconds_png += png_watch.seconds();
     return absl::OkStatus();
   };
+  // The map's picture first: the glb part below takes the image.
+  Image map_picture;
+  if (settings_.pictures && displacement) {
+    const Stopwatch render_watch;
+    SCANRIG_ASSIGN_OR_RETURN(
+        map_picture,
+        displacement_picture(*displacement, covered, settings_.displacement_picture_size,
+                             &report_.displacement_picture_range_m));
+    report_.seconds_render += render_watch.seconds();
+  }
+
+  // The level files are reconstructed, skinned and encoded on a thread of their own while this
+  // one renders the pictures and writes avatar.glb: the stage is the run's serial tail.
+  struct LevelFiles {
+    std::vector<std::string> files;
+    int64_t bytes = 0, triangles = 0;
+    double seconds = 0;
+  } level_files;
+  std::vector<std::string> glb_files;  // normal_map.png, avatar.glb: after the pictures
+  std::optional<AnimatableResult> rest;
+  const TriangleMesh* control = nullptr;
+  const Skeleton* skeleton = nullptr;
+  TPoseRest t_pose;
+  GlbExportSettings gs;
+  BakedNormalMap baked;
+  std::future<Status> levels_written;  // declared after what it reads: joined first
+  Stopwatch laps;
+  double normal_map_seconds = 0;
+  if (settings_.glb) {
+    SCANRIG_ASSIGN_OR_RETURN(rest, make_animatable_result(tmpl_, fitted_, pose_,
+                                                          displacement ? std::move(*displacement)
+                                                                       : DisplacementImage{}));
+    report_.unpose_residual_m = rest->unpose_residual_m;
+    // The rest every file is bound in: the template's A-pose, or the T-pose.
+    control = &rest->rest_control;
+    skeleton = &rest->skeleton;
+    if (settings_.t_pose) {
+      SCANRIG_ASSIGN_OR_RETURN(t_pose, t_pose_rest(rest->rest_control, rest->skeleton));
+      control = &t_pose.control;
+      skeleton = &t_pose.skeleton;
+    }
+    report_.seconds_unpose = laps.lap();
+    gs.mesh_name = "avatar";
+    gs.root_bone = settings_.root_bone;
+    if (settings_.t_pose) gs.rest_rotations = &t_pose.rotation;
+    if (displacement) gs.displacement_png = displacement_png;
+    gs.normal_map = displacement && settings_.normal_map_size > 0;
+    if (gs.normal_map) {
+      gs.normal_map_settings.size = settings_.normal_map_size;
+      SCANRIG_ASSIGN_OR_RETURN(
+          baked, bake_control_normal_map(*control, rest->displacement, gs.normal_map_settings));
+      SCANRIG_RETURN_IF_ERROR(write_file_atomically((dir / "normal_map.png").string(),
+                                                    baked.png.data(), baked.png.size()));
+      glb_files.push_back("normal_map.png");
+      report_.normal_map_mean_tilt_rad = baked.report.mean_tilt_rad;
+      gs.baked_normal_map = &baked;
+    }
+    normal_map_seconds = laps.lap();
+    if (displacement && settings_.draco_max_level > 0) {
+      levels_written = std::async(std::launch::async, [&, level_gs = gs]() mutable -> Status {
+        const Stopwatch levels_watch;
+        const DracoLevelSettings draco;
+        for (int level = 1; level <= settings_.draco_max_level; ++level) {
+          SCANRIG_ASSIGN_OR_RETURN(const ReconstructedMesh rec,
+                                   reconstruct_level(*control, rest->displacement, level));
+          level_files.triangles += rec.mesh.face_count();
+          const std::string name = absl::StrCat("avatar_L", level);
+          LevelGlbPaths paths;
+          paths.plain = (dir / (name + ".glb")).string();
+          if (settings_.level_draco) paths.draco = (dir / (name + ".draco.glb")).string();
+          level_gs.mesh_name = name;
+          SCANRIG_RETURN_IF_ERROR(export_level_glb(*control, *skeleton, rec, &rest->displacement,
+                                                   paths, level_gs, draco));
+          for (const std::string& file : {paths.plain, paths.draco}) {
+            if (file.empty()) continue;
+            std::error_code ec;
+            level_files.bytes += static_cast<int64_t>(fs::file_size(file, ec));
+            level_files.files.push_back(fs::path(file).filename().string());
+          }
+        }
+        level_files.seconds = levels_watch.seconds();
+        return absl::OkStatus();
+      });
+    }
+  }
   if (settings_.pictures) {
     RenderReport rr;
     SCANRIG_ASSIGN_OR_RETURN(const Image fitted,
@@ -172,79 +259,28 @@ StatusOr<ExportReport> ExportStage::finish(const std::string& out_dir,
           write_picture("preview_heatmap_" + report_.heat_map_level + ".png", heat_map_));
     }
     if (displacement) {
-      const Stopwatch render_watch;
-      SCANRIG_ASSIGN_OR_RETURN(
-          const Image map,
-          displacement_picture(*displacement, covered, settings_.displacement_picture_size,
-                               &report_.displacement_picture_range_m));
-      report_.seconds_render += render_watch.seconds();
-      SCANRIG_RETURN_IF_ERROR(write_picture("preview_displacement.png", map));
+      SCANRIG_RETURN_IF_ERROR(write_picture("preview_displacement.png", map_picture));
     }
   }
   if (settings_.glb) {
-    Stopwatch laps;
-    SCANRIG_ASSIGN_OR_RETURN(
-        const AnimatableResult rest,
-        make_animatable_result(tmpl_, fitted_, pose_,
-                               displacement ? std::move(*displacement) : DisplacementImage{}));
-    report_.unpose_residual_m = rest.unpose_residual_m;
-    // The rest every file is bound in: the template's A-pose, or the T-pose.
-    const TriangleMesh* control = &rest.rest_control;
-    const Skeleton* skeleton = &rest.skeleton;
-    TPoseRest t_pose;
-    if (settings_.t_pose) {
-      SCANRIG_ASSIGN_OR_RETURN(t_pose, t_pose_rest(rest.rest_control, rest.skeleton));
-      control = &t_pose.control;
-      skeleton = &t_pose.skeleton;
-    }
-    report_.seconds_unpose = laps.lap();
-    std::error_code ec;
-    GlbExportSettings gs;
-    gs.mesh_name = "avatar";
-    gs.root_bone = settings_.root_bone;
-    if (settings_.t_pose) gs.rest_rotations = &t_pose.rotation;
-    if (displacement) gs.displacement_png = displacement_png;
-    BakedNormalMap baked;
-    gs.normal_map = displacement && settings_.normal_map_size > 0;
-    if (gs.normal_map) {
-      gs.normal_map_settings.size = settings_.normal_map_size;
-      SCANRIG_ASSIGN_OR_RETURN(
-          baked, bake_control_normal_map(*control, rest.displacement, gs.normal_map_settings));
-      SCANRIG_RETURN_IF_ERROR(write_file_atomically((dir / "normal_map.png").string(),
-                                                    baked.png.data(), baked.png.size()));
-      report_.files.push_back("normal_map.png");
-      report_.normal_map_mean_tilt_rad = baked.report.mean_tilt_rad;
-      gs.baked_normal_map = &baked;
-    }
+    laps.lap();
     const fs::path path = dir / "avatar.glb";
     SCANRIG_RETURN_IF_ERROR(export_rigged_glb(*control, *skeleton,
-                                              displacement ? &rest.displacement : nullptr, nullptr,
+                                              displacement ? &rest->displacement : nullptr, nullptr,
                                               path.string(), gs));
+    std::error_code ec;
     report_.glb_bytes = static_cast<int64_t>(fs::file_size(path, ec));
     report_.glb_has_displacement = displacement != nullptr;
-    report_.files.push_back("avatar.glb");
-    report_.seconds_glb = laps.lap();
-    if (displacement && settings_.draco_max_level > 0) {
-      const DracoLevelSettings draco;
-      for (int level = 1; level <= settings_.draco_max_level; ++level) {
-        SCANRIG_ASSIGN_OR_RETURN(const ReconstructedMesh rec,
-                                 reconstruct_level(*control, rest.displacement, level));
-        report_.levels_glb_triangles += rec.mesh.face_count();
-        const std::string name = absl::StrCat("avatar_L", level);
-        LevelGlbPaths paths;
-        paths.plain = (dir / (name + ".glb")).string();
-        if (settings_.level_draco) paths.draco = (dir / (name + ".draco.glb")).string();
-        gs.mesh_name = name;
-        SCANRIG_RETURN_IF_ERROR(
-            export_level_glb(*control, *skeleton, rec, &rest.displacement, paths, gs, draco));
-        for (const std::string& file : {paths.plain, paths.draco}) {
-          if (file.empty()) continue;
-          report_.levels_glb_bytes += static_cast<int64_t>(fs::file_size(file, ec));
-          report_.files.push_back(fs::path(file).filename().string());
-        }
-      }
-      report_.seconds_levels_glb = laps.seconds();
+    glb_files.push_back("avatar.glb");
+    report_.seconds_glb = normal_map_seconds + laps.lap();
+    if (levels_written.valid()) {
+      SCANRIG_RETURN_IF_ERROR(levels_written.get());
+      glb_files.insert(glb_files.end(), level_files.files.begin(), level_files.files.end());
+      report_.levels_glb_bytes = level_files.bytes;
+      report_.levels_glb_triangles = level_files.triangles;
+      report_.seconds_levels_glb = level_files.seconds;
     }
+    report_.files.insert(report_.files.end(), glb_files.begin(), glb_files.end());
   }
   // Rendering during reconstruct counts too: it is what the stage adds to a run.
   report_.seconds_total = watch.seconds() + render_before;

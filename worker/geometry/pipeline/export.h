@@ -112,7 +112,8 @@ class ExportStage {
   /// scan) is moved from; `covered` (map_scan's, may be null) marks the texels a scan triangle
   /// wrote. `displacement_png`, if given, is encode_displacement_png of that image (the bytes
   /// of the map stage's displacement.png, handed over in memory), embedded in avatar.glb as is
-  /// rather than encoded again. Errors: what unposing or the glb writer report, files that
+  /// rather than encoded again. The level files are written on a second thread meanwhile.
+  /// Errors: what unposing or the glb writer report, files that
   /// cannot be written.
   StatusOr<ExportReport> finish(const std::string& out_dir, DisplacementImage* displacement,
                                 const std::vector<uint8_t>* covered,
