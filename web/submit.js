@@ -24,9 +24,11 @@ async function readScan(file) {
   const ext = file.name.toLowerCase().split('.').pop();
   const buffer = await file.arrayBuffer();
   if (ext === 'drc') {
+    // The loader hands its buffer over to a worker (detaching it): it decodes a copy.
+    const bytes = new Uint8Array(buffer);
     const geometry = await new Promise((resolve, reject) =>
-      dracoLoader.parse(buffer, resolve, reject));
-    return {geometry, bytes: new Uint8Array(buffer)};
+      dracoLoader.parse(buffer.slice(0), resolve, reject));
+    return {geometry, bytes};
   }
   let geometry;
   if (ext === 'ply') {

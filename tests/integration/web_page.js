@@ -4,7 +4,7 @@
 //   node web_page.js submit BASE_URL TOKEN SCAN LANDMARKS.json OUT_DIR [SETTINGS_JSON]
 //   node web_page.js view BASE_URL TOKEN JOB_ID OUT_DIR
 //
-// submit: chooses SCAN in the page, places the joint centres of kClicked from LANDMARKS.json
+// submit: chooses the subject as .obj and .drc (SCAN's folder) in the page, then SCAN (.ply) itself, places the joint centres of kClicked from LANDMARKS.json
 // (the subject's true joints) by a real mouse click at each joint's projection in the page's
 // front view (a ray landmark), skips the rest, submits, follows the job's events to its end; then `view`.
 // view: opens the job's view page and checks what it draws: the avatar's silhouette inside its
@@ -53,17 +53,41 @@ const offered = (page) => page.evaluate(() => {
           required: lm ? lm.classList.contains('required') : false};
 });
 
+// SCAN (a .ply) as an OBJ, written by three.js's OBJExporter, beside OUT_DIR's outputs.
+async function objOf(ply, outDir) {
+  const three = path.dirname(path.dirname(require.resolve('three')));
+  const load = (p) => import(require('url').pathToFileURL(path.join(three, p)).href);
+  const THREE = await load('build/three.module.js');
+  const {PLYLoader} = await load('examples/jsm/loaders/PLYLoader.js');
+  const {OBJExporter} = await load('examples/jsm/exporters/OBJExporter.js');
+  const bytes = fs.readFileSync(ply);
+  const geometry = new PLYLoader().parse(bytes.buffer.slice(bytes.byteOffset, bytes.byteOffset + bytes.length));
+  const file = path.join(outDir, 'scan.obj');
+  fs.writeFileSync(file, new OBJExporter().parse(new THREE.Mesh(geometry)));
+  return file;
+}
+
+// Chooses `file` in the page; the status line it shows once read.
+async function choose(page, file) {
+  const input = await page.$('#scan-file');
+  await input.uploadFile(file);
+  await page.waitForFunction((name) => {
+    const text = document.getElementById('scan-status').textContent;
+    return text.startsWith(`${name}:`) || text.startsWith('cannot');
+  }, {timeout: 60000}, path.basename(file));
+  return page.$eval('#scan-status', (e) => e.textContent);
+}
+
 async function submit(browser, report, [scan, landmarksFile, outDir, settings = '']) {
   const truth = JSON.parse(fs.readFileSync(landmarksFile, 'utf8')).points;
   const page = await newPage(browser, report);
   await page.goto(`${base}/#submit`);
   await page.waitForFunction(() => window.scanrig && window.scanrig.submit);
   await enterToken(page);
-  const input = await page.$('#scan-file');
-  await input.uploadFile(scan);
-  await page.waitForFunction(() => /triangles/.test(document.getElementById('scan-status').textContent),
-                             {timeout: 60000});
-  report.scan_status = await page.$eval('#scan-status', (e) => e.textContent);
+  // The three formats the page reads: the subject as .obj and .drc, then the .ply it submits.
+  report.formats = {obj: await choose(page, await objOf(scan, outDir)),
+                    drc: await choose(page, path.join(path.dirname(scan), 'scan.drc'))};
+  report.scan_status = await choose(page, scan);
   const clicked = [], missed = [];
   for (let guard = 0; guard < 100; ++guard) {
     const lm = await offered(page);

@@ -1,6 +1,7 @@
 // The web page (web/, docs/http_api.md "The web page") in Debian's headless Chromium, driven by
 // puppeteer-core (tests/integration/web_page.js), against a real front end and two workers on
-// 127.0.0.1: a synthetic subject is chosen in the page, its joints (the 12 limb joints, the
+// 127.0.0.1: a synthetic subject is chosen in the page (as .obj and .drc, then submitted as
+// .ply), its joints (the 12 limb joints, the
 // pelvis and the skull base) placed by mouse clicks at their projections, submitted and followed to
 // SUCCEEDED; the view page draws the avatar, switches levels, walks, shows the heat map, the error
 // table and plot and the downloads, with no console error. Registration from the clicked rays is
@@ -89,6 +90,15 @@ TEST(WebPage, SubmitThroughTheBrowserAndViewTheAvatar) {
   ASSERT_FALSE(r.contains("error")) << r["error"];
   EXPECT_TRUE(r["console"].empty()) << "console errors or warnings: " << r["console"].dump(1);
 
+  // The scan read from each format the page takes: the same surface.
+  for (const char* format : {"obj", "drc"}) {
+    EXPECT_NE(r["formats"][format].get<std::string>().find("12502 vertices, 25000 triangles"),
+              std::string::npos)
+        << format << ": " << r["formats"][format];
+  }
+  EXPECT_NE(r["scan_status"].get<std::string>().find("12502 vertices, 25000 triangles"),
+            std::string::npos)
+      << r["scan_status"];
   // Submit: every joint placed by a click, the required ones enforced, the job done.
   EXPECT_EQ(r["clicked"].size(), 14u) << r["clicked"].dump() << " missed " << r["missed"].dump();
   EXPECT_TRUE(r["submit_enabled"]);
