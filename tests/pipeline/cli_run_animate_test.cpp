@@ -1,12 +1,14 @@
 // End to end through the CLI: `scanrig run` on a synthetic subject into a folder, then
 // `scanrig animate FOLDER --bvh cmu_12_03.bvh --level 2 --out DIR --frames 5`, for both
-// templates: exit codes, the frame meshes closed and manifold, every .glb of the run (the Draco
-// levels decompressed too) and the animated one valid without warnings, and all of them loaded
-// by assimp and three.js.
+// templates: exit codes, the frame meshes closed, manifold and standing on the floor, every .glb
+// of the run (the Draco levels decompressed too) and the animated one valid without warnings, and
+// all of them loaded by assimp and three.js.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
 
 #include <algorithm>
+#include <cmath>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -18,6 +20,7 @@
 #include "animate/gltf_validator.h"
 #include "core/file_io.h"
 #include "io/mesh_file.h"
+#include "mesh/measure.h"
 #include "mesh/topology.h"
 #include "model/template.h"
 #include "pipeline/pipeline_support.h"
@@ -102,6 +105,13 @@ void run_then_animate(const Template& tmpl, const std::string& makehuman_dir, co
     EXPECT_GE(written, 3) << "a loop keeps at least the first half";
     EXPECT_LE(written, 5);
   }
+  // Feet on the floor the animation plants them on, the rest control's lowest vertex (avatar.glb
+  // is that control: its POSITION minimum): in every frame the detail surface's lowest vertex,
+  // the standing foot's sole, within 1 cm of it.
+  const nlohmann::json avatar = testing::glb_json_chunk(result / "avatar.glb");
+  ASSERT_FALSE(avatar.is_discarded());
+  const int position = avatar["meshes"][0]["primitives"][0]["attributes"]["POSITION"].get<int>();
+  const double floor_y_m = avatar["accessors"][position]["min"][1].get<double>();
   int64_t vertices = -1;
   for (int f = 0; f < written; ++f) {
     char name[32];
@@ -112,6 +122,10 @@ void run_then_animate(const Template& tmpl, const std::string& makehuman_dir, co
     EXPECT_TRUE(topology.closed())
         << tmpl.name << " " << name << ": " << topology.boundary_edge_count << " boundary edges";
     EXPECT_TRUE(topology.manifold()) << tmpl.name << " " << name << " is not manifold";
+    const double sole_m = compute_bounds(*frame).min.y - floor_y_m;
+    std::printf("%s %s: lowest vertex %.3f cm from the floor\n", tmpl.name.c_str(), name,
+                100 * sole_m);
+    EXPECT_LT(std::abs(sole_m), 0.01) << tmpl.name << " " << name << ": the standing foot (m)";
     if (vertices >= 0) {
       EXPECT_EQ(frame->vertex_count(), vertices) << "frames share the topology";
     }
