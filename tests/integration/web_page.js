@@ -116,7 +116,7 @@ async function submit(browser, report, [scan, landmarksFile, outDir, settings = 
   report.missed = missed;
   report.landmarks_json = await page.evaluate(() => window.scanrig.submit.landmarksJson());
   if (settings) await page.type('#settings', settings);
-  await page.screenshot({path: path.join(outDir, 'submit.png')});
+  await page.screenshot({path: path.join(outDir, 'submit.png'), fullPage: true});
   report.submit_enabled = await page.$eval('#submit-button', (b) => !b.disabled);
   await page.click('#submit-button');
   const started = Date.now();
@@ -127,7 +127,7 @@ async function submit(browser, report, [scan, landmarksFile, outDir, settings = 
   report.job_status = await page.$eval('#job-status', (e) => e.textContent);
   report.upload_status = await page.$eval('#upload-status', (e) => e.textContent);
   report.job_id = report.job_status.match(/job (j-[0-9a-f]+)/)[1];
-  await page.screenshot({path: path.join(outDir, 'submit_done.png')});
+  await page.screenshot({path: path.join(outDir, 'submit_done.png'), fullPage: true});
   if (report.state === 'JOB_STATE_SUCCEEDED') {
     await page.click('#view-link');
     await viewChecks(page, report, outDir);
@@ -215,7 +215,7 @@ async function viewChecks(page, report, outDir, started = Date.now()) {
   report.walk_changed_samples = a.signature.filter((v, i) => Math.abs(v - b.signature[i]) > 6).length;
   report.walk_samples = a.signature.length;
   await showLevel(page, 'heat');
-  await page.screenshot({path: path.join(outDir, 'view_heatmap.png')});
+  await page.screenshot({path: path.join(outDir, 'view_heatmap.png'), fullPage: true});
   report.error_rows = await page.$$eval('#error-table tr', (rows) => rows.length - 1);
   report.plot_lines = await page.$$eval('#error-plot polyline', (l) => l.length);
   report.downloads = await page.$$eval('#downloads button', (b) => b.map((x) => x.textContent));
