@@ -6,7 +6,8 @@
 //
 // submit: chooses the subject as .obj and .drc (SCAN's folder) in the page, then SCAN (.ply) itself, places the joint centres of kClicked from LANDMARKS.json
 // (the subject's true joints) by a real mouse click at each joint's projection in the page's
-// front view (a ray landmark), skips the rest, submits, follows the job's events to its end; then `view`.
+// front view (a ray landmark), skips the rest, submits (dropping the upload's first PATCH,
+// which the page must resume), follows the job's events to its end; then `view`.
 // view: opens the job's view page and checks what it draws: the avatar's silhouette inside its
 // projected bounds, the triangle count of each level (renderer.info), two walk frames that
 // differ, the heat map; screenshots into OUT_DIR. Prints one JSON object: what was measured,
@@ -29,11 +30,16 @@ const kClicked = new Set(['l_shoulder', 'l_elbow', 'l_wrist', 'r_shoulder', 'r_e
 async function newPage(browser, report) {
   const page = await browser.newPage();
   await page.setViewport({width: 1280, height: 860});
+  // What the browser says of a request the test drops on purpose is expected, not an error.
+  const dropped = (url) => report.dropped_patch && url === report.dropped_patch;
   page.on('console', (m) => {
-    if (['error', 'warn', 'warning'].includes(m.type())) report.console.push(`${m.type()}: ${m.text()}`);
+    if (!['error', 'warn', 'warning'].includes(m.type())) return;
+    (dropped(m.location().url) ? report.expected : report.console).push(`${m.type()}: ${m.text()}`);
   });
   page.on('pageerror', (e) => report.console.push(`uncaught: ${e.message}`));
-  page.on('requestfailed', (r) => report.console.push(`request failed: ${r.url()}`));
+  page.on('requestfailed', (r) => {
+    (dropped(r.url()) ? report.expected : report.console).push(`request failed: ${r.url()}`);
+  });
   page.on('response', (r) => {
     if (r.status() >= 400) report.console.push(`HTTP ${r.status()}: ${r.url()}`);
   });
@@ -118,15 +124,28 @@ async function submit(browser, report, [scan, landmarksFile, outDir, settings = 
   if (settings) await page.type('#settings', settings);
   await page.screenshot({path: path.join(outDir, 'submit.png'), fullPage: true});
   report.submit_enabled = await page.$eval('#submit-button', (b) => !b.disabled);
+  // The upload's first PATCH is cut as a dropped connection would cut it: the page must ask
+  // the server what it holds and resume.
+  await page.setRequestInterception(true);
+  page.on('request', (r) => {
+    if (r.method() === 'PATCH' && !report.dropped_patch) {
+      report.dropped_patch = r.url();
+      r.abort('connectionreset');
+    } else {
+      r.continue();
+    }
+  });
   await page.click('#submit-button');
   const started = Date.now();
-  await page.waitForFunction((t) => t.includes(document.getElementById('job-status').dataset.state),
-                             {timeout: 15 * 60 * 1000, polling: 500}, kTerminal);
+  await page.waitForFunction((t) => {
+    const status = document.getElementById('job-status');
+    return t.includes(status.dataset.state) || status.textContent.startsWith('submit failed');
+  }, {timeout: 15 * 60 * 1000, polling: 500}, kTerminal);
   report.job_seconds = (Date.now() - started) / 1000;
   report.state = await page.$eval('#job-status', (e) => e.dataset.state);
   report.job_status = await page.$eval('#job-status', (e) => e.textContent);
   report.upload_status = await page.$eval('#upload-status', (e) => e.textContent);
-  report.job_id = report.job_status.match(/job (j-[0-9a-f]+)/)[1];
+  report.job_id = (report.job_status.match(/job (j-[0-9a-f]+)/) || [])[1];
   await page.screenshot({path: path.join(outDir, 'submit_done.png'), fullPage: true});
   if (report.state === 'JOB_STATE_SUCCEEDED') {
     await page.click('#view-link');
@@ -231,7 +250,7 @@ async function view(browser, report, [jobId, outDir]) {
 }
 
 (async () => {
-  const report = {console: []};
+  const report = {console: [], expected: []};
   const browser = await puppeteer.launch({
     executablePath: process.env.SCANRIG_CHROMIUM || '/usr/bin/chromium',
     headless: true,

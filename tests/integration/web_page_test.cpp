@@ -103,6 +103,9 @@ TEST(WebPage, SubmitThroughTheBrowserAndViewTheAvatar) {
   EXPECT_EQ(r["clicked"].size(), 14u) << r["clicked"].dump() << " missed " << r["missed"].dump();
   EXPECT_TRUE(r["submit_enabled"]);
   ASSERT_EQ(r["state"], "JOB_STATE_SUCCEEDED") << r["job_status"];
+  // The upload resumed after its first piece was cut: the whole scan arrived.
+  EXPECT_NE(r.value("dropped_patch", ""), "") << "no upload piece was dropped";
+  EXPECT_EQ(r["upload_status"], "0.30 of 0.30 MB");
   std::printf("job through the page: %.1f s from submit to SUCCEEDED\n",
               r["job_seconds"].get<double>());
 
