@@ -14,12 +14,14 @@
 #include <algorithm>
 #include <cctype>
 #include <chrono>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <optional>
 #include <sstream>
 #include <thread>
+#include <vector>
 
 #include "proto/contract/ids.h"
 #include "proto/rpc_util.h"
@@ -205,10 +207,30 @@ Cluster::~Cluster() {
     kill(server_, SIGKILL);
     wait_for(server_, 5000);
   }
+  if (::testing::Test::HasFailure()) print_log_tails();
   if (!std::getenv("SCANRIG_KEEP_TEST_DIRS")) {
     std::error_code ec;
     fs::remove_all(dir_, ec);
   }
+}
+
+// A failed test's processes are gone with its folder: their last lines go to the test's output
+// (CI keeps nothing else), the folder itself with SCANRIG_KEEP_TEST_DIRS=1.
+void Cluster::print_log_tails() const {
+  constexpr size_t kLines = 40;
+  std::error_code ec;
+  for (const auto& entry : fs::directory_iterator(dir_, ec)) {
+    if (entry.path().extension() != ".log") continue;
+    std::istringstream text(slurp(entry.path().string()));
+    std::vector<std::string> lines;
+    for (std::string line; std::getline(text, line);) lines.push_back(line);
+    const size_t from = lines.size() > kLines ? lines.size() - kLines : 0;
+    std::string tail;
+    for (size_t i = from; i < lines.size(); ++i) tail += "  " + lines[i].substr(0, 300) + "\n";
+    std::printf("---- last %zu of %zu lines of %s ----\n%s", lines.size() - from, lines.size(),
+                entry.path().filename().c_str(), tail.c_str());
+  }
+  std::fflush(stdout);
 }
 
 void Cluster::start_server() {

@@ -128,6 +128,8 @@ class Cluster {
   int64_t temp_blob_count() const;
 
  private:
+  /// The last lines of every process's log in the folder, printed (a failed test's only trace).
+  void print_log_tails() const;
   ClusterOptions options_;
   std::string dir_;
   std::string address_;

@@ -6,3 +6,5 @@ scanrig_test(image_io_test SOURCES image_io_test.cpp
   LIBS scanrig_map_image_io scanrig_map scanrig_reconstruct)
 scanrig_test(residual_layer_test SOURCES residual_layer_test.cpp
   LIBS scanrig_map scanrig_reconstruct scanrig_metrics)
+scanrig_test(vector_displacement_test SOURCES vector_displacement_test.cpp
+  LIBS scanrig_map scanrig_reconstruct)

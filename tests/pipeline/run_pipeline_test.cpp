@@ -258,8 +258,10 @@ fs::path write_garment_subject(GarmentKind garment, uint64_t seed, const std::st
 
 // The pipeline to level 3 (no export) on the subject in `dir`, into dir/out_name, with the
 // garment variants on or off; its report.json.
-json run_on_garment_subject(const fs::path& dir, bool variants, const std::string& out_name) {
+json run_on_garment_subject(const fs::path& dir, bool variants, const std::string& out_name,
+                            bool vector_displacement = false) {
   json settings = json::parse(testing::kFastPipelineSettings);
+  settings["vector_displacement"]["enabled"] = vector_displacement;
   settings["max_level"] = 3;
   settings["export"]["glb"] = false;
   settings["export"]["pictures"] = false;
@@ -323,7 +325,7 @@ TEST(RunPipeline, RobeSubjectGetsTheRobeVariant) {
 TEST(RunPipeline, CapeSubjectTriesTheArmWebAndKeepsWhatFitsBetter) {
   const fs::path dir = write_garment_subject(GarmentKind::kCape, 2, "run_pipeline_cape");
   ASSERT_FALSE(dir.empty());
-  const json report = run_on_garment_subject(dir, true, "out");
+  const json report = run_on_garment_subject(dir, true, "out", /*vector_displacement=*/true);
   const json& garment = report["garment"];
   EXPECT_GT(garment["arm_bridges"][0]["area_fraction"].get<double>(), 0.1)
       << "the cape spans the left arm and the torso";
@@ -342,6 +344,25 @@ TEST(RunPipeline, CapeSubjectTriesTheArmWebAndKeepsWhatFitsBetter) {
   EXPECT_EQ(garment["variant"], "body") << garment["reason"];
   EXPECT_EQ(report["stages"]["decode"]["template"], "mannequin");
   EXPECT_FALSE(garment.contains("variant_template")) << "nothing of the variant is used";
+
+  // The vector map beside the scalar one (map/vector_displacement.h): where the cape hangs
+  // beside the arm, texels move onto it; its levels are evaluated like the scalar map's.
+  ASSERT_TRUE(report.contains("vector_displacement"));
+  const json& bake = report["vector_displacement"]["bake"];
+  EXPECT_GT(bake["snapped_texels"].get<int64_t>(), 0);
+  EXPECT_LE(bake["snapped_texels"].get<int64_t>() + bake["unreached_texels"].get<int64_t>(),
+            bake["chart_texels"].get<int64_t>());
+  const json& vector_levels = report["vector_displacement"]["levels"];
+  ASSERT_EQ(vector_levels.size(), report["levels"].size()) << "L0-L3 (no adaptive here)";
+  for (size_t l = 0; l < vector_levels.size(); ++l) {
+    EXPECT_EQ(vector_levels[l]["triangles"], report["levels"][l]["triangles"]) << "L" << l;
+  }
+  const json& s3 = report["levels"][3]["metrics"];
+  const json& v3 = vector_levels[3]["metrics"];
+  EXPECT_LT(v3["backward"]["mean_m"].get<double>(), s3["backward"]["mean_m"].get<double>())
+      << "the cape's overhang is reached beside the normal";
+  EXPECT_LT(v3["forward"]["mean_m"].get<double>(), 1.02 * s3["forward"]["mean_m"].get<double>());
+  EXPECT_TRUE(fs::exists(dir / "out" / "displacement_vector.exr"));
 }
 
 // The stage on its own, as for a point-cloud scan (no map): the rest-pose avatar without the

@@ -180,4 +180,24 @@ StatusOr<DisplacementImage> read_displacement_image(const std::string& path,
   }
 }
 
+Status write_vector_displacement_image(const std::string& path,
+                                       const VectorDisplacementImage& image) {
+  if (format_of(path) != Format::kExr) {
+    return absl::InvalidArgumentError("vector displacement image " + path +
+                                      ": unsupported extension (use .exr)");
+  }
+  if (image.empty() || image.tbn_m.size() != 3 * static_cast<size_t>(image.width) * image.height) {
+    return absl::InvalidArgumentError("vector displacement image " + path +
+                                      ": empty or inconsistent size");
+  }
+  ImageBuffer buffer = ImageBuffer::make(image.width, image.height, 3, PixelType::kFloat);
+  std::memcpy(buffer.data.data(), image.tbn_m.data(), buffer.data.size());
+  buffer.attributes["compression"] = "zip";
+  buffer.attributes["scanrig:channels"] =
+      "R: along the control frame's tangent t, G: along its bitangent b, B: d along the "
+      "interpolated normal nc (metres)";
+  buffer.attributes["ImageDescription"] = "scanrig vector displacement";
+  return write_image_file(path, buffer);
+}
+
 }  // namespace scanrig

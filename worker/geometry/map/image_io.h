@@ -14,6 +14,7 @@
 
 #include "core/status.h"
 #include "map/displacement_image.h"
+#include "map/vector_displacement.h"
 
 namespace scanrig {
 
@@ -30,5 +31,11 @@ StatusOr<std::vector<uint8_t>> encode_displacement_png(const DisplacementImage& 
 /// without scanrig metadata takes offset/scale from `fallback` if given, else is rejected.
 StatusOr<DisplacementImage> read_displacement_image(const std::string& path,
                                                     const DisplacementImage* fallback = nullptr);
+
+/// Writes a vector displacement map (map/vector_displacement.h) as a 3-channel 32-bit float
+/// .exr: channels R, G, B hold the offsets along t and b and d along nc (metres), described in
+/// the "scanrig:channels" attribute.
+Status write_vector_displacement_image(const std::string& path,
+                                       const VectorDisplacementImage& image);
 
 }  // namespace scanrig

@@ -1,7 +1,9 @@
-// MapSettings::validate and ResidualSettings::validate, apart from the algorithm so that a front
-// end can check a job's settings without linking the stage (the scanrig_settings library).
+// MapSettings::validate, ResidualSettings::validate and VectorDisplacementSettings::validate,
+// apart from the algorithm so that a front end can check a job's settings without linking the
+// stage (the scanrig_settings library).
 #include "map/map_scan.h"
 #include "map/residual_layer.h"
+#include "map/vector_displacement.h"
 
 #include <cmath>
 #include <string>
@@ -29,6 +31,19 @@ Status ResidualSettings::validate() const {
   if (max_triangles < 100) {
     return absl::InvalidArgumentError(
         absl::StrCat("residual settings: max_triangles must be >= 100, got ", max_triangles));
+  }
+  return absl::OkStatus();
+}
+
+Status VectorDisplacementSettings::validate() const {
+  if (!(snap_from_m >= 0) || !std::isfinite(snap_from_m)) {
+    return absl::InvalidArgumentError("vector_displacement settings: snap_from_m must be >= 0");
+  }
+  if (!(max_move_m > 0) || !std::isfinite(max_move_m)) {
+    return absl::InvalidArgumentError("vector_displacement settings: max_move_m must be > 0");
+  }
+  if (threads < 0) {
+    return absl::InvalidArgumentError("vector_displacement settings: threads must be >= 0");
   }
   return absl::OkStatus();
 }

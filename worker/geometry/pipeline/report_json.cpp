@@ -8,6 +8,7 @@
 #include "io/scan_extent.h"
 #include "map/map_scan.h"
 #include "map/residual_layer.h"
+#include "map/vector_displacement.h"
 #include "mesh/regions.h"
 #include "metrics/surface_distance.h"
 #include "model/skeleton.h"
@@ -236,6 +237,14 @@ std::string bridged_limbs(const std::vector<int32_t>& bones) {
   if (left_arm && torso) add("left arm and torso");
   if (right_arm && torso) add("right arm and torso");
   return out;
+}
+
+json to_json(const VectorDisplacementReport& r) {
+  return {{"chart_texels", r.chart_texels},
+          {"snapped_texels", r.snapped_texels},
+          {"unreached_texels", r.unreached_texels},
+          {"mean_move_m", r.mean_move_m},
+          {"seconds", r.seconds}};
 }
 
 json to_json(const ResidualReport& r) {

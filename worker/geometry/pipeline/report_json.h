@@ -18,6 +18,7 @@ struct TemplateCacheReport;
 struct FitVerdict;
 struct ResidualReport;
 struct ScanExtentReport;
+struct VectorDisplacementReport;
 
 nlohmann::json to_json(const RegisterReport& report);
 /// Joint angles by DOF name, lengths by group name, the root translation.
@@ -32,5 +33,6 @@ nlohmann::json to_json(const TemplateCacheReport& report);
 nlohmann::json to_json(const FitVerdict& verdict);
 nlohmann::json to_json(const ResidualReport& report);
 nlohmann::json to_json(const ScanExtentReport& report);
+nlohmann::json to_json(const VectorDisplacementReport& report);
 
 }  // namespace scanrig

@@ -26,7 +26,9 @@
 #include "map/image_io.h"
 #include "map/map_scan.h"
 #include "map/residual_layer.h"
+#include "map/vector_displacement.h"
 #include "mesh/regions.h"
+#include "metrics/closest_point_index.h"
 #include "metrics/surface_distance.h"
 #include "model/landmarks.h"
 #include "model/template.h"
@@ -730,6 +732,47 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
     if (!heat_map) out.write_mesh_later(writes, file, std::move(rec.mesh));
     if (control.cancelled()) return cancelled();
   }
+  // The vector map beside the scalar one, on request: its levels are evaluated like the scalar
+  // map's (with the residual layer) and reported apart; the scalar map stays the avatar's.
+  std::vector<LevelRow> vector_rows;
+  if (settings.vector_displacement.enabled && evaluate_levels) {
+    control.report("evaluate", 1, "vector displacement");
+    SCANRIG_ASSIGN_OR_RETURN(const ClosestPointIndex scan_index,
+                             ClosestPointIndex::build(scan.mesh));
+    const ClosestScanPoint closest = [&](Vec3 q, double max_m, Vec3* point) {
+      const SurfaceHit hit = scan_index.closest(q, max_m);
+      if (hit.found()) *point = hit.point;
+      return hit.found();
+    };
+    VectorDisplacementReport bake_report;
+    SCANRIG_ASSIGN_OR_RETURN(auto vector_map,
+                             bake_vector_displacement(fitted.mesh, mapped.image, closest,
+                                                      settings.vector_displacement, &bake_report));
+    json vector_levels = json::array();
+    for (int level = 0; level <= settings.max_level; ++level) {
+      SCANRIG_ASSIGN_OR_RETURN(ReconstructedMesh rec,
+                               reconstruct_level_vector(fitted.mesh, vector_map, level));
+      LevelRow row{absl::StrCat("L", level), rec.mesh.vertex_count(), rec.mesh.face_count(), {}};
+      const TriangleMesh mesh =
+          residual.mesh.faces.empty() ? std::move(rec.mesh) : with_layer(rec.mesh, residual.mesh);
+      SCANRIG_ASSIGN_OR_RETURN(row.metrics, to_scan->evaluate(mesh, settings.metrics, control));
+      vector_levels.push_back(level_json(row, mapped.report.unmapped_area_fraction));
+      vector_rows.push_back(std::move(row));
+      if (control.cancelled()) return cancelled();
+    }
+    report["vector_displacement"] = {{"bake", to_json(bake_report)}, {"levels", vector_levels}};
+    out.record("displacement_vector.exr");
+    writes.add([map = std::make_shared<const VectorDisplacementImage>(std::move(vector_map)),
+                path = out.path("displacement_vector.exr").string()]() {
+      return write_vector_displacement_image(path, *map);
+    });
+    summary += absl::StrCat(
+        "vector    ", bake_report.snapped_texels, " of ", bake_report.chart_texels,
+        " texels moved beside the normal onto the scan (mean ",
+        absl::SixDigits(1e3 * bake_report.mean_move_m), " mm), ", bake_report.unreached_texels,
+        " with no scan within ", absl::SixDigits(1e3 * settings.vector_displacement.max_move_m),
+        " mm; displacement_vector.exr, its levels evaluated, not exported\n");
+  }
   if (settings.adaptive_enabled) {
     SCANRIG_ASSIGN_OR_RETURN(ReconstructedMesh rec, adaptive_later.get());
     report["stages"]["reconstruct"] = {{"adaptive", to_json(adaptive_report)}};
@@ -751,6 +794,10 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
                             residual.mesh.faces.empty() ? "" : " (with the residual layer)",
                             " -> scan (mean, RMS, max) and scan -> reconstruction:\n");
     summary += format_table(rows, mapped.report.quantisation_error_m);
+    if (!vector_rows.empty()) {
+      summary += "evaluate  the vector map's levels, the same way:\n";
+      summary += format_table(vector_rows, mapped.report.quantisation_error_m);
+    }
   } else {
     summary += absl::StrCat("reconstruct levels 0-", settings.max_level,
                             settings.adaptive_enabled ? " and adaptive" : "", " written\n");

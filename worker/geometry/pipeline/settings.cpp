@@ -166,6 +166,15 @@ FieldTable export_fields(ExportSettings& s) {
   return t;
 }
 
+FieldTable vector_displacement_fields(VectorDisplacementSettings& s) {
+  FieldTable t;
+  t.number("enabled", &s.enabled)
+      .number("snap_from_m", &s.snap_from_m)
+      .number("max_move_m", &s.max_move_m)
+      .number("threads", &s.threads);
+  return t;
+}
+
 FieldTable residual_fields(ResidualSettings& s) {
   FieldTable t;
   t.number("enabled", &s.enabled).number("max_triangles", &s.max_triangles);
@@ -238,6 +247,7 @@ std::map<std::string, FieldTable> sections(PipelineSettings& p) {
   out.emplace("export", export_fields(p.export_settings));
   out.emplace("verdict", verdict_fields(p.verdict));
   out.emplace("residual", residual_fields(p.residual));
+  out.emplace("vector_displacement", vector_displacement_fields(p.vector_displacement));
   out.emplace("garment", garment_fields(p.garment));
   return out;
 }
@@ -255,6 +265,7 @@ Status PipelineSettings::validate() const {
   SCANRIG_RETURN_IF_ERROR(export_settings.validate());
   SCANRIG_RETURN_IF_ERROR(verdict.validate());
   SCANRIG_RETURN_IF_ERROR(residual.validate());
+  SCANRIG_RETURN_IF_ERROR(vector_displacement.validate());
   SCANRIG_RETURN_IF_ERROR(garment.validate());
   if (max_level < 0 || max_level > kMaxUniformLevel) {
     return absl::InvalidArgumentError(
@@ -282,8 +293,8 @@ Status apply_settings_json(std::string_view text, PipelineSettings* settings) {
     if (it == tables.end()) {
       return absl::InvalidArgumentError(
           absl::StrCat("unknown settings section '", key,
-                       "' (known: extent, register, fit, map, residual, garment, adaptive, "
-                       "metrics, export, verdict, max_level)"));
+                       "' (known: extent, register, fit, map, vector_displacement, residual, "
+                       "garment, adaptive, metrics, export, verdict, max_level)"));
     }
     SCANRIG_RETURN_IF_ERROR(it->second.apply(key, value));
   }

@@ -10,6 +10,7 @@
 #include "io/scan_extent.h"
 #include "map/map_scan.h"
 #include "map/residual_layer.h"
+#include "map/vector_displacement.h"
 #include "metrics/surface_distance.h"
 #include "pipeline/export.h"
 #include "pipeline/garment_choice.h"
@@ -24,6 +25,8 @@ struct PipelineSettings {
   RegisterSettings registration;
   FitSettings fit;
   MapSettings map;
+  /// The optional vector map baked beside the scalar one and its levels evaluated.
+  VectorDisplacementSettings vector_displacement;
   ResidualSettings residual;      ///< the scan surface outside every normal volume
   GarmentChoiceSettings garment;  ///< when a garment variant of the template is tried
   /// Uniform levels reconstructed and evaluated: 0..max_level (the paper's tables: 0-4).

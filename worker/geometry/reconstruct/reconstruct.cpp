@@ -4,6 +4,7 @@
 #include <string>
 #include <unordered_map>
 
+#include "map/vector_displacement.h"
 #include "mesh/validate.h"
 
 namespace scanrig {
@@ -14,10 +15,13 @@ uint64_t edge_key(int32_t a, int32_t b) {
   return (static_cast<uint64_t>(static_cast<uint32_t>(a)) << 32) | static_cast<uint32_t>(b);
 }
 
-}  // namespace
-
-StatusOr<ReconstructedMesh> subdivide_displaced(const TriangleMesh& control, int level,
-                                                const DisplacementFunction& displacement) {
+// The uniform subdivision shared by the scalar and the vector maps: sample(s) gives each grid
+// point's value over the control surface (T: a displacement along nc, or an offset in metres);
+// a vertex shared by faces that place it differently in the chart (a seam) gets the mean of its
+// values; place(v, mean, &binding) then sets its position.
+template <class T, class Sample, class Place>
+StatusOr<ReconstructedMesh> subdivide(const TriangleMesh& control, int level, const Sample& sample,
+                                      const Place& place) {
   if (level < 0 || level > kMaxUniformLevel) {
     return absl::InvalidArgumentError("reconstruct: level must be in [0, " +
                                       std::to_string(kMaxUniformLevel) + "], got " +
@@ -50,7 +54,7 @@ StatusOr<ReconstructedMesh> subdivide_displaced(const TriangleMesh& control, int
   TriangleMesh& mesh = out.mesh;
   mesh.positions.resize(total_vertices);
   out.binding.assign(total_vertices, NormalVolumeCoordinates{});
-  std::vector<double> d_sum(total_vertices, 0.0);
+  std::vector<T> sum(total_vertices, T{});
   std::vector<int32_t> d_count(total_vertices, 0);
   mesh.faces.reserve(static_cast<size_t>(nf) * n * n);
   mesh.uv_faces.reserve(static_cast<size_t>(nf) * n * n);
@@ -102,7 +106,7 @@ StatusOr<ReconstructedMesh> subdivide_displaced(const TriangleMesh& control, int
         s.uv = chart_point(control, f, a, b);
         control_point_and_normal(control, normals, f, a, b, &s.pc, &s.nc);
         mesh.uvs.push_back(s.uv);
-        d_sum[id] += displacement(s);
+        sum[id] += sample(s, normals);
         if (d_count[id]++ == 0) {
           out.binding[id] = {f, a, b, 0};
           mesh.positions[id] = s.pc;  // displaced below
@@ -128,12 +132,23 @@ StatusOr<ReconstructedMesh> subdivide_displaced(const TriangleMesh& control, int
     if (d_count[v] == 0) {
       return absl::InternalError("reconstruct: vertex " + std::to_string(v) + " was not placed");
     }
-    const double d = d_sum[v] / d_count[v];
-    out.binding[v].d = d;
-    disp[v] = d;
-    mesh.positions[v] = normal_volume_point(control, normals, out.binding[v]);
+    mesh.positions[v] = place(normals, sum[v] / d_count[v], &out.binding[v]);
+    disp[v] = out.binding[v].d;
   }
   return out;
+}
+
+}  // namespace
+
+StatusOr<ReconstructedMesh> subdivide_displaced(const TriangleMesh& control, int level,
+                                                const DisplacementFunction& displacement) {
+  return subdivide<double>(
+      control, level,
+      [&](const ControlSample& s, const std::vector<Vec3>&) { return displacement(s); },
+      [&](const std::vector<Vec3>& normals, double d, NormalVolumeCoordinates* binding) {
+        binding->d = d;
+        return normal_volume_point(control, normals, *binding);
+      });
 }
 
 StatusOr<ReconstructedMesh> reconstruct_level(const TriangleMesh& control,
@@ -144,6 +159,31 @@ StatusOr<ReconstructedMesh> reconstruct_level(const TriangleMesh& control,
   }
   return subdivide_displaced(
       control, level, [&image](const ControlSample& s) { return sample_bilinear(image, s.uv); });
+}
+
+StatusOr<ReconstructedMesh> reconstruct_level_vector(const TriangleMesh& control,
+                                                     const VectorDisplacementImage& image,
+                                                     int level) {
+  if (image.empty() || image.tbn_m.size() != 3 * static_cast<size_t>(image.width) * image.height) {
+    return absl::InvalidArgumentError(
+        "reconstruct: the vector displacement image is empty or inconsistent");
+  }
+  // Offsets are averaged in world coordinates: at a seam the two faces' frames differ, the
+  // point they give does not.
+  return subdivide<Vec3>(
+      control, level,
+      [&](const ControlSample& s, const std::vector<Vec3>& normals) {
+        const ControlFrame f = control_frame(control, normals, s.face, s.a, s.b);
+        const Vec3 o = sample_bilinear(image, s.uv);
+        return o.x * f.t + o.y * f.b + o.z * s.nc;
+      },
+      [&](const std::vector<Vec3>& normals, Vec3 offset, NormalVolumeCoordinates* binding) {
+        Vec3 pc, nc;
+        control_point_and_normal(control, normals, binding->face, binding->a, binding->b, &pc, &nc);
+        const double len = norm(nc);
+        binding->d = len > 1e-20 ? dot(offset, nc) / (len * len) : 0;  // the part along nc
+        return pc + offset;
+      });
 }
 
 }  // namespace scanrig

@@ -14,6 +14,7 @@
 #include "core/status.h"
 #include "map/control_surface.h"
 #include "map/displacement_image.h"
+#include "map/vector_displacement.h"
 #include "mesh/triangle_mesh.h"
 
 namespace scanrig {
@@ -49,6 +50,14 @@ StatusOr<ReconstructedMesh> subdivide_displaced(const TriangleMesh& control, int
 /// subdivide_displaced with d sampled bilinearly from `image` at each vertex's chart position.
 StatusOr<ReconstructedMesh> reconstruct_level(const TriangleMesh& control,
                                               const DisplacementImage& image, int level);
+
+/// subdivide_displaced's grid with every vertex placed at pc + the vector map's offset in the
+/// control frame (map/vector_displacement.h). The binding keeps only the offset's part along nc:
+/// animating these levels through it would drop the sideways part, so the pipeline evaluates
+/// them and does not animate or export them.
+StatusOr<ReconstructedMesh> reconstruct_level_vector(const TriangleMesh& control,
+                                                     const VectorDisplacementImage& image,
+                                                     int level);
 
 struct AdaptiveSettings {
   /// Refine a triangle while the displaced surface deviates from it by more than this at its
