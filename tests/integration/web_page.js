@@ -186,7 +186,7 @@ const canvasState = (page) => page.evaluate(() => {
       x0 = Math.min(x0, x); x1 = Math.max(x1, x); y0 = Math.min(y0, y); y1 = Math.max(y1, y);
     }
   });
-  let inside = 0, outside = 0, boxPixels = 0;
+  let inside = 0, outside = 0, boxPixels = 0, coloured = 0;
   for (let y = 0; y < h; ++y) {
     for (let x = 0; x < w; ++x) {
       const i = 4 * (y * w + x);
@@ -196,12 +196,15 @@ const canvasState = (page) => page.evaluate(() => {
       if (inBox) ++boxPixels;
       if (covered && inBox) ++inside;
       if (covered && !inBox) ++outside;
+      // A heat map's colours, not the avatar's greys.
+      if (covered && Math.max(shown[i], shown[i + 1], shown[i + 2]) -
+                     Math.min(shown[i], shown[i + 1], shown[i + 2]) > 60) ++coloured;
     }
   }
   const signature = [];
   for (let i = 0; i < shown.length; i += 4 * 97) signature.push(shown[i] + shown[i + 1] + shown[i + 2]);
   return {box_fill: inside / Math.max(boxPixels, 1), silhouette_pixels: inside + outside,
-          outside_pixels: outside, triangles, signature};
+          outside_pixels: outside, coloured_pixels: coloured, triangles, signature};
 });
 
 async function showLevel(page, level) {
@@ -234,10 +237,18 @@ async function viewChecks(page, report, outDir, started = Date.now()) {
   report.walk_changed_samples = a.signature.filter((v, i) => Math.abs(v - b.signature[i]) > 6).length;
   report.walk_samples = a.signature.length;
   await showLevel(page, 'heat');
+  const heat = await canvasState(page);
+  report.heat_map = {silhouette_pixels: heat.silhouette_pixels, coloured_pixels: heat.coloured_pixels,
+                     triangles: heat.triangles};
+  report.avatar_coloured_pixels = a.coloured_pixels;
   await page.screenshot({path: path.join(outDir, 'view_heatmap.png'), fullPage: true});
   report.error_rows = await page.$$eval('#error-table tr', (rows) => rows.length - 1);
   report.plot_lines = await page.$$eval('#error-plot polyline', (l) => l.length);
   report.downloads = await page.$$eval('#downloads button', (b) => b.map((x) => x.textContent));
+  // The jobs page lists the job, linked to its view.
+  await page.goto(`${base}/#jobs`);
+  await page.waitForFunction(() => document.querySelectorAll('#jobs-table a').length > 0, {timeout: 30000});
+  report.jobs_listed = await page.$$eval('#jobs-table a', (l) => l.map((a) => a.textContent));
 }
 
 async function view(browser, report, [jobId, outDir]) {

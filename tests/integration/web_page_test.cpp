@@ -10,6 +10,7 @@
 #include <gtest/gtest.h>
 #include <httplib.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -128,6 +129,15 @@ TEST(WebPage, SubmitThroughTheBrowserAndViewTheAvatar) {
   }
   EXPECT_GT(r["walk_changed_samples"].get<int>(), r["walk_samples"].get<int>() / 200)
       << "two frames of the walk 0.3 s apart look the same";
+  // The heat map is drawn in its colours (the avatar in greys), at level 3's triangle count.
+  const json& heat = r["heat_map"];
+  EXPECT_EQ(heat["triangles"], r["levels"]["L3"]["triangles"]);
+  EXPECT_GT(heat["coloured_pixels"].get<int64_t>(), heat["silhouette_pixels"].get<int64_t>() / 2);
+  EXPECT_LT(r["avatar_coloured_pixels"].get<int64_t>(),
+            r["levels"]["L1"]["silhouette_pixels"].get<int64_t>() / 20);
+  EXPECT_NE(std::find(r["jobs_listed"].begin(), r["jobs_listed"].end(), r["job_id"]),
+            r["jobs_listed"].end())
+      << "the jobs page does not list the job";
   EXPECT_GE(r["error_rows"].get<int>(), 4);
   EXPECT_EQ(r["plot_lines"].get<int>(), 4) << "mean and RMS in both directions";
   const v1::Job job = c.get_job(r["job_id"].get<std::string>());
