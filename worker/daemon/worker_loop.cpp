@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <atomic>
 #include <cctype>
 #include <csignal>
 #include <cstdlib>
@@ -574,20 +575,47 @@ void Worker::Impl::complete(const v1::LeaseResponse& lease, const fs::path& out,
     names.push_back(fs::relative(entry.path(), out).generic_string());
   }
   std::sort(names.begin(), names.end());
-  for (const std::string& name : names) {
-    if (keeper.lost() || keeper.cancelled()) {
+  const auto upload_start = steady_clock::now();
+  // A few uploads at once: each artifact's blob is hashed, streamed and made durable (fsync) by
+  // the front end one at a time, so a lone stream leaves both ends mostly waiting on the disk.
+  constexpr size_t kParallelUploads = 4;
+  std::vector<Status> uploaded(names.size());
+  std::vector<char> skipped(names.size(), 0);  // not sent: the lease was lost or the job cancelled
+  std::atomic<size_t> next{0};
+  std::atomic<bool> halted{false};  // lease lost, job cancelled, or an upload failed
+  auto uploader = [&] {
+    for (size_t i = next++; i < names.size() && !halted; i = next++) {
+      if (keeper.lost() || keeper.cancelled()) {
+        skipped[i] = 1;
+        halted = true;
+        continue;
+      }
+      uploaded[i] = upload(lease, out / names[i], names[i]);
+      if (!uploaded[i].ok()) halted = true;
+    }
+  };
+  std::vector<std::thread> threads;
+  for (size_t t = 1; t < std::min(kParallelUploads, names.size()); ++t) {
+    threads.emplace_back(uploader);
+  }
+  uploader();
+  for (std::thread& t : threads) t.join();
+  for (size_t i = 0; i < names.size(); ++i) {
+    const Status& st = uploaded[i];
+    if (skipped[i]) {
       spdlog::warn("lease lost or job cancelled during the uploads: stopping");
       return;
     }
-    if (Status st = upload(lease, out / name, name); !st.ok()) {
-      if (st.code() == absl::StatusCode::kFailedPrecondition) {
-        spdlog::warn("upload of {} refused: {}", name, std::string(st.message()));
-        return;  // lease lost: another attempt owns the job now
-      }
-      fail(lease, "UNAVAILABLE", "uploading " + name + ": " + std::string(st.message()), true);
-      return;
+    if (st.ok()) continue;
+    if (st.code() == absl::StatusCode::kFailedPrecondition) {
+      spdlog::warn("upload of {} refused: {}", names[i], std::string(st.message()));
+      return;  // lease lost: another attempt owns the job now
     }
+    fail(lease, "UNAVAILABLE", "uploading " + names[i] + ": " + std::string(st.message()), true);
+    return;
   }
+  spdlog::info("uploaded {} artifact(s) in {:.3f} s", names.size(),
+               std::chrono::duration<double>(steady_clock::now() - upload_start).count());
   v1::CompleteRequest done;
   done.set_job_id(lease.job_id());
   done.set_lease_token(lease.lease_token());
