@@ -43,6 +43,8 @@ const Plugin& plugin() {
 
 }  // namespace
 
+Status load_image_plugin() { return plugin().status; }
+
 Status write_image_file(const std::string& path, const ImageBuffer& image) {
   if (image.expected_bytes() == 0 || image.data.size() != image.expected_bytes()) {
     return absl::InvalidArgumentError("cannot write " + path +

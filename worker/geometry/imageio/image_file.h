@@ -66,6 +66,12 @@ Status write_image_file(const std::string& path, const ImageBuffer& image);
 /// memory: for a file that is also embedded elsewhere (a glb's texture), encoded once.
 StatusOr<std::vector<uint8_t>> encode_image(const std::string& extension, const ImageBuffer& image);
 
+/// Loads the plug-in now rather than at the first image read or write, and says whether it is
+/// usable. Its dlopen() of OpenImageIO's libraries takes ~0.4 s of CPU, during which every
+/// thread start in the process waits (glibc's dynamic-linker lock): a process that will write
+/// images can load it on a thread of its own while the rest of it starts no threads.
+Status load_image_plugin();
+
 /// Reads the first subimage converted to `type`; NotFound, InvalidArgument for bad files.
 StatusOr<ImageBuffer> read_image_file(const std::string& path, PixelType type,
                                       const ImageReadLimits& limits = {});

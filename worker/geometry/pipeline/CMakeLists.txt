@@ -4,7 +4,7 @@ scanrig_library(scanrig_pipeline
   SOURCES run.cpp report_json.cpp export.cpp verdict.cpp garment_choice.cpp
   DEPS scanrig_core scanrig_render scanrig_settings scanrig_contract
   PRIVATE_DEPS scanrig_io scanrig_model scanrig_register scanrig_fit scanrig_map
-               scanrig_map_image_io scanrig_reconstruct scanrig_metrics scanrig_animate_export
+               scanrig_map_image_io scanrig_imageio scanrig_reconstruct scanrig_metrics scanrig_animate_export
                nlohmann_json::nlohmann_json spdlog::spdlog absl::strings)
 
 # Every stage's settings with their validation, and the job's settings document, without the

@@ -21,6 +21,7 @@
 #include "core/percentile.h"
 #include "core/stopwatch.h"
 #include "fit/fit.h"
+#include "imageio/image_file.h"
 #include "io/mesh_file.h"
 #include "io/scan_extent.h"
 #include "map/image_io.h"
@@ -367,6 +368,13 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
                                : std::vector<service::LevelReportRow>{}};
   };
   auto cancelled = [&]() { return absl::CancelledError("the job was cancelled"); };
+
+  // The image plug-in loads while the scan is decoded, which starts no threads: loaded at the
+  // first image write (the displacement map's, beside the evaluation), it held up every thread
+  // the levels' evaluation started until it was in (~2 s at L0 on a busy machine). A plug-in
+  // that fails to load fails the first write, as before.
+  std::future<Status> image_plugin;
+  if (reaches(request, "map")) image_plugin = std::async(std::launch::async, load_image_plugin);
 
   // ---- decode: scan, landmarks, template --------------------------------------------------
   control.report("decode", 0, "reading " + request.scan_path);
