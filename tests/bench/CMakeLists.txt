@@ -10,6 +10,7 @@ scanrig_benchmark(service_bench SOURCES service_bench.cpp LIBS scanrig_front_end
 scanrig_benchmark(queue_bench SOURCES queue_bench.cpp ../support/throwaway_postgres.cpp
   LIBS scanrig_front_end scanrig_proto scanrig_service_core SQLite::SQLite3 PostgreSQL::PostgreSQL spdlog::spdlog)
 scanrig_benchmark(subjects_bench SOURCES subjects_bench.cpp LIBS scanrig_pipeline scanrig_synth scanrig_model nlohmann_json::nlohmann_json)
+scanrig_benchmark(run_bench SOURCES run_bench.cpp LIBS scanrig_pipeline scanrig_synth scanrig_model nlohmann_json::nlohmann_json)
 scanrig_benchmark(clothed_bench SOURCES clothed_bench.cpp LIBS scanrig_pipeline scanrig_synth scanrig_model nlohmann_json::nlohmann_json)
 scanrig_benchmark(load_bench SOURCES load_bench.cpp LIBS scanrig_proto scanrig_contract gRPC::grpc++)
 if(TARGET load_bench)
