@@ -18,10 +18,6 @@
 namespace scanrig {
 namespace {
 
-double rotation_angle(const Mat3& r) {
-  return std::acos(std::clamp(0.5 * (r(0, 0) + r(1, 1) + r(2, 2) - 1.0), -1.0, 1.0));
-}
-
 // A one-joint clip: frame f's knee angle (degrees) is `angles[f]`.
 std::string knee_clip(const std::vector<double>& angles) {
   std::string bvh =
@@ -75,8 +71,8 @@ TEST(FootContact, WalkClipsKeepTheStandingFootOnTheFloorWithoutJumps) {
   SCANRIG_SHARED_DATA_OR_SKIP(data);
   const Template tmpl = make_mannequin();
   const Skeleton& s = tmpl.skeleton;
-  std::printf("%-22s %6s %5s %9s %9s %9s %9s %9s\n", "clip", "frames", "lead", "float_cm",
-              "sink_cm", "after_cm", "jump_deg", "clip_deg");
+  std::printf("%-22s %6s %5s %9s %9s %9s %9s %9s %7s\n", "clip", "frames", "lead", "float_cm",
+              "sink_cm", "after_cm", "jump_deg", "clip_deg", "limited");
   for (testing::WalkClip& walk : testing::retargeted_walks(data, s)) {
     const char* file = walk.file.c_str();
     const BvhClip* clip = &walk.clip;
@@ -102,18 +98,16 @@ TEST(FootContact, WalkClipsKeepTheStandingFootOnTheFloorWithoutJumps) {
     double ours = 0, theirs = 0;
     const int first = known_lead_in(walk.file);
     for (size_t f = 0; f + 1 < motion->poses.size(); ++f) {
-      const auto a = global_rotations(s, motion->poses[f]);
-      const auto b = global_rotations(s, motion->poses[f + 1]);
-      for (int j = 0; j < kJointCount; ++j)
-        ours = std::max(ours, rotation_angle(a[j].transposed() * b[j]));
+      ours = std::max(ours, max_joint_step_rad(s, motion->poses[f], motion->poses[f + 1]));
       const int fa = first + int(f) * rs.frame_step;
       theirs = std::max(theirs, bvh_frame_change_rad(*clip, fa, fa + rs.frame_step));
     }
-    std::printf("%-22s %6zu %5d %9.2f %9.2f %9.3f %9.2f %9.2f\n", file, motion->poses.size(),
+    std::printf("%-22s %6zu %5d %9.2f %9.2f %9.3f %9.3f %9.3f %7d\n", file, motion->poses.size(),
                 motion->report.dropped_reference_frames, 100 * planted->max_float_before_m,
                 100 * planted->max_sink_before_m, 100 * worst_standing, ours * 180 / M_PI,
-                theirs * 180 / M_PI);
-    EXPECT_LE(ours, theirs + 0.02) << file << ": a joint jumps more than the clip ever does";
+                theirs * 180 / M_PI, motion->report.limited_frames);
+    EXPECT_NEAR(motion->report.clip_max_step_rad, theirs, 1e-12) << file;
+    EXPECT_LE(ours, theirs + 1e-6) << file << ": a joint jumps more than the clip ever does";
   }
 }
 

@@ -8,28 +8,12 @@
 #include "animate/retarget.h"
 
 namespace scanrig {
-namespace {
-
-double rotation_angle(const Mat3& r) {
-  return std::acos(std::clamp(0.5 * (r(0, 0) + r(1, 1) + r(2, 2) - 1.0), -1.0, 1.0));
-}
-
-}  // namespace
 
 Status LoopSettings::validate() const {
   if (!(blend_s > 0) || !std::isfinite(blend_s)) {
     return absl::InvalidArgumentError("loop blend_s must be positive");
   }
   return absl::OkStatus();
-}
-
-double max_joint_step_rad(const Skeleton& skeleton, const Pose& a, const Pose& b) {
-  const auto ga = global_rotations(skeleton, a);
-  const auto gb = global_rotations(skeleton, b);
-  double worst = 0;
-  for (int j = 0; j < kJointCount; ++j)
-    worst = std::max(worst, rotation_angle(ga[j].transposed() * gb[j]));
-  return worst;
 }
 
 StatusOr<LoopReport> make_loop(const Skeleton& skeleton, double frame_time_s,

@@ -6,7 +6,7 @@
 //     is then frames 0 .. e-1) or the clip's end extrapolated one average step, whichever leaves
 //     the smaller worst step: the step from the last kept frame to it (the seam after the blend)
 //     plus the blend's share 1.5 / B of its distance to frame 0 (joint rotations,
-//     max_joint_step_rad). A clip whose seam is already smaller is left as it is;
+//     max_joint_step_rad in retarget.h). A clip whose seam is already smaller is left as it is;
 //  2. blends the remaining difference d = pose(0) - next into the last blend_s seconds:
 //     frame e-B+k (k = 0 .. B-1) gets s((k+1)/B) d with the smoothstep s(u) = u^2 (3 - 2u), so
 //     the last frame is pose(e-1) + d and the step across the seam is the clip's own step
@@ -20,6 +20,7 @@
 //                                                       &motion.poses));
 #include <vector>
 
+#include "animate/retarget.h"
 #include "core/status.h"
 #include "model/skeleton.h"
 
@@ -44,9 +45,6 @@ struct LoopReport {
   double seam_step_before_rad = 0;
   double seam_step_after_rad = 0;
 };
-
-/// The largest change of any joint's global rotation between two poses, rad.
-double max_joint_step_rad(const Skeleton& skeleton, const Pose& a, const Pose& b);
 
 /// Makes `poses` (sampled every frame_time_s) loop cleanly, see above. Errors: invalid settings,
 /// fewer than 4 frames, poses with the wrong DOF count, a non-positive frame time.

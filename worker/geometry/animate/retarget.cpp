@@ -87,6 +87,11 @@ double angle_between(const Vector3d& a, const Vector3d& b) {
   return std::atan2(a.cross(b).norm(), a.dot(b));
 }
 
+// The angle of a rotation matrix, rad (the measure bvh_frame_change_rad uses).
+double rotation_angle(const Mat3& r) {
+  return std::acos(std::clamp(0.5 * (r(0, 0) + r(1, 1) + r(2, 2) - 1.0), -1.0, 1.0));
+}
+
 // Resolved joint source: clip joint indices.
 struct Source {
   int rotation = -1;
@@ -317,6 +322,15 @@ std::array<Mat3, kJointCount> global_rotations(const Skeleton& skeleton, const P
   return g;
 }
 
+double max_joint_step_rad(const Skeleton& skeleton, const Pose& a, const Pose& b) {
+  const auto ga = global_rotations(skeleton, a);
+  const auto gb = global_rotations(skeleton, b);
+  double worst = 0;
+  for (int j = 0; j < kJointCount; ++j)
+    worst = std::max(worst, rotation_angle(ga[j].transposed() * gb[j]));
+  return worst;
+}
+
 StatusOr<RetargetResult> retarget(const BvhClip& clip, const Skeleton& skeleton,
                                   const RetargetSettings& settings) {
   SCANRIG_RETURN_IF_ERROR(settings.validate());
@@ -467,6 +481,11 @@ StatusOr<RetargetResult> retarget(const BvhClip& clip, const Skeleton& skeleton,
   rep.frame_time_s = clip.frame_time_s * settings.frame_step;
   rep.leg_scale = scale;
   rep.dropped_reference_frames = dropped;
+  for (int i = 0; i + 1 < frames; ++i) {
+    const int a = first + i * settings.frame_step;
+    rep.clip_max_step_rad =
+        std::max(rep.clip_max_step_rad, bvh_frame_change_rad(clip, a, a + settings.frame_step));
+  }
   result.poses.reserve(frames);
   const Matrix3d Wt = W.transpose();
   for (int i = 0; i < frames; ++i) {
@@ -475,6 +494,7 @@ StatusOr<RetargetResult> retarget(const BvhClip& clip, const Skeleton& skeleton,
     pose.dofs.assign(dof_count, 0.0);
     pose.lengths_m = lengths;
     std::array<Matrix3d, kJointCount> G;
+    std::array<Vector3d, kJointCount> wanted;  // the clip's bone directions (has_dir)
     for (int j = 0; j < kJointCount; ++j) {
       const JointSpec& spec = skeleton.joints[j];
       const Source& s = rm.joints[j];
@@ -482,6 +502,7 @@ StatusOr<RetargetResult> retarget(const BvhClip& clip, const Skeleton& skeleton,
       Vector3d want;
       if (has_dir[j]) {
         want = clip_dir(p, j).normalized();
+        wanted[j] = want;
         target = min_rotation((target * our_dir[j]).normalized(), want) * target;
       }
       // A limb whose middle joint is a hinge (shoulder-elbow, hip-knee) can only bend in one
@@ -576,11 +597,34 @@ StatusOr<RetargetResult> retarget(const BvhClip& clip, const Skeleton& skeleton,
       }
       G[j] = parent * exp_map(A * theta);
       rep.clamped_frames[j] += clamped;
-      if (has_dir[j]) {
-        const double e = angle_between(G[j] * our_dir[j], want);
-        rep.max_direction_error_rad[j] = std::max(rep.max_direction_error_rad[j], e);
-        rep.mean_direction_error_rad[j] += e / frames;
+    }
+    // Step 5: within the clip's largest step from the previous frame. The step is 0 at s = 0
+    // (the previous pose) and continuous in s, so the bisection keeps a blend that satisfies
+    // the limit; a blend of two poses within the DOF bounds is within them.
+    if (settings.limit_steps_to_clip && !result.poses.empty()) {
+      const Pose& previous = result.poses.back();
+      if (max_joint_step_rad(skeleton, previous, pose) > rep.clip_max_step_rad) {
+        const std::vector<double> solved = pose.dofs;
+        auto blend = [&](double s) {
+          for (int k = 0; k < dof_count; ++k)
+            pose.dofs[k] = previous.dofs[k] + s * (solved[k] - previous.dofs[k]);
+        };
+        double lo = 0, hi = 1;
+        for (int it = 0; it < 40; ++it) {
+          blend(0.5 * (lo + hi));
+          (max_joint_step_rad(skeleton, previous, pose) <= rep.clip_max_step_rad ? lo : hi) =
+              0.5 * (lo + hi);
+        }
+        blend(lo);
+        ++rep.limited_frames;
       }
+    }
+    const std::array<Mat3, kJointCount> posed = global_rotations(skeleton, pose);
+    for (int j = 0; j < kJointCount; ++j) {
+      if (!has_dir[j]) continue;
+      const double e = angle_between(to_eigen(posed[j]) * our_dir[j], wanted[j]);
+      rep.max_direction_error_rad[j] = std::max(rep.max_direction_error_rad[j], e);
+      rep.mean_direction_error_rad[j] += e / frames;
     }
     // Root translation: the clip root's travel, scaled by the leg ratio; height above ground.
     const Vector3d root = W * ev(p.position[0]);

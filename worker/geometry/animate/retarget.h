@@ -17,6 +17,12 @@
 //     bone direction with a weak pull towards the full rotation), clamped to the DOF bounds.
 //  4. Root translation: the clip root's horizontal travel scaled by the leg-length ratio; its
 //     height scaled the same way above the clip's lowest ankle (the ground).
+//  5. Steps no larger than the clip's: the swing onto the clip's bones, the hinge limbs' twist
+//     solve and the DOF bounds can make a joint turn a little more between two frames than any
+//     joint of the clip ever does (a fraction of a degree on the CMU walks), which reads as a
+//     jolt. A frame whose largest joint step from the previous output frame exceeds the clip's
+//     largest over the output frames has its DOFs moved towards the previous frame's, just far
+//     enough (bisection on the blend); the next frames catch up where the clip moves slower.
 #include <array>
 #include <string>
 #include <vector>
@@ -73,6 +79,8 @@ struct RetargetSettings {
   int first_frame = 0;
   int frame_count = -1;  ///< -1 = to the end of the clip
   int frame_step = 1;    ///< use every n-th frame (120 Hz clips for a 30 Hz preview: 4)
+  /// Keep every frame-to-frame joint step within the clip's own largest (step 5 above).
+  bool limit_steps_to_clip = true;
 
   Status validate() const;
 };
@@ -84,6 +92,11 @@ struct RetargetReport {
   double leg_scale = 1;     ///< our leg length / the clip's, in m per clip unit
   /// Leading frames skipped as the reference pose and the jump out of it (drop_reference_frame).
   int dropped_reference_frames = 0;
+  /// The clip's largest frame-to-frame change of any joint over the output frames
+  /// (bvh_frame_change_rad at frame_step), rad, and how many output frames were moved towards
+  /// their predecessor to stay within it (limit_steps_to_clip).
+  double clip_max_step_rad = 0;
+  int limited_frames = 0;
   /// Per joint: largest angle (rad) between our posed bone and the clip's bone over the frames
   /// (DOF limits and 1-2 DOF joints make it non-zero), and how many frames hit a bound.
   std::array<double, kJointCount> max_direction_error_rad{};
@@ -105,5 +118,8 @@ StatusOr<RetargetResult> retarget(const BvhClip& clip, const Skeleton& skeleton,
 /// Global rotations of every joint of `skeleton` for a pose (rotation part of the forward
 /// kinematics of model/skeleton.h: G_c = G_parent exp([sum theta_k axis_k]x)).
 std::array<Mat3, kJointCount> global_rotations(const Skeleton& skeleton, const Pose& pose);
+
+/// The largest change of any joint's global rotation between two poses, rad.
+double max_joint_step_rad(const Skeleton& skeleton, const Pose& a, const Pose& b);
 
 }  // namespace scanrig
