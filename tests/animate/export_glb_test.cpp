@@ -454,6 +454,58 @@ TEST(ExportGlb, LevelSkinBlendsTheControlCornersWeights) {
   EXPECT_GT(corners, 100) << "level 1 keeps the control vertices";
 }
 
+// The residual layer rides along as one more primitive of the skinned mesh: its own untextured
+// material, its skin as the layer has it, in avatar.glb and in both level files (uncompressed
+// beside the Draco primitives), every file valid without warnings.
+TEST(ExportGlb, ResidualLayerIsOneMorePrimitiveOfTheSkinnedMesh) {
+  const Template t = mannequin_with_chart();
+  const DisplacementImage map = ripple_map(128);
+  // A small patch beside the left forearm, weighted to the elbow and the wrist.
+  TriangleMesh layer;
+  layer.positions = {{0.5, 1.0, 0.10}, {0.6, 1.0, 0.10}, {0.5, 1.1, 0.10}, {0.6, 1.1, 0.12}};
+  layer.faces = {{0, 1, 2}, {1, 3, 2}};
+  layer.skin.resize(4);
+  for (SkinInfluences& s : layer.skin) {
+    s.bone = {kLElbow, kLWrist, 0, 0};
+    s.weight = {0.75, 0.25, 0, 0};
+  }
+  compute_vertex_normals(layer);
+  GlbExportSettings gs;
+  gs.normal_map_settings.size = 128;
+  gs.residual_layer = &layer;
+  const fs::path dir = fs::path(::testing::TempDir());
+  const fs::path avatar = dir / "with_layer.glb";
+  ASSERT_TRUE(export_rigged_glb(t.mesh, t.skeleton, &map, nullptr, avatar.string(), gs).ok());
+  auto rec = reconstruct_level(t.mesh, map, 1);
+  ASSERT_TRUE(rec.ok()) << rec.status();
+  const LevelGlbPaths paths{(dir / "with_layer_L1.glb").string(),
+                            (dir / "with_layer_L1.draco.glb").string()};
+  ASSERT_TRUE(export_level_glb(t.mesh, t.skeleton, *rec, &map, paths, gs).ok());
+  for (const fs::path& out : {avatar, fs::path(paths.plain), fs::path(paths.draco)}) {
+    EXPECT_TRUE(testing::passes_gltf_validator_decompressed(out)) << out;
+    const nlohmann::json g = testing::glb_json_chunk(out);
+    ASSERT_FALSE(g.is_discarded());
+    ASSERT_EQ(g["meshes"].size(), 1u) << out;
+    const nlohmann::json& prim = g["meshes"][0]["primitives"].back();
+    EXPECT_GE(g["meshes"][0]["primitives"].size(), 2u) << out;
+    EXPECT_FALSE(prim.contains("extensions")) << "the layer is not compressed";
+    EXPECT_FALSE(prim["attributes"].contains("TEXCOORD_0")) << "the layer has no chart";
+    EXPECT_EQ(g["accessors"][prim["attributes"]["POSITION"].get<int>()]["count"], 4);
+    EXPECT_EQ(g["accessors"][prim["indices"].get<int>()]["count"], 6);
+    const nlohmann::json& material = g["materials"][prim["material"].get<int>()];
+    EXPECT_EQ(material["name"], "residual_layer");
+    EXPECT_FALSE(material.contains("normalTexture"));
+    EXPECT_NE(prim["material"], g["meshes"][0]["primitives"][0]["material"]);
+    // The joints as the layer's skin names them, the weights in bytes summing to 255.
+    const nlohmann::json& joints = g["accessors"][prim["attributes"]["JOINTS_0"].get<int>()];
+    const nlohmann::json& view = g["bufferViews"][joints["bufferView"].get<int>()];
+    const std::string bin = testing::glb_binary_chunk(out);
+    const size_t at = view.value("byteOffset", 0) + joints.value("byteOffset", 0);
+    EXPECT_EQ(static_cast<uint8_t>(bin[at]), kLElbow);
+    EXPECT_EQ(static_cast<uint8_t>(bin[at + 1]), kLWrist);
+  }
+}
+
 TEST(ExportGlb, EachLevelIsAFileOfItsOwnPlainAndDracoBothValidWithoutWarnings) {
   const Template t = mannequin_with_chart();
   const DisplacementImage map = ripple_map(128);

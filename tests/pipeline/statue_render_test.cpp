@@ -11,6 +11,7 @@
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
+#include "animate/gltf_validator.h"
 #include "animate/standard_gltf.h"
 #include "io/mesh_file.h"
 #include "mesh/measure.h"
@@ -51,6 +52,16 @@ void compare_avatar_with_scan(const fs::path& out, const std::string& template_n
   ASSERT_EQ(rest->mesh.skin.size(), rest->mesh.positions.size()) << "the glb's skin";
   ASSERT_EQ(rest->tangents.size(), rest->mesh.positions.size()) << "TANGENT per vertex";
   ASSERT_GT(rest->normal_map.width, 0) << "a normalTexture";
+  // Nothing of the scan dropped from the avatar either: the residual layer (a statue's cloth the
+  // control mesh does not cover) is one more primitive of the skinned mesh.
+  const int64_t layer = report["stages"]["residual"].value("triangles", int64_t{0});
+  EXPECT_EQ(report["stages"]["export"]["glb_residual_triangles"].get<int64_t>(), layer);
+  if (layer > 0) {
+    const nlohmann::json g = testing::glb_json_chunk(out / "avatar.glb");
+    ASSERT_EQ(g["meshes"][0]["primitives"].size(), 2u) << "the control mesh and the layer";
+    const nlohmann::json& prim = g["meshes"][0]["primitives"][1];
+    EXPECT_EQ(g["accessors"][prim["indices"].get<int>()]["count"].get<int64_t>(), 3 * layer);
+  }
   const testing::StandardPrimitive posed = testing::pose_primitive(*rest, tmpl->skeleton, pose);
 
   StatusOr<TriangleMesh> truth = read_mesh(scan_path);

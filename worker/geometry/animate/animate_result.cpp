@@ -72,7 +72,8 @@ StatusOr<json> read_json(const fs::path& path) {
 
 StatusOr<AnimatableResult> make_animatable_result(const Template& tmpl, const TriangleMesh& fitted,
                                                   const Pose& fitted_pose,
-                                                  DisplacementImage displacement) {
+                                                  DisplacementImage displacement,
+                                                  const TriangleMesh* layer) {
   if (!tmpl.mesh.has_skin()) {
     return absl::FailedPreconditionError(
         absl::StrCat("template '", tmpl.name, "' has no skin: the result cannot be animated"));
@@ -105,6 +106,16 @@ StatusOr<AnimatableResult> make_animatable_result(const Template& tmpl, const Tr
   }
   compute_vertex_normals(result.rest_control);  // the normal volume's normals, at rest
   result.displacement = std::move(displacement);
+  if (layer != nullptr && !layer->faces.empty()) {
+    if (!layer->has_skin()) {
+      return absl::FailedPreconditionError("the residual layer has no skin: it cannot be unposed");
+    }
+    result.rest_layer = *layer;
+    SCANRIG_ASSIGN_OR_RETURN(result.rest_layer.positions,
+                             unpose(tmpl.skeleton, *layer, layer->positions, fitted_pose));
+    result.rest_layer.normals.clear();
+    compute_vertex_normals(result.rest_layer);
+  }
   return result;
 }
 

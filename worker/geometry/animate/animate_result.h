@@ -27,6 +27,9 @@ struct AnimatableResult {
   Skeleton skeleton;
   std::vector<double> lengths_m;  ///< the fitted pose's lengths (Pose::lengths_m order)
   DisplacementImage displacement;
+  /// The residual layer (map/residual_layer.h) in the rest pose with its own skin, when one was
+  /// given: the scan surface no normal volume holds, exported beside the control mesh.
+  TriangleMesh rest_layer;
   /// Largest distance between the stored fitted mesh and the rest control re-posed by the
   /// fitted pose (inverse-skinning round trip), m.
   double unpose_residual_m = 0;
@@ -38,11 +41,14 @@ struct AnimatableResult {
 /// vertex is brought back to the skeleton's rest pose by inverting its linear blend skinning
 /// (Eq. 1, the template's weights: the fit keeps the template's topology). The rest control
 /// takes the template's skin, UV chart and faces, and fresh vertex normals; `displacement` is
-/// carried over as is. Errors: FailedPrecondition for a template without skin, a mesh of other
-/// topology or a singular blended bone transform; InvalidArgument for a pose out of bounds.
+/// carried over as is. `layer`, if given (a residual layer, skinned, in the same pose), is
+/// unposed by its own skin into rest_layer. Errors: FailedPrecondition for a template (or a
+/// layer) without skin, a mesh of other topology or a singular blended bone transform;
+/// InvalidArgument for a pose out of bounds.
 StatusOr<AnimatableResult> make_animatable_result(const Template& tmpl, const TriangleMesh& fitted,
                                                   const Pose& fitted_pose,
-                                                  DisplacementImage displacement);
+                                                  DisplacementImage displacement,
+                                                  const TriangleMesh* layer = nullptr);
 
 /// Reads a pipeline output folder (pipeline/run.h): report.json (input.template and the
 /// registered pose), fitted.obj (the fitted control mesh, in the registered pose) and

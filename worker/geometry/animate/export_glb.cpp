@@ -333,9 +333,28 @@ struct PrimitiveArrays {
   std::vector<uint32_t> indices;
 };
 
-// Per-vertex normals, UVs, tangents and skin of `mesh` at `map`'s glTF vertices. The weights are
-// quantised to bytes summing to 255 exactly (the rounding onto the largest), and a slot whose
-// weight rounds to 0 names joint 0, so no joint is referenced with zero weight.
+// One vertex's skin as glTF bytes: the weights quantised to bytes summing to 255 exactly (the
+// rounding onto the largest), and a slot whose weight rounds to 0 names joint 0, so no joint is
+// referenced with zero weight.
+void append_quantised_skin(const SkinInfluences& sk, PrimitiveArrays* a) {
+  uint8_t j[4], w[4];
+  double sum = 0;
+  for (int k = 0; k < 4; ++k) sum += std::max(0.0, sk.weight[k]);
+  int total = 0, largest = 0;
+  for (int k = 0; k < 4; ++k) {
+    const double share = sum > 0 ? std::max(0.0, sk.weight[k]) / sum : (k == 0 ? 1.0 : 0.0);
+    w[k] = static_cast<uint8_t>(std::lround(255.0 * share));
+    j[k] = static_cast<uint8_t>(w[k] > 0 ? sk.bone[k] : 0);
+    total += w[k];
+    if (w[k] > w[largest]) largest = k;
+  }
+  w[largest] = static_cast<uint8_t>(w[largest] + 255 - total);
+  a->joints.insert(a->joints.end(), j, j + 4);
+  a->weights.insert(a->weights.end(), w, w + 4);
+}
+
+// Per-vertex normals, UVs, tangents and skin (append_quantised_skin) of `mesh` at `map`'s glTF
+// vertices.
 PrimitiveArrays primitive_arrays(const TriangleMesh& mesh, const std::vector<Tangent>& corner,
                                  const GlbVertexMap& map) {
   PrimitiveArrays a;
@@ -361,23 +380,75 @@ PrimitiveArrays primitive_arrays(const TriangleMesh& mesh, const std::vector<Tan
     a.texcoord.insert(a.texcoord.end(), {float(uv.x), float(1.0 - uv.y)});
     a.tangent.insert(a.tangent.end(),
                      {float(t.x), float(t.y), float(t.z), float(tangent[i].handedness)});
-    const SkinInfluences& sk = mesh.skin[p];
-    uint8_t j[4], w[4];
-    double sum = 0;
-    for (int k = 0; k < 4; ++k) sum += std::max(0.0, sk.weight[k]);
-    int total = 0, largest = 0;
-    for (int k = 0; k < 4; ++k) {
-      const double share = sum > 0 ? std::max(0.0, sk.weight[k]) / sum : (k == 0 ? 1.0 : 0.0);
-      w[k] = static_cast<uint8_t>(std::lround(255.0 * share));
-      j[k] = static_cast<uint8_t>(w[k] > 0 ? sk.bone[k] : 0);
-      total += w[k];
-      if (w[k] > w[largest]) largest = k;
-    }
-    w[largest] = static_cast<uint8_t>(w[largest] + 255 - total);
-    a.joints.insert(a.joints.end(), j, j + 4);
-    a.weights.insert(a.weights.end(), w, w + 4);
+    append_quantised_skin(mesh.skin[p], &a);
   }
   return a;
+}
+
+// A byte accessor (JOINTS_0, or WEIGHTS_0 normalised) of 4 components per vertex.
+int append_byte_vec4_accessor(tinygltf::Model& model, const std::vector<uint8_t>& values,
+                              bool normalized) {
+  tinygltf::Accessor a;
+  a.bufferView = append_view(model, values.data(), values.size());
+  a.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_BYTE;
+  a.type = TINYGLTF_TYPE_VEC4;
+  a.normalized = normalized;
+  a.count = values.size() / 4;
+  model.accessors.push_back(a);
+  return static_cast<int>(model.accessors.size()) - 1;
+}
+
+// The residual layer (map/residual_layer.h: the scan surface no normal volume holds, skinned
+// like its nearest control vertex) as one more primitive of the avatar's skinned mesh, so that
+// it animates with the rest. It has no chart: its own material, the avatar's colour without
+// textures.
+Status add_layer_primitive(tinygltf::Model& model, const TriangleMesh& layer) {
+  if (layer.faces.empty()) return absl::OkStatus();
+  if (!layer.has_skin() || layer.normals.size() != layer.positions.size()) {
+    return absl::FailedPreconditionError("the residual layer needs its skin and vertex normals");
+  }
+  PrimitiveArrays a;
+  for (size_t v = 0; v < layer.positions.size(); ++v) {
+    const Vec3 x = layer.positions[v];
+    // A vertex of degenerate triangles only: any unit normal keeps the file valid.
+    const Vec3 n = norm(layer.normals[v]) > 0.5 ? layer.normals[v] : Vec3{0, 1, 0};
+    a.position.insert(a.position.end(), {float(x.x), float(x.y), float(x.z)});
+    a.normal.insert(a.normal.end(), {float(n.x), float(n.y), float(n.z)});
+    for (int k = 0; k < 4; ++k) {
+      const int32_t bone = layer.skin[v].bone[k];
+      if (layer.skin[v].weight[k] > 0 && (bone < 0 || bone >= kJointCount)) {
+        return absl::InvalidArgumentError(
+            absl::StrCat("residual layer vertex ", v, " is weighted to bone ", bone));
+      }
+    }
+    append_quantised_skin(layer.skin[v], &a);
+  }
+  for (const Face& f : layer.faces) {
+    for (int k = 0; k < 3; ++k) a.indices.push_back(static_cast<uint32_t>(f[k]));
+  }
+  tinygltf::Primitive prim;
+  prim.mode = TINYGLTF_MODE_TRIANGLES;
+  prim.attributes["POSITION"] =
+      append_accessor(model, a.position, TINYGLTF_TYPE_VEC3, 3, /*with_bounds=*/true);
+  prim.attributes["NORMAL"] = append_accessor(model, a.normal, TINYGLTF_TYPE_VEC3, 3, false);
+  prim.attributes["JOINTS_0"] = append_byte_vec4_accessor(model, a.joints, false);
+  prim.attributes["WEIGHTS_0"] = append_byte_vec4_accessor(model, a.weights, true);
+  tinygltf::Accessor indices;
+  indices.bufferView = append_view(model, a.indices.data(), a.indices.size() * sizeof(uint32_t));
+  indices.componentType = TINYGLTF_COMPONENT_TYPE_UNSIGNED_INT;
+  indices.type = TINYGLTF_TYPE_SCALAR;
+  indices.count = a.indices.size();
+  model.accessors.push_back(indices);
+  prim.indices = static_cast<int>(model.accessors.size()) - 1;
+  tinygltf::Material material;
+  material.name = "residual_layer";
+  material.pbrMetallicRoughness = model.materials.at(0).pbrMetallicRoughness;
+  material.pbrMetallicRoughness.baseColorTexture = tinygltf::TextureInfo();
+  material.doubleSided = true;  // an open patch of scan surface: both sides can be seen
+  model.materials.push_back(material);
+  prim.material = static_cast<int>(model.materials.size()) - 1;
+  model.meshes.at(0).primitives.push_back(prim);
+  return absl::OkStatus();
 }
 
 // One primitive as a Draco buffer plus the glTF attribute names of its Draco attributes.
@@ -879,11 +950,19 @@ Status export_level_glb(const TriangleMesh& control, const Skeleton& skeleton,
   if (!paths.draco.empty()) {
     tinygltf::Model compressed = model;
     SCANRIG_RETURN_IF_ERROR(compress_primitive(compressed, arrays, draco));
+    // The layer uncompressed beside the Draco primitives (the extension is per primitive).
+    if (settings.residual_layer) {
+      SCANRIG_RETURN_IF_ERROR(add_layer_primitive(compressed, *settings.residual_layer));
+    }
+    narrow_indices(compressed);
     compact_buffer(compressed);
     SCANRIG_RETURN_IF_ERROR(write_glb_model(compressed, paths.draco));
   }
   if (paths.plain.empty()) return absl::OkStatus();
   add_tangents(model, arrays);
+  if (settings.residual_layer) {
+    SCANRIG_RETURN_IF_ERROR(add_layer_primitive(model, *settings.residual_layer));
+  }
   narrow_indices(model);
   compact_buffer(model);
   return write_glb_model(model, paths.plain);
@@ -927,6 +1006,9 @@ Status export_rigged_glb(const TriangleMesh& control, const Skeleton& skeleton,
   if (animation) {
     SCANRIG_RETURN_IF_ERROR(
         add_animation(model, skeleton, *animation, root_node, floor_y, settings.rest_rotations));
+  }
+  if (settings.residual_layer) {
+    SCANRIG_RETURN_IF_ERROR(add_layer_primitive(model, *settings.residual_layer));
   }
   narrow_indices(model);
   compact_buffer(model);

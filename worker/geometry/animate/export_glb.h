@@ -63,6 +63,10 @@ struct GlbExportSettings {
   /// and the skeleton's rest positions in that pose, this its joints' global rotations from
   /// the DOF frame): the animation's joint rotations are re-expressed against it.
   const std::array<Mat3, kJointCount>* rest_rotations = nullptr;
+  /// If set (rest pose, skinned, with vertex normals): the residual layer (map/residual_layer.h)
+  /// as one more primitive of the skinned mesh, with its own untextured material, in avatar.glb
+  /// and in every level file (uncompressed beside the Draco primitives there).
+  const TriangleMesh* residual_layer = nullptr;
 };
 
 inline constexpr const char* kRootBoneName = "root";

@@ -188,9 +188,10 @@ StatusOr<ExportReport> ExportStage::finish(const std::string& out_dir,
   Stopwatch laps;
   double normal_map_seconds = 0;
   if (settings_.glb) {
-    SCANRIG_ASSIGN_OR_RETURN(rest, make_animatable_result(tmpl_, fitted_, pose_,
-                                                          displacement ? std::move(*displacement)
-                                                                       : DisplacementImage{}));
+    SCANRIG_ASSIGN_OR_RETURN(
+        rest, make_animatable_result(tmpl_, fitted_, pose_,
+                                     displacement ? std::move(*displacement) : DisplacementImage{},
+                                     residual_layer_));
     report_.unpose_residual_m = rest->unpose_residual_m;
     // The rest every file is bound in: the template's A-pose, or the T-pose.
     control = &rest->rest_control;
@@ -204,6 +205,10 @@ StatusOr<ExportReport> ExportStage::finish(const std::string& out_dir,
     gs.mesh_name = "avatar";
     gs.root_bone = settings_.root_bone;
     if (settings_.t_pose) gs.rest_rotations = &t_pose.rotation;
+    if (!settings_.t_pose && !rest->rest_layer.faces.empty()) {
+      gs.residual_layer = &rest->rest_layer;
+      report_.glb_residual_triangles = rest->rest_layer.face_count();
+    }
     if (displacement) gs.displacement_png = displacement_png;
     gs.normal_map = displacement && settings_.normal_map_size > 0;
     if (gs.normal_map) {

@@ -73,6 +73,9 @@ struct ExportReport {
   std::vector<std::string> files;  ///< written, relative to the output folder, in order
   int64_t glb_bytes = 0;
   bool glb_has_displacement = false;  ///< false for a point-cloud scan (no map)
+  /// Triangles of the residual layer carried in avatar.glb and the level files as one more
+  /// skinned primitive (0: none, or left out with export.t_pose).
+  int64_t glb_residual_triangles = 0;
   /// Largest distance between the fitted mesh and its unposed rest mesh re-posed by the fitted
   /// pose (the inverse-skinning round trip), m.
   double unpose_residual_m = 0;
@@ -107,6 +110,10 @@ class ExportStage {
   /// Renders a level coloured by its error (metrics/surface_distance.h color_by_error).
   Status set_heat_map_picture(const std::string& level_name, const TriangleMesh& coloured,
                               double max_error_m);
+  /// The residual layer (map/residual_layer.h, posed like `fitted`, skinned): unposed with the
+  /// control and carried in avatar.glb and the level files. Kept by reference. Not with
+  /// export.t_pose: the layer is not re-posed into the T-pose (the report says 0 triangles).
+  void set_residual_layer(const TriangleMesh& layer) { residual_layer_ = &layer; }
 
   /// Writes avatar.glb and the pictures into `out_dir`. `displacement` (null for a point-cloud
   /// scan) is moved from; `covered` (map_scan's, may be null) marks the texels a scan triangle
@@ -127,6 +134,7 @@ class ExportStage {
   const Template& tmpl_;
   const Pose& pose_;
   const TriangleMesh& fitted_;
+  const TriangleMesh* residual_layer_ = nullptr;
   Camera camera_;
   std::vector<Image> levels_;
   Image heat_map_;

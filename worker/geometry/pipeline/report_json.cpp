@@ -277,6 +277,7 @@ json to_json(const ExportReport& r) {
   return {{"files", r.files},
           {"glb_bytes", r.glb_bytes},
           {"glb_has_displacement", r.glb_has_displacement},
+          {"glb_residual_triangles", r.glb_residual_triangles},
           {"unpose_residual_m", r.unpose_residual_m},
           {"view_width", r.view_width},
           {"view_height", r.view_height},

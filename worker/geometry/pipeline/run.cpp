@@ -483,8 +483,10 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
   if (exporting) export_stage.emplace(settings.export_settings, tmpl, registered.pose, fitted.mesh);
   // ---- export: avatar.glb and the preview pictures ------------------------------------------
   auto run_export = [&](DisplacementImage* displacement, const std::vector<uint8_t>* covered,
-                        const std::vector<uint8_t>* displacement_png) -> Status {
+                        const std::vector<uint8_t>* displacement_png,
+                        const TriangleMesh* layer) -> Status {
     control.report("export", 0);
+    if (layer != nullptr && !layer->faces.empty()) export_stage->set_residual_layer(*layer);
     SCANRIG_ASSIGN_OR_RETURN(
         const ExportReport exported,
         export_stage->finish(request.out_dir, displacement, covered, displacement_png));
@@ -503,7 +505,7 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
     report["stages"]["map"] = {{"skipped", true},
                                {"reason", "the scan is a point cloud; the map needs triangles"}};
     summary += "map       skipped: the scan is a point cloud (the map needs its triangles)\n";
-    if (exporting) SCANRIG_RETURN_IF_ERROR(run_export(nullptr, nullptr, nullptr));
+    if (exporting) SCANRIG_RETURN_IF_ERROR(run_export(nullptr, nullptr, nullptr, nullptr));
     return finish();
   }
   control.report("map", 0);
@@ -816,7 +818,7 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
     if (control.cancelled()) return cancelled();
     const StatusOr<std::vector<uint8_t>>& png = displacement_png.get();
     SCANRIG_RETURN_IF_ERROR(png.status());
-    SCANRIG_RETURN_IF_ERROR(run_export(&mapped.image, &mapped.covered, &*png));
+    SCANRIG_RETURN_IF_ERROR(run_export(&mapped.image, &mapped.covered, &*png, &residual.mesh));
   }
   spdlog::info("pipeline finished in {:.2f} s", total.seconds());
   return finish();
