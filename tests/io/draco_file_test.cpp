@@ -172,6 +172,23 @@ TEST(Draco, HostileCountsAreRejectedBeforeDecoding) {
   }
 }
 
+// Found by fuzz_draco: 39 bytes declaring a kd-tree point cloud of 42 points whose second
+// attribute has 173 components; Draco's decoder asked for 8.3 GB before reading any value. The
+// attribute declarations are checked first now; the clean point cloud above still decodes.
+TEST(Draco, PointCloudWithAbsurdAttributesIsRefusedBeforeDecoding) {
+  const std::string bytes(
+      "\x44\x52\x41\x43\x4f\x02\x02\x00\x01\x00\x00\x2a\x00\x00\x00\x01\x03\x00\x09"
+      "\x03\x00\x00\x01\x09\xad\x03\x31\x00\x01\x02\x02\x04\x01\x00\x00\x00\x41\x29"
+      "\x4a",
+      39);
+  const auto info = inspect_draco(bytes);
+  ASSERT_FALSE(info.ok());
+  EXPECT_EQ(info.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(std::string(info.status().message()).find("173 components"), std::string::npos)
+      << info.status();
+  EXPECT_FALSE(decode_draco(bytes).ok());
+}
+
 TEST(MeshFile, WritesAndReadsByExtension) {
   const auto dir =
       std::filesystem::temp_directory_path() / ("scanrig_io_test_" + std::to_string(::getpid()));

@@ -127,6 +127,47 @@ class ByteReader {
   size_t pos_ = 0;
 };
 
+// A point cloud's attribute declarations, which follow its point count: Draco's decoder sizes
+// per-attribute tables by them before reading any value, so absurd ones (a 173-component
+// "normal", found by fuzz_draco, made its kd-tree decoder ask for 8.3 GB from 44 bytes) are
+// refused here. A scan's attributes have at most 4 components (positions, normals, colours, UVs).
+Status check_point_cloud_attributes(ByteReader& r, bool varint_count, bool varint_id) {
+  const Status truncated =
+      absl::InvalidArgumentError("Draco point cloud: attribute declarations truncated");
+  uint8_t decoders = 0;
+  if (!r.u8(&decoders)) return truncated;
+  if (decoders == 0) return absl::InvalidArgumentError("Draco point cloud has no attributes");
+  // The first decoder's attributes are enough: the decoder allocates for it before the next.
+  uint32_t attributes = 0;
+  if (!(varint_count ? r.varint(&attributes) : r.u32(&attributes))) return truncated;
+  if (attributes == 0 || attributes > 32) {
+    return absl::InvalidArgumentError(absl::StrCat("Draco point cloud declares ", attributes,
+                                                   " attributes in one decoder (1 to 32)"));
+  }
+  for (uint32_t a = 0; a < attributes; ++a) {
+    uint8_t type = 0, data_type = 0, components = 0, normalized = 0;
+    if (!r.u8(&type) || !r.u8(&data_type) || !r.u8(&components) || !r.u8(&normalized)) {
+      return truncated;
+    }
+    uint32_t id = 0;
+    uint16_t id16 = 0;
+    if (!(varint_id ? r.varint(&id) : r.u16(&id16))) return truncated;
+    if (components < 1 || components > 4) {
+      return absl::InvalidArgumentError(absl::StrCat("Draco point cloud attribute ", a, " has ",
+                                                     components,
+                                                     " components (a scan's have 1 to 4)"));
+    }
+    // draco::GeometryAttribute::Type POSITION..GENERIC, draco::DataType INT8..BOOL. (Draco reads
+    // `normalized` as a bool: any value is one.)
+    if (type > 4 || data_type < 1 || data_type > 11) {
+      return absl::InvalidArgumentError(absl::StrCat("Draco point cloud attribute ", a,
+                                                     " is malformed (type ", type, ", data type ",
+                                                     data_type, ")"));
+    }
+  }
+  return absl::OkStatus();
+}
+
 constexpr int kMaxMetadataDepth = 32;
 
 // Walks one metadata record as Draco's MetadataDecoder reads it (entry values are
@@ -200,6 +241,7 @@ StatusOr<DracoHeaderInfo> inspect_draco(std::string_view bytes) {
     if (points < 0) return absl::InvalidArgumentError("Draco point count is negative");
     info.vertex_count = info.allocated_vertex_count = points;
     info.vertex_count_is_point_count = true;
+    SCANRIG_RETURN_IF_ERROR(check_point_cloud_attributes(r, at_least(2, 0), at_least(1, 3)));
     return info;
   }
   auto count = [&](uint32_t* v) { return at_least(2, 2) ? r.varint(v) : r.u32(v); };
