@@ -5,18 +5,26 @@
 
 namespace scanrig {
 
+BilinearTaps bilinear_taps(int width, int height, Vec2 uv) {
+  const Vec2 t = uv_to_texel(width, height, uv);
+  const double x = std::clamp(t.x, 0.0, static_cast<double>(width - 1));
+  const double y = std::clamp(t.y, 0.0, static_cast<double>(height - 1));
+  BilinearTaps taps;
+  taps.x0 = std::min(static_cast<int>(x), width - 1);
+  taps.y0 = std::min(static_cast<int>(y), height - 1);
+  taps.x1 = std::min(taps.x0 + 1, width - 1);
+  taps.y1 = std::min(taps.y0 + 1, height - 1);
+  taps.fx = x - taps.x0;
+  taps.fy = y - taps.y0;
+  return taps;
+}
+
 double sample_bilinear(const DisplacementImage& image, Vec2 uv) {
   if (image.empty()) return 0;
-  const Vec2 t = uv_to_texel(image, uv);
-  const double x = std::clamp(t.x, 0.0, static_cast<double>(image.width - 1));
-  const double y = std::clamp(t.y, 0.0, static_cast<double>(image.height - 1));
-  const int x0 = std::min(static_cast<int>(x), image.width - 1);
-  const int y0 = std::min(static_cast<int>(y), image.height - 1);
-  const int x1 = std::min(x0 + 1, image.width - 1), y1 = std::min(y0 + 1, image.height - 1);
-  const double fx = x - x0, fy = y - y0;
-  const double top = (1 - fx) * image.at(x0, y0) + fx * image.at(x1, y0);
-  const double bottom = (1 - fx) * image.at(x0, y1) + fx * image.at(x1, y1);
-  return (1 - fy) * top + fy * bottom;
+  const BilinearTaps t = bilinear_taps(image.width, image.height, uv);
+  const double top = (1 - t.fx) * image.at(t.x0, t.y0) + t.fx * image.at(t.x1, t.y0);
+  const double bottom = (1 - t.fx) * image.at(t.x0, t.y1) + t.fx * image.at(t.x1, t.y1);
+  return (1 - t.fy) * top + t.fy * bottom;
 }
 
 std::vector<uint16_t> quantise(DisplacementImage& image) {

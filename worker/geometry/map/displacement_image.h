@@ -30,9 +30,21 @@ struct DisplacementImage {
 double sample_bilinear(const DisplacementImage& image, Vec2 uv);
 
 /// uv -> continuous texel coordinates in which texel (x, y)'s centre is (x, y).
-inline Vec2 uv_to_texel(const DisplacementImage& image, Vec2 uv) {
-  return {uv.x * image.width - 0.5, (1.0 - uv.y) * image.height - 0.5};
+inline Vec2 uv_to_texel(int width, int height, Vec2 uv) {
+  return {uv.x * width - 0.5, (1.0 - uv.y) * height - 0.5};
 }
+inline Vec2 uv_to_texel(const DisplacementImage& image, Vec2 uv) {
+  return uv_to_texel(image.width, image.height, uv);
+}
+
+/// The four texels a bilinear sample at uv reads and its weights: (x0, y0) (1 - fx)(1 - fy),
+/// (x1, y0) fx (1 - fy), (x0, y1) (1 - fx) fy, (x1, y1) fx fy; clamped to a width x height
+/// image (which must not be empty). Shared by every per-texel image of the chart.
+struct BilinearTaps {
+  int x0 = 0, y0 = 0, x1 = 0, y1 = 0;
+  double fx = 0, fy = 0;
+};
+BilinearTaps bilinear_taps(int width, int height, Vec2 uv);
 
 /// Sets offset_m/scale_m/quantisation_error_m from the image's range, and returns the
 /// 16-bit codes (row-major). A constant image gets scale_m = 0 and all codes 0.

@@ -10,11 +10,14 @@
 
 #include "core/parallel.h"
 #include "core/stopwatch.h"
+#include "map/chart_raster.h"
 #include "map/normal_volume.h"
 #include "mesh/validate.h"
 
 namespace scanrig {
 namespace {
+
+using map_internal::raster_triangle;
 
 // Accumulates d per texel (sum and weight) so that texels two triangles both claim (shared
 // edges, folds) get the average.
@@ -48,32 +51,6 @@ bool mask_contains(const FaceMask& m, Vec2 x) {
   const double l1 = cross(m.q[2] - x, m.q[0] - x) / m.area2;
   const double l2 = 1 - l0 - l1;
   return l0 >= -m.margin[0] && l1 >= -m.margin[1] && l2 >= -m.margin[2];
-}
-
-// Rasterises triangle P (texel coordinates) interpolating d at texel centres. Returns whether
-// the triangle is non-degenerate in the chart.
-template <class Visit>
-bool raster_triangle(const Vec2 P[3], int width, int height, Visit&& visit) {
-  const double area2 = cross(P[1] - P[0], P[2] - P[0]);
-  if (!(std::abs(area2) > 1e-14)) return false;
-  const double minx = std::min({P[0].x, P[1].x, P[2].x}), maxx = std::max({P[0].x, P[1].x, P[2].x});
-  const double miny = std::min({P[0].y, P[1].y, P[2].y}), maxy = std::max({P[0].y, P[1].y, P[2].y});
-  const int x0 = std::max(0, static_cast<int>(std::ceil(minx - 1e-9)));
-  const int x1 = std::min(width - 1, static_cast<int>(std::floor(maxx + 1e-9)));
-  const int y0 = std::max(0, static_cast<int>(std::ceil(miny - 1e-9)));
-  const int y1 = std::min(height - 1, static_cast<int>(std::floor(maxy + 1e-9)));
-  const double inv = 1.0 / area2;
-  constexpr double kEps = 1e-9;
-  for (int y = y0; y <= y1; ++y) {
-    for (int x = x0; x <= x1; ++x) {
-      const Vec2 X{static_cast<double>(x), static_cast<double>(y)};
-      const double l0 = cross(P[1] - X, P[2] - X) * inv;
-      const double l1 = cross(P[2] - X, P[0] - X) * inv;
-      const double l2 = 1 - l0 - l1;
-      if (l0 >= -kEps && l1 >= -kEps && l2 >= -kEps) visit(x, y, l0, l1, l2);
-    }
-  }
-  return true;
 }
 
 // Push-pull hole filling (Gortler et al. 1996): average the covered texels down a pyramid,
@@ -229,7 +206,7 @@ StatusOr<MapResult> map_scan(const TriangleMesh& control, const TriangleMesh& sc
   DisplacementImage& image = result.image;
   image.width = W;
   image.height = H;
-  auto to_texel = [&](Vec2 uv) { return Vec2{uv.x * W - 0.5, (1.0 - uv.y) * H - 0.5}; };
+  auto to_texel = [&](Vec2 uv) { return uv_to_texel(W, H, uv); };
   Accumulation acc{W, H, std::vector<float>(static_cast<size_t>(W) * H, 0.f),
                    std::vector<float>(static_cast<size_t>(W) * H, 0.f)};
   auto write = [&](int x, int y, double d) {

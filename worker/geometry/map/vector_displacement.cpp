@@ -8,6 +8,7 @@
 
 #include "core/parallel.h"
 #include "core/stopwatch.h"
+#include "map/chart_raster.h"
 #include "map/control_surface.h"
 
 namespace scanrig {
@@ -26,28 +27,13 @@ std::vector<TexelOwner> rasterise_chart(const TriangleMesh& control, const Displ
   std::vector<TexelOwner> owner(static_cast<size_t>(img.width) * img.height);
   for (int32_t f = 0; f < control.face_count(); ++f) {
     const Face& uf = control.uv_faces[f];
-    const Vec2 p0 = uv_to_texel(img, control.uvs[uf[0]]);
-    const Vec2 p1 = uv_to_texel(img, control.uvs[uf[1]]);
-    const Vec2 p2 = uv_to_texel(img, control.uvs[uf[2]]);
-    const double area = (p1.x - p0.x) * (p2.y - p0.y) - (p2.x - p0.x) * (p1.y - p0.y);
-    if (!(std::abs(area) > 1e-12)) continue;  // degenerate in the chart: no texel inside
-    const int x0 = std::max(0, static_cast<int>(std::ceil(std::min({p0.x, p1.x, p2.x}))));
-    const int x1 =
-        std::min(img.width - 1, static_cast<int>(std::floor(std::max({p0.x, p1.x, p2.x}))));
-    const int y0 = std::max(0, static_cast<int>(std::ceil(std::min({p0.y, p1.y, p2.y}))));
-    const int y1 =
-        std::min(img.height - 1, static_cast<int>(std::floor(std::max({p0.y, p1.y, p2.y}))));
-    for (int y = y0; y <= y1; ++y) {
-      for (int x = x0; x <= x1; ++x) {
-        // Barycentrics of the centre (x, y): a of corner 0, b of corner 1.
-        const double a = ((p1.x - x) * (p2.y - y) - (p2.x - x) * (p1.y - y)) / area;
-        const double b = ((p2.x - x) * (p0.y - y) - (p0.x - x) * (p2.y - y)) / area;
-        const double eps = -1e-9;
-        if (a < eps || b < eps || 1 - a - b < eps) continue;
-        owner[static_cast<size_t>(y) * img.width + x] = {f, static_cast<float>(a),
-                                                         static_cast<float>(b)};
-      }
-    }
+    const Vec2 P[3] = {uv_to_texel(img, control.uvs[uf[0]]), uv_to_texel(img, control.uvs[uf[1]]),
+                       uv_to_texel(img, control.uvs[uf[2]])};
+    map_internal::raster_triangle(P, img.width, img.height,
+                                  [&](int x, int y, double l0, double l1, double) {
+                                    owner[static_cast<size_t>(y) * img.width + x] = {
+                                        f, static_cast<float>(l0), static_cast<float>(l1)};
+                                  });
   }
   return owner;
 }
@@ -90,20 +76,14 @@ void dilate_outside(const std::vector<TexelOwner>& owner, VectorDisplacementImag
 
 Vec3 sample_bilinear(const VectorDisplacementImage& image, Vec2 uv) {
   if (image.empty()) return {};
-  const double tx = uv.x * image.width - 0.5, ty = (1.0 - uv.y) * image.height - 0.5;
-  const double x = std::clamp(tx, 0.0, static_cast<double>(image.width - 1));
-  const double y = std::clamp(ty, 0.0, static_cast<double>(image.height - 1));
-  const int x0 = std::min(static_cast<int>(x), image.width - 1);
-  const int y0 = std::min(static_cast<int>(y), image.height - 1);
-  const int x1 = std::min(x0 + 1, image.width - 1), y1 = std::min(y0 + 1, image.height - 1);
-  const double fx = x - x0, fy = y - y0;
+  const BilinearTaps t = bilinear_taps(image.width, image.height, uv);
   auto at = [&](int px, int py) {
     const float* v = &image.tbn_m[3 * (static_cast<size_t>(py) * image.width + px)];
     return Vec3{v[0], v[1], v[2]};
   };
-  const Vec3 top = (1 - fx) * at(x0, y0) + fx * at(x1, y0);
-  const Vec3 bottom = (1 - fx) * at(x0, y1) + fx * at(x1, y1);
-  return (1 - fy) * top + fy * bottom;
+  const Vec3 top = (1 - t.fx) * at(t.x0, t.y0) + t.fx * at(t.x1, t.y0);
+  const Vec3 bottom = (1 - t.fx) * at(t.x0, t.y1) + t.fx * at(t.x1, t.y1);
+  return (1 - t.fy) * top + t.fy * bottom;
 }
 
 ControlFrame control_frame(const TriangleMesh& control, const std::vector<Vec3>& normals,

@@ -439,6 +439,8 @@ SurfaceDistanceEvaluator& SurfaceDistanceEvaluator::operator=(SurfaceDistanceEva
     default;
 SurfaceDistanceEvaluator::~SurfaceDistanceEvaluator() = default;
 
+const ClosestPointIndex& SurfaceDistanceEvaluator::index() const { return impl_->index2; }
+
 double SurfaceDistanceEvaluator::build_seconds() const { return impl_->build_seconds; }
 
 StatusOr<SurfaceDistanceEvaluator> SurfaceDistanceEvaluator::create(const TriangleMesh& s2) {

@@ -18,6 +18,8 @@
 
 namespace scanrig {
 
+class ClosestPointIndex;  // metrics/closest_point_index.h
+
 struct MetricSettings {
   /// Samples per direction, fixed. 0 (the default) sizes the count by the precision asked for
   /// (target_relative_error), or by the density rule below with `precise`.
@@ -135,6 +137,8 @@ class SurfaceDistanceEvaluator {
                                   const StageControl& control = {}) const;
 
   double build_seconds() const;  ///< of S2's structures, once
+  /// S2's closest-point index, for other queries against the same scan (built once, here).
+  const ClosestPointIndex& index() const;
 
  private:
   struct Impl;

@@ -747,8 +747,8 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
   std::vector<LevelRow> vector_rows;
   if (settings.vector_displacement.enabled && evaluate_levels) {
     control.report("evaluate", 1, "vector displacement");
-    SCANRIG_ASSIGN_OR_RETURN(const ClosestPointIndex scan_index,
-                             ClosestPointIndex::build(scan.mesh));
+    // The evaluator's index of the scan: built once, for the levels and for the bake.
+    const ClosestPointIndex& scan_index = to_scan->index();
     const ClosestScanPoint closest = [&](Vec3 q, double max_m, Vec3* point) {
       const SurfaceHit hit = scan_index.closest(q, max_m);
       if (hit.found()) *point = hit.point;
