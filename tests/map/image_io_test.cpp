@@ -87,6 +87,26 @@ TEST(ImageIo, PngAndExrRoundTripWithMetadataAndEditing) {
   std::filesystem::remove_all(dir);
 }
 
+// Found by fuzz_displacement: 53 bytes of OpenEXR header whose attribute states more bytes than
+// the file has; OpenEXR allocated it (2 GB) before failing. Refused before OpenEXR reads it.
+TEST(ImageIo, ExrHeaderStatingMoreThanTheFileIsRefusedBeforeReading) {
+  const unsigned char bytes[] = {0x76, 0x2f, 0x31, 0x01, 0x02, 0x00, 0x00, 0x00, 0x63, 0x61, 0x01,
+                                 0x70, 0x44, 0x61, 0x74, 0x65, 0x00, 0x73, 0x74, 0x72, 0x69, 0x6e,
+                                 0x67, 0x00, 0x13, 0x00, 0x00, 0x76, 0x2f, 0x31, 0x01, 0x02, 0x00,
+                                 0x00, 0x00, 0x63, 0x61, 0x70, 0x44, 0x61, 0x74, 0x65, 0x00, 0x73,
+                                 0x74, 0x72, 0x69, 0x6e, 0x67, 0x00, 0x13, 0x00, 0x00};
+  const std::string path = (temp_dir() / "hostile.exr").string();
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  ASSERT_NE(f, nullptr);
+  std::fwrite(bytes, 1, sizeof bytes, f);
+  std::fclose(f);
+  const auto r = read_displacement_image(path);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(std::string(r.status().message()).find("malformed OpenEXR header"), std::string::npos)
+      << r.status();
+}
+
 TEST(ImageIo, RejectsBadFiles) {
   const auto dir = temp_dir();
   EXPECT_EQ(read_displacement_image((dir / "missing.png").string()).status().code(),

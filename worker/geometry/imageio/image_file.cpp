@@ -1,7 +1,9 @@
 #include "imageio/image_file.h"
 
+#include <algorithm>
 #include <filesystem>
 
+#include "core/file_io.h"
 #include "core/plugin.h"
 #include "imageio/oiio_plugin_api.h"
 
@@ -76,18 +78,55 @@ StatusOr<std::vector<uint8_t>> encode_image(const std::string& extension,
   return bytes;
 }
 
+namespace {
+
+// An OpenEXR file's first header, walked before OpenEXR reads it: OpenEXR allocates each
+// attribute's value at the size the file states, so a 54-byte file stating a huge one (found by
+// fuzz_displacement) took 2 GB. Refused unless every attribute (name, type, int32 size, value)
+// fits in the file and the header ends before the file does.
+Status check_exr_header(const std::string& path) {
+  const StatusOr<std::string> bytes = read_file(path);
+  if (!bytes.ok()) return bytes.status();
+  const std::string& b = *bytes;
+  const Status bad = absl::InvalidArgumentError("image " + path + ": malformed OpenEXR header");
+  if (b.size() < 8 || b.compare(0, 4, "\x76\x2f\x31\x01", 4) != 0) return absl::OkStatus();
+  size_t at = 8;  // magic, version and flags
+  for (int attributes = 0; attributes < 10000; ++attributes) {
+    const size_t name_end = b.find('\0', at);
+    if (name_end == std::string::npos) return bad;
+    if (name_end == at) return absl::OkStatus();  // the empty name ends the header
+    const size_t type_end = b.find('\0', name_end + 1);
+    if (type_end == std::string::npos || b.size() - (type_end + 1) < 4) return bad;
+    uint32_t size = 0;
+    for (int k = 3; k >= 0; --k) size = (size << 8) | static_cast<uint8_t>(b[type_end + 1 + k]);
+    at = type_end + 5;
+    if (size > b.size() - at) return bad;
+    at += size;
+  }
+  return bad;
+}
+
+}  // namespace
+
 StatusOr<ImageBuffer> read_image_file(const std::string& path, PixelType type,
                                       const ImageReadLimits& limits) {
   if (!std::filesystem::exists(path)) {
     return absl::NotFoundError("image " + path + " does not exist");
   }
+  SCANRIG_RETURN_IF_ERROR(check_exr_header(path));
   const Plugin& p = plugin();
   SCANRIG_RETURN_IF_ERROR(p.status);
+  std::error_code ec;
+  const double file_bytes = static_cast<double>(std::filesystem::file_size(path, ec));
+  const int64_t max_texels = std::min<int64_t>(
+      limits.max_texels, static_cast<int64_t>(limits.max_texels_per_file_byte * file_bytes));
   ImageBuffer image;
   std::string error;
-  if (!p.read(path.c_str(), static_cast<int>(type), limits.max_texels, limits.max_channels, &image,
+  if (!p.read(path.c_str(), static_cast<int>(type), max_texels, limits.max_channels, &image,
               &error)) {
-    return absl::InvalidArgumentError("cannot read image " + path + ": " + error);
+    return absl::InvalidArgumentError("cannot read image " + path + ": " + error + " (at most " +
+                                      std::to_string(max_texels) + " texels for a file of " +
+                                      std::to_string(static_cast<int64_t>(file_bytes)) + " bytes)");
   }
   return image;
 }

@@ -55,6 +55,10 @@ struct ImageBuffer {
 
 struct ImageReadLimits {
   int64_t max_texels = int64_t{16384} * 16384;
+  /// Texels per byte of the file at most: deflate (PNG, EXR's zip) expands one byte to at most
+  /// 1032, so a few hundred bytes declaring a 16384^2 image (2 GB decoded, found by
+  /// fuzz_displacement) are refused before anything is allocated.
+  double max_texels_per_file_byte = 1032;
   int max_channels = 4;  ///< more are dropped
 };
 
