@@ -189,6 +189,21 @@ TEST(Draco, PointCloudWithAbsurdAttributesIsRefusedBeforeDecoding) {
   EXPECT_FALSE(decode_draco(bytes).ok());
 }
 
+// fuzz_draco: a bitstream-2.2 kd-tree point cloud of 42 points whose float attribute states
+// 171,966,720 points of its own, for which Draco's legacy path allocated 2 GB.
+TEST(Draco, LegacyKdTreePointCloudIsRefusedBeforeDecoding) {
+  const std::string bytes(
+      "\x44\x52\x41\x43\x4f\x02\x02\x00\x01\x02\x00\x2a\x00\x00\x00\x01\x03\x00\x09"
+      "\x03\x00\x01\x00\x01\x01\x00\x01\x01\x01\x04\x01\x01\x01\x00\x00\x01\x40\x0a",
+      38);
+  const auto info = inspect_draco(bytes);
+  ASSERT_FALSE(info.ok());
+  EXPECT_EQ(info.status().code(), absl::StatusCode::kInvalidArgument);
+  EXPECT_NE(std::string(info.status().message()).find("bitstream 2.2"), std::string::npos)
+      << info.status();
+  EXPECT_FALSE(decode_draco(bytes).ok());
+}
+
 TEST(MeshFile, WritesAndReadsByExtension) {
   const auto dir =
       std::filesystem::temp_directory_path() / ("scanrig_io_test_" + std::to_string(::getpid()));

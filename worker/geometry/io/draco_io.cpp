@@ -242,6 +242,14 @@ StatusOr<DracoHeaderInfo> inspect_draco(std::string_view bytes) {
     info.vertex_count = info.allocated_vertex_count = points;
     info.vertex_count_is_point_count = true;
     SCANRIG_RETURN_IF_ERROR(check_point_cloud_attributes(r, at_least(2, 0), at_least(1, 3)));
+    // Before bitstream 2.3 a kd-tree point cloud's float attributes carry a second point count
+    // of their own, which Draco allocates for without comparing it to the header's (38 bytes
+    // asked for 2 GB). Current encoders (Draco 1.3 on, 2018) write 2.3.
+    if (info.encoder_method == 1 && !at_least(2, 3)) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("Draco kd-tree point cloud uses bitstream ", major, ".", minor,
+                       "; only 2.3 and later are accepted (re-encode it with Draco 1.3 or later)"));
+    }
     return info;
   }
   auto count = [&](uint32_t* v) { return at_least(2, 2) ? r.varint(v) : r.u32(v); };
