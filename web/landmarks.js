@@ -5,10 +5,15 @@
 // A joint centre is inside the body: its click is a ray, resolved against the scan's medial
 // surface. Extremities and facial points lie on the surface (`surface`): their click is the
 // point where the ray meets the scan (a ray grazing the top of the head passes far from any
-// medial point, and registration refuses it).
+// medial point, and registration refuses it). A joint that lies well off the medial surface
+// (`side`: the spine at the back, the clavicles' inner ends at the front, where a frontal ray's
+// medial point is 2-6 cm away) takes a second click from the side, +1 the subject's left or -1
+// the right: its depth along the first ray, as paper section 3.2 lets the user adjust it.
 
+const kSide = {vl1: 1, l_sternoclavicular: 1, r_sternoclavicular: -1};
 const L = (name, hint, at, required = false) =>
-  ({name, hint, at, required, surface: name.startsWith('fdp_') || name.endsWith('_tip') || name === 'head_top'});
+  ({name, hint, at, required, side: kSide[name] || 0,
+    surface: name.startsWith('fdp_') || name.endsWith('_tip') || name === 'head_top'});
 
 export const kLandmarks = [
   L('l_shoulder', 'left shoulder joint centre (the subject\'s own left)', [66, 44], true),
@@ -26,11 +31,10 @@ export const kLandmarks = [
   L('head_top', 'top of the head', [50, 7]),
   L('skullbase', 'top of the neck (atlanto-occipital joint)', [50, 34]),
   L('humanoid_root', 'centre of the pelvis, between the hip joints', [50, 96]),
-  // These three lie well off the torso's mid-depth (the spine at the back, the clavicles'
-  // ends at the front), where a ray's medial point is: best clicked in a side view, or skipped.
-  L('vl1', 'centre of the body at the waist (first lumbar vertebra; from the side, or skip)', [50, 78]),
-  L('l_sternoclavicular', 'inner end of the left clavicle (from the side, or skip)', [55, 42]),
-  L('r_sternoclavicular', 'inner end of the right clavicle (from the side, or skip)', [45, 42]),
+  // Clicked from the front, then from the side (`side`).
+  L('vl1', 'first lumbar vertebra: the spine at the waist', [50, 78]),
+  L('l_sternoclavicular', 'inner end of the left clavicle, at the top of the breastbone', [55, 42]),
+  L('r_sternoclavicular', 'inner end of the right clavicle, at the top of the breastbone', [45, 42]),
   L('l_hand_tip', 'tip of the left middle finger', [78, 114]),
   L('r_hand_tip', 'tip of the right middle finger', [22, 114]),
   L('l_toe_tip', 'tip of the left foot', [62, 195]),

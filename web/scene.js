@@ -31,20 +31,23 @@ export class View {
     this.camera.updateProjectionMatrix();
   }
 
-  // Looks at `object` from the front (+Z, where subjects face), the whole of it in view.
-  frameObject(object) {
+  // Looks at `object` from the front (+Z, where subjects face), or with `side` +1 / -1 from
+  // +X / -X (the subject's left / right), the whole of it in view.
+  frameObject(object, side = 0) {
     const box = new THREE.Box3().setFromObject(object);
     const centre = box.getCenter(new THREE.Vector3());
     const size = box.getSize(new THREE.Vector3());
+    const [across, depth] = side ? [size.z, size.x] : [size.x, size.z];
     const fov = THREE.MathUtils.degToRad(this.camera.fov);
-    const distance = 1.15 * Math.max(size.y, size.x / this.camera.aspect) / (2 * Math.tan(fov / 2)) +
-                     size.z / 2;
-    this.camera.position.set(centre.x, centre.y, centre.z + distance);
+    const distance = 1.15 * Math.max(size.y, across / this.camera.aspect) / (2 * Math.tan(fov / 2)) +
+                     depth / 2;
+    this.camera.position.set(centre.x + side * distance, centre.y, centre.z + (side ? 0 : distance));
     this.camera.near = distance / 100;
     this.camera.far = distance * 10;
     this.camera.updateProjectionMatrix();
     this.controls.target.copy(centre);
     this.controls.update();
+    this.camera.updateMatrixWorld();  // a click before the next frame casts from the new view
   }
 
   frame() {

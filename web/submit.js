@@ -2,7 +2,9 @@
 // A click on a joint centre is a ray landmark, the camera's position and the direction through
 // the clicked pixel in the scan's own coordinates (the scan is drawn untransformed), which
 // registration resolves against the scan's medial surface (docs/pipeline.md, "register"); a
-// click on a surface landmark (extremities, face) is the point the ray meets the scan.
+// click on a surface landmark (extremities, face) is the point the ray meets the scan. A joint
+// off the medial surface (landmarks.js, `side`) is clicked twice: from the front, then from the
+// side, and is the point of the first ray nearest the second (a point landmark).
 import * as THREE from 'three';
 import {DRACOLoader} from 'three/addons/loaders/DRACOLoader.js';
 import {OBJLoader} from 'three/addons/loaders/OBJLoader.js';
@@ -48,6 +50,17 @@ async function readScan(file) {
   return {geometry, bytes: encodeDraco(geometry.attributes.position.array, index)};
 }
 
+// The point of the first ray nearest the second, or null when the two are nearly parallel (a
+// second click from the same side says nothing about depth).
+function nearestOnFirstRay(first, second) {
+  const d1 = first.ray.direction, d2 = second.direction;
+  const w = first.ray.origin.clone().sub(second.origin);
+  const b = d1.dot(d2), denominator = 1 - b * b;  // unit directions
+  if (denominator < 0.25) return null;              // less than 30 degrees apart
+  const t = (b * d2.dot(w) - d1.dot(w)) / denominator;
+  return first.ray.at(t, new THREE.Vector3());
+}
+
 export class SubmitPage {
   constructor() {
     this.view = new View($('submit-canvas'));
@@ -55,6 +68,7 @@ export class SubmitPage {
     this.rays = new Map();   // name -> {origin, direction, marker} or {point, marker}
     this.skipped = new Set();
     this.current = 0;
+    this.pending = null;     // the front ray of a two-view landmark: {origin, direction, line}
     this.markers = new THREE.Group();
     this.view.scene.add(this.markers);
     this.listen();
@@ -66,6 +80,7 @@ export class SubmitPage {
     $('lm-skip').addEventListener('click', () => {
       const lm = kLandmarks[this.current];
       if (lm && !lm.required) this.skipped.add(lm.name);
+      this.cancelPending();
       this.advance();
     });
     $('lm-undo').addEventListener('click', () => this.undo());
@@ -121,15 +136,53 @@ export class SubmitPage {
       $('lm-hint').textContent = `that click missed the scan; ${lm.hint}`;
       return;
     }
+    const ray = caster.ray.clone();
+    if (lm.side && !this.pending) {
+      this.beginSideClick(lm, ray, hit.point);
+      return;
+    }
+    let landmark;
+    if (lm.side) {
+      const point = nearestOnFirstRay(this.pending, ray);
+      if (!point) {
+        $('lm-hint').textContent = `from the side, please: that click is along the first one; ${lm.hint}`;
+        return;
+      }
+      this.cancelPending();
+      landmark = {point: point.toArray()};
+    } else {
+      landmark = lm.surface ? {point: hit.point.toArray()}
+          : {origin: ray.origin.toArray(), direction: ray.direction.toArray()};
+    }
     this.removeRay(lm.name);
     const marker = new THREE.Mesh(new THREE.SphereGeometry(0.008),
                                   new THREE.MeshBasicMaterial({color: lm.required ? 0xff5533 : 0x33aaff}));
-    marker.position.copy(hit.point);
+    marker.position.fromArray(landmark.point || hit.point.toArray());
     this.markers.add(marker);
-    this.rays.set(lm.name, lm.surface ? {point: hit.point.toArray(), marker}
-        : {origin: caster.ray.origin.toArray(), direction: caster.ray.direction.toArray(), marker});
+    this.rays.set(lm.name, {...landmark, marker});
     this.skipped.delete(lm.name);
     this.advance();
+  }
+
+  // The front click of a two-view landmark: its ray drawn through the body, the view turned
+  // to the side, where the next click says how deep along that ray the joint is.
+  beginSideClick(lm, ray, hit) {
+    const line = new THREE.Line(
+        new THREE.BufferGeometry().setFromPoints([hit, ray.at(ray.origin.distanceTo(hit) + 0.6, new THREE.Vector3())]),
+        new THREE.LineBasicMaterial({color: 0xffdd33, depthTest: false}));
+    line.renderOrder = 1;  // drawn through the body, whose inside it crosses
+    this.markers.add(line);
+    this.pending = {ray, line};
+    this.view.frameObject(this.scan.object, lm.side);
+    $('lm-hint').textContent = `now from the ${lm.side > 0 ? 'left' : 'right'} side: click where ` +
+        `along the yellow line the ${lm.hint} is`;
+  }
+
+  cancelPending() {
+    if (!this.pending) return;
+    this.markers.remove(this.pending.line);
+    this.pending = null;
+    this.view.frameObject(this.scan.object);
   }
 
   removeRay(name) {
@@ -139,7 +192,13 @@ export class SubmitPage {
   }
 
   undo() {
-    // Back to the previous landmark offered, removing its ray.
+    // Back to the previous landmark offered, removing its ray; or, half-way through a two-view
+    // landmark, back to its first click.
+    if (this.pending) {
+      this.cancelPending();
+      this.showCurrent();
+      return;
+    }
     this.current = Math.max(0, this.current - 1);
     this.removeRay(kLandmarks[this.current].name);
     this.skipped.delete(kLandmarks[this.current].name);
@@ -147,6 +206,7 @@ export class SubmitPage {
   }
 
   clearLandmarks() {
+    this.cancelPending();
     for (const name of [...this.rays.keys()]) this.removeRay(name);
     this.skipped.clear();
     this.current = 0;

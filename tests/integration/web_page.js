@@ -4,9 +4,11 @@
 //   node web_page.js submit BASE_URL TOKEN SCAN LANDMARKS.json OUT_DIR [SETTINGS_JSON]
 //   node web_page.js view BASE_URL TOKEN JOB_ID OUT_DIR
 //
-// submit: chooses the subject as .obj and .drc (SCAN's folder) in the page, then SCAN (.ply) itself, places the joint centres of kClicked from LANDMARKS.json
-// (the subject's true joints) by a real mouse click at each joint's projection in the page's
-// front view (a ray landmark), skips the rest, submits (dropping the upload's first PATCH,
+// submit: chooses the subject as .obj and .drc (SCAN's folder) in the page, then SCAN (.ply)
+// itself, places every joint centre of the vocabulary from LANDMARKS.json (the subject's true
+// joints) by a real mouse click at each joint's projection in the page's front view (a ray
+// landmark), and for the joints the page asks to see from the side a second click at the
+// projection in that view, skips the rest, submits (dropping the upload's first PATCH,
 // which the page must resume), follows the job's events to its end; then `view`.
 // view: opens the job's view page and checks what it draws: the avatar's silhouette inside its
 // projected bounds, the triangle count of each level (renderer.info), two walk frames that
@@ -20,12 +22,11 @@ const puppeteer = require('puppeteer-core');
 
 const [mode, base, token, ...rest] = process.argv.slice(2);
 const kTerminal = ['JOB_STATE_SUCCEEDED', 'JOB_STATE_FAILED', 'JOB_STATE_CANCELLED'];
-// The limb joints and the two on the trunk's axis. vl1 and the sternoclavicular joints lie off
-// the trunk's mid-depth, where a frontal ray resolves (20-22 mm from their exact registration
-// on the test's subject): the page says to click them from the side or skip them.
+// Every joint centre of the vocabulary (worker/geometry/model/LANDMARKS.md).
 const kClicked = new Set(['l_shoulder', 'l_elbow', 'l_wrist', 'r_shoulder', 'r_elbow', 'r_wrist',
                           'l_hip', 'l_knee', 'l_ankle', 'r_hip', 'r_knee', 'r_ankle',
-                          'humanoid_root', 'skullbase']);
+                          'humanoid_root', 'skullbase', 'vl1', 'l_sternoclavicular',
+                          'r_sternoclavicular']);
 
 async function newPage(browser, report) {
   const page = await browser.newPage();
@@ -94,22 +95,31 @@ async function submit(browser, report, [scan, landmarksFile, outDir, settings = 
   report.formats = {obj: await choose(page, await objOf(scan, outDir)),
                     drc: await choose(page, path.join(path.dirname(scan), 'scan.drc'))};
   report.scan_status = await choose(page, scan);
-  const clicked = [], missed = [];
+  const clicked = [], missed = [], sideViews = [];
   for (let guard = 0; guard < 100; ++guard) {
     const lm = await offered(page);
     if (!lm.name) break;
     const p = truth[lm.name];
     if (p && kClicked.has(lm.name)) {
-      // Where the true point is drawn, in page pixels.
-      const [x, y] = await page.evaluate((q) => {
-        const view = window.scanrig.submit.view;
-        const v = view.camera.position.clone().set(q[0], q[1], q[2]).project(view.camera);
-        const r = view.canvas.getBoundingClientRect();
-        return [r.left + (v.x + 1) / 2 * r.width, r.top + (1 - v.y) / 2 * r.height];
-      }, p);
-      await page.mouse.click(x, y);
-      const after = await offered(page);
-      if (after.index !== lm.index) {
+      // Where the true point is drawn, in page pixels, in the view the page shows: the front,
+      // then the side for a joint it asks to see from there.
+      let placed = false;
+      for (let view = 0; view < 2 && !placed; ++view) {
+        const [x, y] = await page.evaluate((q) => {
+          const view = window.scanrig.submit.view;
+          const v = view.camera.position.clone().set(q[0], q[1], q[2]).project(view.camera);
+          const r = view.canvas.getBoundingClientRect();
+          return [r.left + (v.x + 1) / 2 * r.width, r.top + (1 - v.y) / 2 * r.height];
+        }, p);
+        await page.mouse.click(x, y);
+        placed = (await offered(page)).index !== lm.index;
+        if (!placed && !(await page.evaluate(() => window.scanrig.submit.pending !== null))) break;
+        if (!placed && view === 0) {
+          if (!sideViews.length) await page.screenshot({path: path.join(outDir, 'submit_side.png')});
+          sideViews.push(lm.name);
+        }
+      }
+      if (placed) {
         clicked.push(lm.name);
         continue;
       }
@@ -120,6 +130,7 @@ async function submit(browser, report, [scan, landmarksFile, outDir, settings = 
   }
   report.clicked = clicked;
   report.missed = missed;
+  report.side_views = sideViews;
   report.landmarks_json = await page.evaluate(() => window.scanrig.submit.landmarksJson());
   if (settings) await page.type('#settings', settings);
   await page.screenshot({path: path.join(outDir, 'submit.png'), fullPage: true});

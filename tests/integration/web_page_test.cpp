@@ -1,8 +1,8 @@
 // The web page (web/, docs/http_api.md "The web page") in Debian's headless Chromium, driven by
 // puppeteer-core (tests/integration/web_page.js), against a real front end and two workers on
 // 127.0.0.1: a synthetic subject is chosen in the page (as .obj and .drc, then submitted as
-// .ply), its joints (the 12 limb joints, the
-// pelvis and the skull base) placed by mouse clicks at their projections, submitted and followed to
+// .ply), every joint of the vocabulary placed by mouse clicks at its projections (from the side
+// too for the three the page asks to see from there), submitted and followed to
 // SUCCEEDED; the view page draws the avatar, switches levels, walks, shows the heat map, the error
 // table and plot and the downloads, with no console error. Registration from the clicked rays is
 // compared with registration from the subject's exact joints. Screenshots are kept in
@@ -101,7 +101,8 @@ TEST(WebPage, SubmitThroughTheBrowserAndViewTheAvatar) {
             std::string::npos)
       << r["scan_status"];
   // Submit: every joint placed by a click, the required ones enforced, the job done.
-  EXPECT_EQ(r["clicked"].size(), 14u) << r["clicked"].dump() << " missed " << r["missed"].dump();
+  EXPECT_EQ(r["clicked"].size(), 17u) << r["clicked"].dump() << " missed " << r["missed"].dump();
+  EXPECT_EQ(r["side_views"], json::parse(R"(["vl1", "l_sternoclavicular", "r_sternoclavicular"])"));
   EXPECT_TRUE(r["submit_enabled"]);
   ASSERT_EQ(r["state"], "JOB_STATE_SUCCEEDED") << r["job_status"];
   // The upload resumed after its first piece was cut: the whole scan arrived.
@@ -163,14 +164,17 @@ TEST(WebPage, SubmitThroughTheBrowserAndViewTheAvatar) {
   for (const auto& [name, p] : from_points) {
     ASSERT_TRUE(from_rays.count(name)) << name;
     const auto& q = from_rays.at(name);
-    sum_sq += std::pow(p[0] - q[0], 2) + std::pow(p[1] - q[1], 2) + std::pow(p[2] - q[2], 2);
+    const double d_sq =
+        std::pow(p[0] - q[0], 2) + std::pow(p[1] - q[1], 2) + std::pow(p[2] - q[2], 2);
+    std::printf("  %-20s %5.1f mm\n", name.c_str(), 1000 * std::sqrt(d_sq));
+    sum_sq += d_sq;
     ++joints;
   }
   const double rms_mm = 1000 * std::sqrt(sum_sq / std::max(joints, 1));
   std::printf("registered joints, clicked rays vs exact points: RMS %.2f mm over %d joints\n",
               rms_mm, joints);
   RecordProperty("ray_vs_exact_joint_rms_mm", std::to_string(rms_mm));
-  EXPECT_EQ(joints, 14);
+  EXPECT_EQ(joints, 17);
   EXPECT_LT(rms_mm, 10.0);
 }
 
