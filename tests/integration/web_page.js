@@ -12,7 +12,8 @@
 // which the page must resume), follows the job's events to its end; then `view`.
 // view: opens the job's view page and checks what it draws: the avatar's silhouette inside its
 // projected bounds, the triangle count of each level (renderer.info), two walk frames that
-// differ, the heat map; screenshots into OUT_DIR. Prints one JSON object: what was measured,
+// differ, the heat map; one artifact downloaded through its button (size and SHA-256 reported);
+// screenshots into OUT_DIR. Prints one JSON object: what was measured,
 // the page's console errors and warnings, failed requests. Exit 0 when it ran (the caller
 // judges the figures), 2 when it could not.
 'use strict';
@@ -256,10 +257,35 @@ async function viewChecks(page, report, outDir, started = Date.now()) {
   report.error_rows = await page.$$eval('#error-table tr', (rows) => rows.length - 1);
   report.plot_lines = await page.$$eval('#error-plot polyline', (l) => l.length);
   report.downloads = await page.$$eval('#downloads button', (b) => b.map((x) => x.textContent));
+  report.downloaded = await download(page, 'avatar.glb', path.join(outDir, 'downloads'));
   // The jobs page lists the job, linked to its view.
   await page.goto(`${base}/#jobs`);
   await page.waitForFunction(() => document.querySelectorAll('#jobs-table a').length > 0, {timeout: 30000});
   report.jobs_listed = await page.$$eval('#jobs-table a', (l) => l.map((a) => a.textContent));
+}
+
+// Clicks the download button of artifact `name` and reads the file the browser saves into
+// `dir`: its size and SHA-256, for the caller to compare with the API's.
+async function download(page, name, dir) {
+  fs.rmSync(dir, {recursive: true, force: true});
+  fs.mkdirSync(dir, {recursive: true});
+  const cdp = await page.createCDPSession();
+  await cdp.send('Browser.setDownloadBehavior', {behavior: 'allow', downloadPath: dir});
+  const buttons = await page.$$('#downloads button');
+  const names = await Promise.all(buttons.map((b) => b.evaluate((e) => e.textContent)));
+  if (!names.includes(name)) return {name, error: 'no such download button'};
+  await buttons[names.indexOf(name)].click();
+  const file = path.join(dir, name);
+  for (const deadline = Date.now() + 60000; Date.now() < deadline;) {
+    // Chromium writes NAME.crdownload and renames it when the download is complete.
+    if (fs.existsSync(file)) {
+      const bytes = fs.readFileSync(file);
+      return {name, size: bytes.length,
+              sha256: require('crypto').createHash('sha256').update(bytes).digest('hex')};
+    }
+    await new Promise((r) => setTimeout(r, 100));
+  }
+  return {name, error: 'the download did not arrive within 60 s'};
 }
 
 async function view(browser, report, [jobId, outDir]) {

@@ -143,6 +143,18 @@ TEST(WebPage, SubmitThroughTheBrowserAndViewTheAvatar) {
   EXPECT_EQ(r["plot_lines"].get<int>(), 4) << "mean and RMS in both directions";
   const v1::Job job = c.get_job(r["job_id"].get<std::string>());
   EXPECT_EQ(r["downloads"].size(), static_cast<size_t>(job.artifacts_size()));
+  // One download through its button: the bytes the API lists for it.
+  const json& downloaded = r["downloaded"];
+  ASSERT_FALSE(downloaded.contains("error")) << downloaded.dump();
+  const auto listed =
+      std::find_if(job.artifacts().begin(), job.artifacts().end(),
+                   [&](const v1::Artifact& a) { return a.name() == downloaded["name"]; });
+  ASSERT_NE(listed, job.artifacts().end()) << downloaded.dump();
+  EXPECT_EQ(downloaded["size"].get<int64_t>(), listed->size());
+  EXPECT_EQ(downloaded["sha256"], listed->sha256());
+  std::printf("downloaded %s through the page: %lld bytes, sha256 %s\n", listed->name().c_str(),
+              static_cast<long long>(downloaded["size"].get<int64_t>()),
+              downloaded["sha256"].get<std::string>().c_str());
 
   // Registration from the page's rays against the same joints given exactly.
   json exact = {{"units", "m"}, {"points", json::object()}};
