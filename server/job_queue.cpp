@@ -109,7 +109,10 @@ StatusOr<SubmitOutcome> JobQueue::submit(const Principal& who, const SubmitSpec&
                                     made.job.id.value() + ")");
   }
   count(made.created ? &QueueCounters::submitted : &QueueCounters::deduplicated);
-  if (made.created) notify();
+  if (made.created) {
+    notify();
+    offer();
+  }
   return SubmitOutcome{std::move(made.job), !made.created};
 }
 
@@ -205,7 +208,7 @@ StatusOr<std::optional<Lease>> JobQueue::lease(const WorkerId& worker, int64_t w
       std::chrono::milliseconds(std::clamp<int64_t>(wait_ms, 0, settings_.max_lease_wait_ms));
   while (true) {
     if (shutting_down()) return std::optional<Lease>();
-    const uint64_t seen = version();
+    const uint64_t seen = offers();
     const int64_t now = clock_.now_ms();
     SCANRIG_ASSIGN_OR_RETURN(auto claimed, store_.claim_next(now, [&](JobRecord& j) {
       j.state = JobState::kRunning;
@@ -224,6 +227,7 @@ StatusOr<std::optional<Lease>> JobQueue::lease(const WorkerId& worker, int64_t w
     if (claimed) {
       count(&QueueCounters::leases);
       notify();
+      offer_to_next_waiter();
       return std::optional<Lease>(
           Lease{std::move(*claimed), settings_.lease_ttl_ms, settings_.heartbeat_interval_ms});
     }
@@ -234,7 +238,7 @@ StatusOr<std::optional<Lease>> JobQueue::lease(const WorkerId& worker, int64_t w
     int64_t wait = std::min<int64_t>(left, settings_.poll_interval_ms);
     SCANRIG_ASSIGN_OR_RETURN(auto next, store_.next_eligible_ms());
     if (next && *next > now) wait = std::min<int64_t>(wait, *next - now + 1);
-    wait_for_change(seen, wait);
+    wait_for_offer(seen, wait);
   }
 }
 
@@ -372,6 +376,7 @@ StatusOr<JobState> JobQueue::fail(const JobId& id, const LeaseToken& token,
   }));
   count_attempt_end(job.state);
   notify();
+  if (job.state == JobState::kQueued) offer();
   return job.state;
 }
 
@@ -393,7 +398,10 @@ StatusOr<int> JobQueue::sweep_expired() {
     if (j.state == JobState::kQueued) count(&QueueCounters::lease_rescues);
     count_attempt_end(j.state);
   }
-  if (!rescued.empty()) notify();
+  if (!rescued.empty()) {
+    notify();
+    offer();  // the woken lease wakes the next while it finds jobs
+  }
   return static_cast<int>(rescued.size());
 }
 
@@ -431,12 +439,43 @@ void JobQueue::notify() {
   changed_.notify_all();
 }
 
+void JobQueue::offer() {
+  {
+    std::lock_guard lock(mutex_);
+    ++offers_;
+  }
+  offered_.notify_one();
+}
+
+void JobQueue::offer_to_next_waiter() {
+  {
+    std::lock_guard lock(mutex_);
+    if (lease_waiters_ == 0) return;
+    ++offers_;
+  }
+  offered_.notify_one();
+}
+
+uint64_t JobQueue::offers() const {
+  std::lock_guard lock(mutex_);
+  return offers_;
+}
+
+void JobQueue::wait_for_offer(uint64_t seen, int64_t max_wait_ms) {
+  std::unique_lock lock(mutex_);
+  ++lease_waiters_;
+  offered_.wait_for(lock, std::chrono::milliseconds(std::max<int64_t>(max_wait_ms, 0)),
+                    [&] { return offers_ != seen || shutdown_; });
+  --lease_waiters_;
+}
+
 void JobQueue::shutdown() {
   {
     std::lock_guard lock(mutex_);
     shutdown_ = true;
   }
   changed_.notify_all();
+  offered_.notify_all();
 }
 
 bool JobQueue::shutting_down() const {

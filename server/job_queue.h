@@ -12,9 +12,12 @@
 //   queue.complete(lease->job_id, lease->token, {"report.json"}, levels);
 //   // a sweeper thread calls queue.sweep_expired() every sweep_interval_ms
 //
-// Thread-safe. Waiters (lease long-polls, watches) are woken by every change made through the
-// queue, by changed_elsewhere() (another front end's change to a shared store) and by
-// shutdown(); a waiting lease also re-reads the store every poll_interval_ms.
+// Thread-safe. Watches are woken by every change made through the queue, by
+// changed_elsewhere() (another front end's change to a shared store) and by shutdown(). A
+// waiting lease is woken only when a job may have become leasable (a submit, a retry, a rescue,
+// changed_elsewhere()), one waiter per such change; a waiter that leases a job wakes the next
+// one, so a burst drains without every waiter querying the store for every job. A waiting
+// lease also re-reads the store every poll_interval_ms.
 #include <condition_variable>
 #include <cstdint>
 #include <mutex>
@@ -180,13 +183,24 @@ class JobQueue {
   uint64_t wait_for_change(uint64_t seen, int64_t max_wait_ms);
   /// Wakes every waiter for a change made outside this queue (another front end's, announced
   /// by the shared store): a waiting lease looks for a job again at once.
-  void changed_elsewhere() { notify(); }
+  void changed_elsewhere() {
+    notify();
+    offer();
+  }
   /// Wakes every waiter; lease() returns nullopt from then on.
   void shutdown();
   bool shutting_down() const;
 
  private:
   void notify();
+  /// A job may have become leasable: wakes one waiting lease.
+  void offer();
+  /// After a lease: wakes one more waiting lease, if any waits (more jobs may be queued).
+  void offer_to_next_waiter();
+  /// Waits until offer() was called after the caller read `seen` (offers()), shutdown, or
+  /// `max_wait_ms`.
+  void wait_for_offer(uint64_t seen, int64_t max_wait_ms);
+  uint64_t offers() const;
   /// Adds 1 to a counter (under the queue's mutex).
   void count(uint64_t QueueCounters::*counter);
   /// Counts the end of an attempt by the state it left the job in.
@@ -200,6 +214,9 @@ class JobQueue {
   mutable std::mutex mutex_;
   std::condition_variable changed_;
   uint64_t version_ = 0;
+  std::condition_variable offered_;  // waiting leases, woken one at a time
+  uint64_t offers_ = 0;
+  int lease_waiters_ = 0;
   bool shutdown_ = false;
   QueueCounters counters_;  // under mutex_
 };

@@ -8,6 +8,7 @@
 //
 //   build/tests/bench/queue_bench [--seconds 10] [--clients 8] [--workers 8]
 //                                 [--get-jobs 100000] [--database CONNINFO] [--fsync 0|1]
+//                                 [--only sqlite|pg1|pg2|get]
 #include <libpq-fe.h>
 #include <spdlog/spdlog.h>
 #include <sqlite3.h>
@@ -47,6 +48,7 @@ struct Settings {
   int get_jobs = 100'000;
   std::string database;  ///< "" = a throwaway server
   bool fsync = true;
+  std::string only;  ///< "" = every row; else one of sqlite, pg1, pg2, get
 };
 
 ServerConfig base_config(const fs::path& dir, const std::string& database) {
@@ -265,6 +267,7 @@ int main(int argc, char** argv) {
     if (flag == "--get-jobs") s.get_jobs = std::atoi(v);
     if (flag == "--database") s.database = v;
     if (flag == "--fsync") s.fsync = std::atoi(v) != 0;
+    if (flag == "--only") s.only = v;
   }
   spdlog::set_level(spdlog::level::warn);  // the front end logs every lease and completion
   auto& pg = scanrig::testing::ThrowawayPostgres::shared();
@@ -291,12 +294,14 @@ int main(int argc, char** argv) {
               "submit/s", "sub p50", "sub p99", "lse p50", "lse p99", "cpl p50", "cpl p99",
               "errors");
 
-  {
+  auto wanted = [&](const std::string& row) { return s.only.empty() || s.only == row; };
+  if (wanted("sqlite")) {
     std::vector<Front> fronts;
     fronts.push_back(start_front(base_config(root / "sqlite", "")));
     print_throughput("SQLite, 1 front end", run_throughput(fronts, s));
   }
   for (int n : {1, 2}) {
+    if (!wanted("pg" + std::to_string(n))) continue;
     const std::string db = fresh_database();
     std::vector<Front> fronts;
     for (int i = 0; i < n; ++i) {
@@ -308,6 +313,11 @@ int main(int argc, char** argv) {
                      run_throughput(fronts, s));
   }
 
+  std::error_code ec;
+  if (!wanted("get")) {
+    fs::remove_all(root, ec);
+    return 0;
+  }
   std::printf("\n%-30s %9s %9s %9s\n", "GetJob, one client", "p50 ms", "p99 ms", "n");
   std::mt19937_64 rng(7);
   {
@@ -337,7 +347,6 @@ int main(int argc, char** argv) {
                 ("PostgreSQL, " + std::to_string(s.get_jobs + 1) + " jobs").c_str(),
                 percentile(ms, 0.5), percentile(ms, 0.99), ms.size());
   }
-  std::error_code ec;
   fs::remove_all(root, ec);
   return 0;
 }
