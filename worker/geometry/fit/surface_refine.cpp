@@ -40,12 +40,17 @@ class SurfaceRefiner {
   }
 
   // Fills `step` with each vertex's mean normal residual (zero where no point matched) and
-  // returns the RMS residual of the matched points (m) and their count. The candidate faces of a
-  // point (those around its nearest vertex) are found at the first call and kept: refinement
-  // moves vertices by a fraction of the final tolerance, far less than an edge.
+  // returns the RMS residual of the matched points (m) and their count. A point's face is the
+  // closest of those around its nearest vertex at the first call, and kept (later calls measure
+  // only it, a sixth of the point-triangle tests): refinement moves vertices by a fraction of
+  // the final tolerance, far less than an edge.
   std::pair<double, int> residual_steps(const std::vector<Vec3>& x, std::vector<Vec3>& step) {
     const size_t nv = x.size();
-    if (nearest_.empty()) find_nearest_vertices(x);
+    const bool first = nearest_.empty();
+    if (first) {
+      find_nearest_vertices(x);
+      face_of_point_.assign(points_.size(), 0);
+    }
     face_normals_.resize(faces_.size());
     for (size_t f = 0; f < faces_.size(); ++f) {
       const Face& t = faces_[f];
@@ -70,21 +75,31 @@ class SurfaceRefiner {
       Accum& acc = parts[begin == 0 ? 0 : 1];
       for (size_t s = begin; s < end; ++s) {
         const size_t j = points_[s];
-        const uint32_t nearest = nearest_[s];
         const Vec3 p = level_.point(j);
         double best = std::numeric_limits<double>::infinity();
         uint32_t best_face = 0;
         ClosestPointOnTriangle best_hit;
-        for (uint32_t r = ring_start_[nearest]; r < ring_start_[nearest + 1]; ++r) {
-          const Face& t = faces_[ring_[r]];
-          const ClosestPointOnTriangle hit =
+        if (first) {
+          const uint32_t nearest = nearest_[s];
+          for (uint32_t r = ring_start_[nearest]; r < ring_start_[nearest + 1]; ++r) {
+            const Face& t = faces_[ring_[r]];
+            const ClosestPointOnTriangle hit =
+                point_triangle_closest(p, x[static_cast<size_t>(t[0])],
+                                       x[static_cast<size_t>(t[1])], x[static_cast<size_t>(t[2])]);
+            if (hit.squared_distance < best) {
+              best = hit.squared_distance;
+              best_face = ring_[r];
+              best_hit = hit;
+            }
+          }
+          face_of_point_[s] = best_face;
+        } else {
+          best_face = face_of_point_[s];
+          const Face& t = faces_[best_face];
+          best_hit =
               point_triangle_closest(p, x[static_cast<size_t>(t[0])], x[static_cast<size_t>(t[1])],
                                      x[static_cast<size_t>(t[2])]);
-          if (hit.squared_distance < best) {
-            best = hit.squared_distance;
-            best_face = ring_[r];
-            best_hit = hit;
-          }
+          best = best_hit.squared_distance;
         }
         if (!(best <= max_distance2_)) continue;
         const Vec3 n = face_normals_[best_face];
@@ -150,6 +165,7 @@ class SurfaceRefiner {
   int threads_;
   std::vector<uint32_t> ring_start_, ring_;
   std::vector<uint32_t> points_, nearest_;
+  std::vector<uint32_t> face_of_point_;  // each point's closest face, from the first call
   std::vector<Vec3> face_normals_;
   VertexCloud cloud_;
 };
