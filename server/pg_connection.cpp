@@ -149,7 +149,9 @@ Status PgConnection::connect() {
     return absl::UnavailableError(std::string("PostgreSQL unreachable: ") +
                                   (conn_ ? PQerrorMessage(conn_) : "out of memory"));
   }
-  // A reset connection is a new session: its settings are made again.
+  // A reset connection is a new session: its settings are made again, its statements
+  // prepared again.
+  if (fresh) prepared_.clear();
   for (size_t i = 0; fresh && i < setup_.size(); ++i) {
     PgResult r(PQexec(conn_, setup_[i].c_str()));
     if (PQresultStatus(r.raw()) != PGRES_COMMAND_OK) return error_of(r.raw(), setup_[i]);
@@ -188,14 +190,34 @@ StatusOr<PgResult> PgConnection::exec(const std::string& sql, const std::vector<
     }
   }
   // Without parameters, the simple protocol: a migration step is several statements.
-  PgResult r(n == 0 && !options.binary_result
-                 ? PQexec(conn_, sql.c_str())
-                 : PQexecParams(conn_, sql.c_str(), static_cast<int>(n), nullptr, values.data(),
-                                lengths.data(), formats.data(), options.binary_result ? 1 : 0));
+  if (n == 0 && !options.binary_result) {
+    PgResult r(PQexec(conn_, sql.c_str()));
+    const ExecStatusType status = PQresultStatus(r.raw());
+    if (status != PGRES_COMMAND_OK && status != PGRES_TUPLES_OK) return error_of(r.raw(), sql);
+    return r;
+  }
+  SCANRIG_ASSIGN_OR_RETURN(const std::string name, prepared_name(sql, static_cast<int>(n)));
+  const int result_format = options.binary_result ? 1 : 0;
+  PgResult r(name.empty()
+                 ? PQexecParams(conn_, sql.c_str(), static_cast<int>(n), nullptr, values.data(),
+                                lengths.data(), formats.data(), result_format)
+                 : PQexecPrepared(conn_, name.c_str(), static_cast<int>(n), values.data(),
+                                  lengths.data(), formats.data(), result_format));
   // A null result (out of memory, a lost connection) has the status PGRES_FATAL_ERROR.
   const ExecStatusType status = PQresultStatus(r.raw());
   if (status != PGRES_COMMAND_OK && status != PGRES_TUPLES_OK) return error_of(r.raw(), sql);
   return r;
+}
+
+StatusOr<std::string> PgConnection::prepared_name(const std::string& sql, int params) {
+  if (auto it = prepared_.find(sql); it != prepared_.end()) return it->second;
+  if (prepared_.size() >= kMaxPrepared) return std::string();
+  std::string name = "scanrig_" + std::to_string(prepared_.size());
+  // Parameter types are inferred from the statement, as PQexecParams does.
+  PgResult r(PQprepare(conn_, name.c_str(), sql.c_str(), params, nullptr));
+  if (PQresultStatus(r.raw()) != PGRES_COMMAND_OK) return error_of(r.raw(), sql);
+  prepared_.emplace(sql, name);
+  return name;
 }
 
 PgPool::PgPool(std::string conninfo, int max_connections, std::vector<std::string> session_setup)

@@ -15,6 +15,7 @@
 #include <optional>
 #include <string>
 #include <string_view>
+#include <unordered_map>
 #include <vector>
 
 #include "core/status.h"
@@ -67,6 +68,9 @@ class PgConnection {
   /// Connects (or reconnects after a loss): UNAVAILABLE when the server cannot be reached.
   Status connect();
   /// One statement; without parameters several (the simple protocol: migration steps).
+  /// A statement with parameters is prepared on its first use on this connection and
+  /// executed by name afterwards: the server parses it once per session, and after a few
+  /// executions plans it once (its generic plan) instead of on every call.
   /// A unique violation is AlreadyExists; a lost connection, a shutdown, a serialization
   /// failure or a deadlock UNAVAILABLE (the caller may retry); anything else INTERNAL.
   StatusOr<PgResult> exec(const std::string& sql, const std::vector<PgParam>& params = {},
@@ -93,8 +97,15 @@ class PgConnection {
  private:
   Status error_of(PGresult* r, const std::string& sql);
 
+  /// The name `sql` is prepared under on this session, preparing it first; "" when the
+  /// session holds kMaxPrepared statements already (then it is sent unprepared).
+  StatusOr<std::string> prepared_name(const std::string& sql, int params);
+
+  static constexpr size_t kMaxPrepared = 128;
+
   std::string conninfo_;
   std::vector<std::string> setup_;
+  std::unordered_map<std::string, std::string> prepared_;  // sql -> name, this session's
   PGconn* conn_ = nullptr;
   bool broken_ = false;  // a call failed without a server error: reconnect before the next
 };
