@@ -294,7 +294,10 @@ StatusOr<JobRecord> JobQueue::complete(const JobId& id, const LeaseToken& token,
   }
   SCANRIG_RETURN_IF_ERROR(check_current(*current, token, clock_.now_ms()));
   const int attempt = current->attempt;
-  SCANRIG_ASSIGN_OR_RETURN(auto uploaded, store_.attempt_artifacts(id, attempt));
+  std::vector<ArtifactRecord> uploaded;
+  if (!artifact_names.empty()) {  // else nothing to look up: one store call fewer
+    SCANRIG_ASSIGN_OR_RETURN(uploaded, store_.attempt_artifacts(id, attempt));
+  }
   std::vector<ArtifactRecord> results;
   for (const std::string& name : artifact_names) {
     auto it = std::find_if(uploaded.begin(), uploaded.end(),

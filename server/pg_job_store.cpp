@@ -34,6 +34,35 @@ constexpr const char* kPgUpdateSql =
     "artifacts_json = $24, levels_json = $25, created_ms = $26, updated_ms = $27, "
     "finished_ms = $28, files_deleted_ms = $29 WHERE id = $1";
 
+// The insert, its transitions row and (for a QUEUED job) the NOTIFY, in one statement: one
+// round trip, and atomic without BEGIN ... COMMIT. pg_notify's notification, like NOTIFY's,
+// is delivered only when the statement's transaction commits.
+std::string insert_logged_sql() {
+  return std::string("WITH ins AS (") + kPgInsertSql +
+         " ON CONFLICT (tenant, idem_key) WHERE idem_key IS NOT NULL DO NOTHING RETURNING " +
+         kPgColumns +
+         "), logged AS (INSERT INTO transitions(job_id, attempt, from_state, to_state, at_ms, "
+         "reason) SELECT id, attempt, 0, state, updated_ms, CASE WHEN error_code = '' THEN '' "
+         "ELSE error_code || ': ' || error_message END FROM ins) SELECT " +
+         kPgColumns + ", CASE WHEN state = 1 THEN pg_notify('" + kQueuedChannel +
+         "', '') END FROM ins";
+}
+
+// The write-back of a read-modify-write: the row, and when the state or attempt changed its
+// transitions row ($30 from_state, $31 reason), and when the job became QUEUED the NOTIFY, in
+// one statement.
+std::string write_back_sql(bool logged, bool announced) {
+  std::string sql = std::string("WITH u AS (") + kPgUpdateSql + " RETURNING id)";
+  if (logged) {
+    sql +=
+        ", logged AS (INSERT INTO transitions(job_id, attempt, from_state, to_state, at_ms, "
+        "reason) SELECT id, $11, $30, $5, $27, $31 FROM u)";
+  }
+  sql += " SELECT id";
+  if (announced) sql += std::string(", pg_notify('") + kQueuedChannel + "', '')";
+  return sql + " FROM u";
+}
+
 // The blobs a job keeps, as in the SQLite store: its scan, and its current attempt's artifacts.
 constexpr const char* kPgKeptBlobsSql =
     "SELECT scan_digest AS digest, scan_size AS size FROM jobs WHERE files_deleted_ms = 0 AND "
@@ -149,14 +178,17 @@ class Session {
     return std::optional<JobRecord>(read_row(r, 0));
   }
 
+  static std::string transition_reason(const JobRecord& job) {
+    return job.error_code.empty() ? std::string() : job.error_code + ": " + job.error_message;
+  }
+
   Status log_transition(const JobRecord& job, JobState from) {
     return exec(
                "INSERT INTO transitions(job_id, attempt, from_state, to_state, at_ms, reason) "
                "VALUES ($1, $2, $3, $4, $5, $6)",
                {job.id.value(), num(static_cast<int64_t>(job.attempt)),
                 num(static_cast<int64_t>(from)), num(static_cast<int64_t>(job.state)),
-                num(job.updated_ms),
-                job.error_code.empty() ? std::string() : job.error_code + ": " + job.error_message})
+                num(job.updated_ms), transition_reason(job)})
         .status();
   }
 
@@ -170,11 +202,17 @@ class Session {
   }
 
   Status write_back(const JobRecord& before, const JobRecord& after) {
-    SCANRIG_RETURN_IF_ERROR(exec(kPgUpdateSql, row_params(after)).status());
-    if (before.state != after.state || before.attempt != after.attempt) {
-      SCANRIG_RETURN_IF_ERROR(log_transition(after, before.state));
+    const bool logged = before.state != after.state || before.attempt != after.attempt;
+    const bool announced = after.state == JobState::kQueued && before.state != JobState::kQueued;
+    std::vector<Param> params = row_params(after);
+    if (logged) {
+      params.push_back(num(static_cast<int64_t>(before.state)));
+      params.push_back(transition_reason(after));
     }
-    return announce_if_queued(before, after);
+    static const std::string kSql[2][2] = {
+        {write_back_sql(false, false), write_back_sql(false, true)},
+        {write_back_sql(true, false), write_back_sql(true, true)}};
+    return exec(kSql[logged][announced], params).status();
   }
 
  private:
@@ -215,30 +253,16 @@ StatusOr<int> PgJobStore::schema_version() {
 
 StatusOr<InsertOutcome> PgJobStore::insert_job(const JobRecord& job) {
   SCANRIG_ASSIGN_OR_RETURN(Session s, impl_->session());
-  return s.txn([&]() -> StatusOr<InsertOutcome> {
-    // ON CONFLICT over the per-tenant unique index: of two front ends given one key at once,
-    // the second waits for the first's commit and inserts nothing.
-    SCANRIG_ASSIGN_OR_RETURN(
-        Result inserted,
-        s.exec(std::string(kPgInsertSql) +
-                   " ON CONFLICT (tenant, idem_key) WHERE idem_key IS NOT NULL DO NOTHING "
-                   "RETURNING seq",
-               row_params(job)));
-    if (inserted.rows() == 0) {
-      SCANRIG_ASSIGN_OR_RETURN(
-          auto existing,
-          s.select_one("tenant = $1 AND idem_key = $2", {job.tenant.value(), job.idempotency_key}));
-      if (!existing) return absl::InternalError("idempotency key conflict without a job");
-      return InsertOutcome{std::move(*existing), false};
-    }
-    SCANRIG_ASSIGN_OR_RETURN(auto stored, s.select_one("id = $1", {job.id.value()}));
-    if (!stored) return absl::InternalError("inserted job vanished");
-    SCANRIG_RETURN_IF_ERROR(s.log_transition(*stored, JobState::kUnspecified));
-    JobRecord none;
-    none.state = JobState::kUnspecified;
-    SCANRIG_RETURN_IF_ERROR(s.announce_if_queued(none, *stored));
-    return InsertOutcome{std::move(*stored), true};
-  });
+  // ON CONFLICT over the per-tenant unique index: of two front ends given one key at once,
+  // the second waits for the first's commit and inserts nothing; it then reads the first's
+  // job (committed, so visible to its next statement).
+  static const std::string kSql = insert_logged_sql();
+  SCANRIG_ASSIGN_OR_RETURN(Result inserted, s.exec(kSql, row_params(job)));
+  if (inserted.rows() == 1) return InsertOutcome{read_row(inserted, 0), true};
+  SCANRIG_ASSIGN_OR_RETURN(auto existing, s.select_one("tenant = $1 AND idem_key = $2",
+                                                       {job.tenant.value(), job.idempotency_key}));
+  if (!existing) return absl::InternalError("idempotency key conflict without a job");
+  return InsertOutcome{std::move(*existing), false};
 }
 
 StatusOr<std::optional<JobRecord>> PgJobStore::find_job(const JobId& id) {
