@@ -2,9 +2,9 @@
 // is level 0, the control mesh; avatar_L<n>.glb the reconstruction levels), the level-3 heat
 // map, the per-level error table and plot, and every artifact to download.
 //
-// The service's glb files carry the rig but no clip, so the walk is made here: a gait cycle of
-// hip, knee, shoulder and elbow flexion about each joint's X axis (the subject's left-right
-// axis; the exported joints are unrotated in the rest pose), played on whichever level is shown.
+// The walk is the service's: every glb of a job carries the clip "walk" (docs/pipeline.md,
+// "export"), which the page plays on whichever level is shown; a file without a clip (a job run
+// with export.walk_clip off) stands still, and the status line says so.
 import * as THREE from 'three';
 import {GLTFLoader} from 'three/addons/loaders/GLTFLoader.js';
 import {PLYLoader} from 'three/addons/loaders/PLYLoader.js';
@@ -15,31 +15,6 @@ import {dracoLoader} from './submit.js';
 
 const $ = (id) => document.getElementById(id);
 
-// Flexion angles (rad) of the gait cycle at phase p in [0, 1).
-function gait(p) {
-  const s = Math.sin(2 * Math.PI * p), c = Math.cos(2 * Math.PI * p);
-  return {
-    l_hip: -0.35 * s, r_hip: 0.35 * s,
-    l_knee: 0.25 + 0.25 * c, r_knee: 0.25 - 0.25 * c,
-    l_shoulder: 0.3 * s, r_shoulder: -0.3 * s,
-    l_elbow: -0.25 - 0.1 * s, r_elbow: -0.25 + 0.1 * s,
-  };
-}
-
-export function walkClip(periodS = 1.2, keys = 24) {
-  const times = [], values = {};
-  const q = new THREE.Quaternion(), x = new THREE.Vector3(1, 0, 0);
-  for (let k = 0; k <= keys; ++k) {
-    times.push((k / keys) * periodS);
-    for (const [bone, angle] of Object.entries(gait(k / keys))) {
-      (values[bone] ||= []).push(...q.setFromAxisAngle(x, angle).toArray());
-    }
-  }
-  const tracks = Object.entries(values).map(
-      ([bone, v]) => new THREE.QuaternionKeyframeTrack(`${bone}.quaternion`, times, v));
-  return new THREE.AnimationClip('walk', periodS, tracks);
-}
-
 const mm = (m) => (m === undefined ? '' : (1000 * m).toFixed(3));
 
 export class ViewPage {
@@ -48,7 +23,6 @@ export class ViewPage {
     this.loader = new GLTFLoader().setDRACOLoader(dracoLoader);
     this.levels = new Map();   // level key -> {object, mixer}
     this.shown = null;
-    this.clip = walkClip();
     this.view.onFrame.push((dt) => this.shown && this.shown.mixer && this.shown.mixer.update(dt));
     for (const b of document.querySelectorAll('#level-buttons button')) {
       b.addEventListener('click', () => this.show(b.dataset.level));
@@ -90,12 +64,14 @@ export class ViewPage {
       const geometry = new PLYLoader().parse(bytes);
       geometry.computeVertexNormals();
       const object = new THREE.Mesh(geometry, new THREE.MeshBasicMaterial({vertexColors: true}));
-      return {object, mixer: null};
+      return {object, mixer: null, clip: null};
     }
     const gltf = await this.loader.parseAsync(bytes, '');
+    const clip = gltf.animations.find((a) => a.name === 'walk') || gltf.animations[0] || null;
+    if (!clip) return {object: gltf.scene, mixer: null, clip: null};
     const mixer = new THREE.AnimationMixer(gltf.scene);
-    mixer.clipAction(this.clip).play();
-    return {object: gltf.scene, mixer};
+    mixer.clipAction(clip).play();
+    return {object: gltf.scene, mixer, clip: {name: clip.name, seconds: clip.duration}};
   }
 
   async show(level) {
@@ -113,7 +89,11 @@ export class ViewPage {
     for (const b of document.querySelectorAll('#level-buttons button')) {
       b.classList.toggle('active', b.dataset.level === level);
     }
-    $('view-status').textContent = `${this.levelFile(level)} in ${(performance.now() - started).toFixed(0)} ms`;
+    const {clip} = this.shown;
+    const playing = clip ? `, playing its clip "${clip.name}" (${clip.seconds.toFixed(2)} s)`
+        : level === 'heat' ? '' : ', which has no clip';
+    $('view-status').textContent =
+        `${this.levelFile(level)}${playing} in ${(performance.now() - started).toFixed(0)} ms`;
     $('view-status').dataset.level = level;
   }
 

@@ -1,6 +1,6 @@
 # Tests of animate.
 scanrig_test(animate_test SOURCES bvh_test.cpp retarget_test.cpp animate_detail_test.cpp foot_contact_test.cpp
-                          loop_clip_test.cpp walk_clips.cpp
+                          loop_clip_test.cpp walk_clips.cpp gait_cycle_test.cpp
                           test_pelt.cpp
              LIBS scanrig_animate scanrig_model Eigen3::Eigen)
 

@@ -3,7 +3,8 @@
 // 127.0.0.1: a synthetic subject is chosen in the page (as .obj and .drc, then submitted as
 // .ply), every joint of the vocabulary placed by mouse clicks at its projections (from the side
 // too for the three the page asks to see from there), submitted and followed to
-// SUCCEEDED; the view page draws the avatar, switches levels, walks, shows the heat map, the error
+// SUCCEEDED; the view page draws the avatar, switches levels, plays the walk clip the service
+// exported in each level's file, shows the heat map, the error
 // table and plot and the downloads, with no console error. Registration from the clicked rays is
 // compared with registration from the subject's exact joints. Screenshots are kept in
 // build/test-outputs/web_page/.
@@ -120,6 +121,8 @@ TEST(WebPage, SubmitThroughTheBrowserAndViewTheAvatar) {
                 static_cast<long long>(l["triangles"].get<int64_t>()),
                 static_cast<long long>(l["silhouette_pixels"].get<int64_t>()),
                 l["box_fill"].get<double>());
+    EXPECT_NE(l["status"].get<std::string>().find("playing its clip \"walk\""), std::string::npos)
+        << level << " does not play the service's walk: " << l["status"];
     EXPECT_GT(l["triangles"].get<int64_t>(), previous_triangles) << level;
     previous_triangles = l["triangles"].get<int64_t>();
     // An A-pose figure fills about a fifth of its box; nothing drawn outside it.
@@ -128,6 +131,7 @@ TEST(WebPage, SubmitThroughTheBrowserAndViewTheAvatar) {
         << level;
     EXPECT_GT(l["silhouette_pixels"].get<int64_t>(), 10'000) << level;
   }
+  // The clip avatar_L1 carries, two frames 0.3 s apart.
   EXPECT_GT(r["walk_changed_samples"].get<int>(), r["walk_samples"].get<int>() / 200)
       << "two frames of the walk 0.3 s apart look the same";
   // The heat map is drawn in its colours (the avatar in greys), at level 3's triangle count.

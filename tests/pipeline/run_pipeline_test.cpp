@@ -13,6 +13,7 @@
 
 #include "animate/animate_result.h"
 #include "animate/export_glb.h"
+#include "animate/gait_cycle.h"
 #include "animate/gltf_clients.h"
 #include "animate/gltf_validator.h"
 #include "fit/mesh_quality.h"
@@ -453,6 +454,51 @@ TEST(ExportStage, RootBoneAndTPoseRestInEveryFile) {
   EXPECT_TRUE(
       apply_settings_json(R"({"export": {"root_bone": true, "t_pose": true}})", &parsed).ok());
   EXPECT_TRUE(parsed.export_settings.root_bone && parsed.export_settings.t_pose);
+}
+
+// export.walk_clip: avatar.glb and every level file (plain and Draco) carry the looping walk as
+// their one glTF animation, every joint rotated and the hips translated, valid; off, none.
+TEST(ExportStage, EveryGlbCarriesTheWalkClip) {
+  const StatusOr<Template> tmpl = load_template("mannequin");
+  ASSERT_TRUE(tmpl.ok()) << tmpl.status();
+  const Pose pose = Pose::rest(tmpl->skeleton);  // the stage keeps a reference
+  DisplacementImage map;
+  map.width = map.height = 64;
+  map.d_m.assign(64 * 64, 0.002f);
+  for (const bool walk_clip : {true, false}) {
+    ExportSettings settings;
+    settings.pictures = false;
+    settings.draco_max_level = 1;
+    settings.normal_map_size = 64;
+    settings.walk_clip = walk_clip;
+    ExportStage stage(settings, *tmpl, pose, tmpl->mesh);
+    const fs::path out = fs::path(::testing::TempDir()) / "export_stage_walk";
+    fs::remove_all(out);
+    fs::create_directories(out);
+    DisplacementImage image = map;
+    const StatusOr<ExportReport> report = stage.finish(out.string(), &image, nullptr);
+    ASSERT_TRUE(report.ok()) << report.status();
+    EXPECT_EQ(report->glb_walk_frames, walk_clip ? GaitCycleSettings().frames + 1 : 0);
+    for (const char* name : {"avatar.glb", "avatar_L1.glb", "avatar_L1.draco.glb"}) {
+      const json g = testing::glb_json_chunk(out / name);
+      ASSERT_FALSE(g.is_discarded()) << name;
+      if (!walk_clip) {
+        EXPECT_FALSE(g.contains("animations")) << name;
+        continue;
+      }
+      EXPECT_TRUE(testing::passes_gltf_validator_decompressed(out / name)) << name;
+      ASSERT_EQ(g["animations"].size(), 1u) << name;
+      const json& walk = g["animations"][0];
+      EXPECT_EQ(walk["name"], "walk") << name;
+      EXPECT_EQ(walk["channels"].size(), size_t(kJointCount) + 1) << name << ": rotations + hips";
+      const json& times = g["accessors"][walk["samplers"][0]["input"].get<int>()];
+      EXPECT_EQ(times["count"], GaitCycleSettings().frames + 1) << name;
+      EXPECT_NEAR(times["max"][0].get<double>(), GaitCycleSettings().period_s, 1e-6) << name;
+    }
+  }
+  PipelineSettings parsed;
+  ASSERT_TRUE(apply_settings_json(R"({"export": {"walk_clip": false}})", &parsed).ok());
+  EXPECT_FALSE(parsed.export_settings.walk_clip);
 }
 
 TEST(ExportStage, DisplacementPictureIsBoxFilteredWithZeroMidGrey) {

@@ -1,7 +1,7 @@
 # Module animate (paper 6.2; docs/pipeline.md, "animate"): BVH motion capture, retargeting onto
 # the control skeleton, rigged glTF export with the displacement extension, animated reconstruction.
 scanrig_library(scanrig_animate
-  SOURCES bvh.cpp retarget.cpp animate_detail.cpp foot_contact.cpp humanoid_names.cpp loop_clip.cpp t_pose.cpp
+  SOURCES bvh.cpp retarget.cpp animate_detail.cpp foot_contact.cpp humanoid_names.cpp loop_clip.cpp t_pose.cpp gait_cycle.cpp
   DEPS scanrig_core scanrig_model scanrig_reconstruct
   PRIVATE_DEPS absl::strings Eigen3::Eigen)
 

@@ -917,7 +917,7 @@ StatusOr<std::vector<SkinInfluences>> level_skin(
 Status export_level_glb(const TriangleMesh& control, const Skeleton& skeleton,
                         const ReconstructedMesh& level, const DisplacementImage* displacement,
                         const LevelGlbPaths& paths, const GlbExportSettings& settings,
-                        const DracoLevelSettings& draco) {
+                        const DracoLevelSettings& draco, const GlbAnimation* animation) {
   if (!paths.draco.empty()) SCANRIG_RETURN_IF_ERROR(draco.validate());
   if (paths.plain.empty() && paths.draco.empty()) {
     return absl::InvalidArgumentError("a level export needs a plain or a Draco path");
@@ -939,12 +939,17 @@ Status export_level_glb(const TriangleMesh& control, const Skeleton& skeleton,
   SCANRIG_ASSIGN_OR_RETURN(tinygltf::Model model, read_glb_model(scratch));
   add_material(model);
   add_humanoid_names(model);
+  int root_node = -1;
+  const double floor_y = floor_height(control, settings);
   if (settings.root_bone) {
-    SCANRIG_RETURN_IF_ERROR(
-        add_root_bone(model, skeleton, floor_height(control, settings)).status());
+    SCANRIG_ASSIGN_OR_RETURN(root_node, add_root_bone(model, skeleton, floor_y));
   }
   if (settings.normal_map) {
     SCANRIG_RETURN_IF_ERROR(add_normal_texture(model, control, displacement, settings));
+  }
+  if (animation) {
+    SCANRIG_RETURN_IF_ERROR(
+        add_animation(model, skeleton, *animation, root_node, floor_y, settings.rest_rotations));
   }
   const PrimitiveArrays arrays = primitive_arrays(glb_level.mesh, glb_level.corner_tangents, map);
   if (!paths.draco.empty()) {

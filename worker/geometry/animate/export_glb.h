@@ -119,12 +119,14 @@ struct LevelGlbPaths {
 /// applies unchanged), 16-bit indices where the vertices fit; in the Draco file always (a level of
 /// more than 65,535 vertices becomes several primitives, cut by faces in order). The material
 /// carries no SCANRIG_displacement: the level is displaced already. The plain and the Draco file
-/// share one preparation. Errors: a control without skin or chart, a level that is not a uniform
-/// subdivision of `control`, no path, invalid Draco settings, files that cannot be written.
+/// share one preparation, and carry `animation` if given, as export_rigged_glb does. Errors: a
+/// control without skin or chart, a level that is not a uniform subdivision of `control`, no
+/// path, invalid Draco settings, an invalid animation, files that cannot be written.
 Status export_level_glb(const TriangleMesh& control, const Skeleton& skeleton,
                         const ReconstructedMesh& level, const DisplacementImage* displacement,
                         const LevelGlbPaths& paths, const GlbExportSettings& settings = {},
-                        const DracoLevelSettings& draco = {});
+                        const DracoLevelSettings& draco = {},
+                        const GlbAnimation* animation = nullptr);
 
 /// Skin weights of a mesh bound to `control` (a reconstructed level's binding: face and
 /// barycentrics of corners 0 and 1): the corners' weights blended with the barycentrics, the

@@ -11,6 +11,7 @@
 #include "absl/strings/str_cat.h"
 #include "animate/animate_result.h"
 #include "animate/export_glb.h"
+#include "animate/gait_cycle.h"
 #include "animate/normal_map.h"
 #include "animate/t_pose.h"
 #include "core/file_io.h"
@@ -183,6 +184,7 @@ StatusOr<ExportReport> ExportStage::finish(const std::string& out_dir,
   const Skeleton* skeleton = nullptr;
   TPoseRest t_pose;
   GlbExportSettings gs;
+  std::optional<GlbAnimation> walk;
   BakedNormalMap baked;
   std::future<Status> levels_written;  // declared after what it reads: joined first
   Stopwatch laps;
@@ -202,6 +204,12 @@ StatusOr<ExportReport> ExportStage::finish(const std::string& out_dir,
       skeleton = &t_pose.skeleton;
     }
     report_.seconds_unpose = laps.lap();
+    if (settings_.walk_clip) {
+      // On the template's DOFs; with t_pose the export re-expresses it against that rest.
+      SCANRIG_ASSIGN_OR_RETURN(GaitCycle cycle, gait_cycle(rest->skeleton));
+      walk = GlbAnimation{"walk", cycle.frame_time_s, std::move(cycle.poses)};
+      report_.glb_walk_frames = static_cast<int>(walk->poses.size());
+    }
     gs.mesh_name = "avatar";
     gs.root_bone = settings_.root_bone;
     if (settings_.t_pose) gs.rest_rotations = &t_pose.rotation;
@@ -236,7 +244,8 @@ StatusOr<ExportReport> ExportStage::finish(const std::string& out_dir,
           if (settings_.level_draco) paths.draco = (dir / (name + ".draco.glb")).string();
           level_gs.mesh_name = name;
           SCANRIG_RETURN_IF_ERROR(export_level_glb(*control, *skeleton, rec, &rest->displacement,
-                                                   paths, level_gs, draco));
+                                                   paths, level_gs, draco,
+                                                   walk ? &*walk : nullptr));
           for (const std::string& file : {paths.plain, paths.draco}) {
             if (file.empty()) continue;
             std::error_code ec;
@@ -271,8 +280,8 @@ StatusOr<ExportReport> ExportStage::finish(const std::string& out_dir,
     laps.lap();
     const fs::path path = dir / "avatar.glb";
     SCANRIG_RETURN_IF_ERROR(export_rigged_glb(*control, *skeleton,
-                                              displacement ? &rest->displacement : nullptr, nullptr,
-                                              path.string(), gs));
+                                              displacement ? &rest->displacement : nullptr,
+                                              walk ? &*walk : nullptr, path.string(), gs));
     std::error_code ec;
     report_.glb_bytes = static_cast<int64_t>(fs::file_size(path, ec));
     report_.glb_has_displacement = displacement != nullptr;

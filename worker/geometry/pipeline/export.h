@@ -65,6 +65,9 @@ struct ExportSettings {
   /// Every glb bound in a T-pose (animate/t_pose.h) instead of the template's A-pose: the
   /// control mesh, the levels and the joints in that pose, for engines that expect one.
   bool t_pose = false;
+  /// Every glb carries a looping walk cycle as its glTF animation "walk" (animate/gait_cycle.h,
+  /// made from the skeleton's DOFs, in place), so a viewer or engine has a clip to play.
+  bool walk_clip = true;
 
   Status validate() const;
 };
@@ -76,6 +79,8 @@ struct ExportReport {
   /// Triangles of the residual layer carried in avatar.glb and the level files as one more
   /// skinned primitive (0: none, or left out with export.t_pose).
   int64_t glb_residual_triangles = 0;
+  /// Keys of the walk clip in every glb (export.walk_clip; 0: none).
+  int glb_walk_frames = 0;
   /// Largest distance between the fitted mesh and its unposed rest mesh re-posed by the fitted
   /// pose (the inverse-skinning round trip), m.
   double unpose_residual_m = 0;

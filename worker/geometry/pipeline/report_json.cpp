@@ -278,6 +278,7 @@ json to_json(const ExportReport& r) {
           {"glb_bytes", r.glb_bytes},
           {"glb_has_displacement", r.glb_has_displacement},
           {"glb_residual_triangles", r.glb_residual_triangles},
+          {"glb_walk_frames", r.glb_walk_frames},
           {"unpose_residual_m", r.unpose_residual_m},
           {"view_width", r.view_width},
           {"view_height", r.view_height},

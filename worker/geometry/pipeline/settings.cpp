@@ -162,7 +162,8 @@ FieldTable export_fields(ExportSettings& s) {
       .number("normal_map_size", &s.normal_map_size)
       .number("displacement_picture_size", &s.displacement_picture_size)
       .number("root_bone", &s.root_bone)
-      .number("t_pose", &s.t_pose);
+      .number("t_pose", &s.t_pose)
+      .number("walk_clip", &s.walk_clip);
   return t;
 }
 
