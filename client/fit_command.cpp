@@ -1,11 +1,14 @@
 // scanrig fit SOURCE TARGET --out fitted.ply [--mode rpm|icp|cicp]: one fit from files, for
 // comparisons with other registration tools (paper section 4; docs/pipeline.md, "fit"). SOURCE is
 // the control mesh (its shape is the default local shape), TARGET a scan mesh or point cloud.
+#include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
+
 #include <cstdio>
 #include <string>
 
 #include "client/command.h"
+#include "core/huge_page_heap.h"
 #include "fit/fit.h"
 #include "io/mesh_file.h"
 
@@ -31,6 +34,11 @@ int run_fit(const FitOptions& o) {
   if (!mode.ok()) return fail(mode.status());
   settings.mode = *mode;
   if (const Status s = settings.validate(); !s.ok()) return fail(s);
+  // A short process that reads a scan, builds its levels and trees and exits: huge pages spare
+  // it most of its page faults.
+  const HugePageHeapReport heap = back_heap_with_huge_pages({});
+  spdlog::debug("fit: heap {} MiB advised for huge pages{}", heap.advised_bytes >> 20,
+                heap.advised ? "" : " (" + heap.message + ")");
 
   StatusOr<TriangleMesh> source = read_mesh(o.source);
   if (!source.ok()) return fail(source.status());
