@@ -196,6 +196,7 @@ StatusOr<std::unique_ptr<FrontEnd>> FrontEnd::start(const ServerConfig& config) 
     return absl::FailedPreconditionError("cannot create data_dir " + config.data_dir + ": " +
                                          ec.message());
   }
+  std::string store_origin;
   if (config.database.empty()) {
     auto sqlite = std::make_unique<SqliteJobStore>();
     SCANRIG_RETURN_IF_ERROR(sqlite->open((fs::path(config.data_dir) / "jobs.db").string()));
@@ -203,6 +204,7 @@ StatusOr<std::unique_ptr<FrontEnd>> FrontEnd::start(const ServerConfig& config) 
   } else {
     auto pg = std::make_unique<PgJobStore>();
     SCANRIG_RETURN_IF_ERROR(pg->open(config.database));
+    store_origin = pg->origin();
     m.store = std::move(pg);
   }
   if (config.blob_store == "postgres") {
@@ -221,8 +223,10 @@ StatusOr<std::unique_ptr<FrontEnd>> FrontEnd::start(const ServerConfig& config) 
   m.queue = std::make_unique<JobQueue>(*m.store, m.clock, config.queue);
   if (!config.database.empty()) {
     m.listener = std::make_unique<PgListener>();
-    SCANRIG_RETURN_IF_ERROR(
-        m.listener->start(config.database, [q = m.queue.get()] { q->changed_elsewhere(); }));
+    PgListenerSettings heard;
+    heard.own_origin = store_origin;  // this queue wakes its own waiters for its own jobs
+    SCANRIG_RETURN_IF_ERROR(m.listener->start(
+        config.database, [q = m.queue.get()](int jobs) { q->changed_elsewhere(jobs); }, heard));
   }
   m.auth = std::make_unique<Authenticator>(config.tokens);
   const ServiceLimits& limits = config.limits;

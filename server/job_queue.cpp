@@ -111,7 +111,7 @@ StatusOr<SubmitOutcome> JobQueue::submit(const Principal& who, const SubmitSpec&
   count(made.created ? &QueueCounters::submitted : &QueueCounters::deduplicated);
   if (made.created) {
     notify();
-    offer();
+    offer(1);
   }
   return SubmitOutcome{std::move(made.job), !made.created};
 }
@@ -227,7 +227,6 @@ StatusOr<std::optional<Lease>> JobQueue::lease(const WorkerId& worker, int64_t w
     if (claimed) {
       count(&QueueCounters::leases);
       notify();
-      offer_to_next_waiter();
       return std::optional<Lease>(
           Lease{std::move(*claimed), settings_.lease_ttl_ms, settings_.heartbeat_interval_ms});
     }
@@ -379,7 +378,7 @@ StatusOr<JobState> JobQueue::fail(const JobId& id, const LeaseToken& token,
   }));
   count_attempt_end(job.state);
   notify();
-  if (job.state == JobState::kQueued) offer();
+  if (job.state == JobState::kQueued) offer(1);
   return job.state;
 }
 
@@ -403,7 +402,7 @@ StatusOr<int> JobQueue::sweep_expired() {
   }
   if (!rescued.empty()) {
     notify();
-    offer();  // the woken lease wakes the next while it finds jobs
+    offer(static_cast<int>(rescued.size()));
   }
   return static_cast<int>(rescued.size());
 }
@@ -442,21 +441,18 @@ void JobQueue::notify() {
   changed_.notify_all();
 }
 
-void JobQueue::offer() {
+void JobQueue::offer(int jobs) {
+  int waiting = 0;
   {
     std::lock_guard lock(mutex_);
     ++offers_;
+    waiting = lease_waiters_;
   }
-  offered_.notify_one();
-}
-
-void JobQueue::offer_to_next_waiter() {
-  {
-    std::lock_guard lock(mutex_);
-    if (lease_waiters_ == 0) return;
-    ++offers_;
+  if (jobs <= 0 || jobs >= waiting) {
+    offered_.notify_all();
+    return;
   }
-  offered_.notify_one();
+  for (int i = 0; i < jobs; ++i) offered_.notify_one();
 }
 
 uint64_t JobQueue::offers() const {

@@ -14,10 +14,10 @@
 //
 // Thread-safe. Watches are woken by every change made through the queue, by
 // changed_elsewhere() (another front end's change to a shared store) and by shutdown(). A
-// waiting lease is woken only when a job may have become leasable (a submit, a retry, a rescue,
-// changed_elsewhere()), one waiter per such change; a waiter that leases a job wakes the next
-// one, so a burst drains without every waiter querying the store for every job. A waiting
-// lease also re-reads the store every poll_interval_ms.
+// waiting lease is woken only when jobs may have become leasable: one waiter per job queued
+// (a submit, a retry, each job a sweep rescued, each one changed_elsewhere() is told of), every
+// waiter when the number is not known; so that a job is claimed by one query, not by every
+// waiter at once. A waiting lease also re-reads the store every poll_interval_ms.
 #include <condition_variable>
 #include <cstdint>
 #include <mutex>
@@ -181,11 +181,12 @@ class JobQueue {
   /// Waits until version() != seen, the deadline (ms, clock-independent steady wait of at
   /// most `max_wait_ms`) passes, or shutdown. Returns the current version.
   uint64_t wait_for_change(uint64_t seen, int64_t max_wait_ms);
-  /// Wakes every waiter for a change made outside this queue (another front end's, announced
-  /// by the shared store): a waiting lease looks for a job again at once.
-  void changed_elsewhere() {
+  /// Wakes the waiters for a change made outside this queue (another front end's, announced
+  /// by the shared store): `jobs_queued` waiting leases look for a job again at once; every
+  /// one when 0 (not known how many, as after a lost connection to the store).
+  void changed_elsewhere(int jobs_queued = 0) {
     notify();
-    offer();
+    offer(jobs_queued);
   }
   /// Wakes every waiter; lease() returns nullopt from then on.
   void shutdown();
@@ -193,10 +194,8 @@ class JobQueue {
 
  private:
   void notify();
-  /// A job may have become leasable: wakes one waiting lease.
-  void offer();
-  /// After a lease: wakes one more waiting lease, if any waits (more jobs may be queued).
-  void offer_to_next_waiter();
+  /// `jobs` jobs may have become leasable: wakes as many waiting leases; 0: every one.
+  void offer(int jobs);
   /// Waits until offer() was called after the caller read `seen` (offers()), shutdown, or
   /// `max_wait_ms`.
   void wait_for_offer(uint64_t seen, int64_t max_wait_ms);

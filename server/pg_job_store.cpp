@@ -37,21 +37,21 @@ constexpr const char* kPgUpdateSql =
 // The insert, its transitions row and (for a QUEUED job) the NOTIFY, in one statement: one
 // round trip, and atomic without BEGIN ... COMMIT. pg_notify's notification, like NOTIFY's,
 // is delivered only when the statement's transaction commits.
-std::string insert_logged_sql() {
+std::string insert_logged_sql(const std::string& origin) {
   return std::string("WITH ins AS (") + kPgInsertSql +
          " ON CONFLICT (tenant, idem_key) WHERE idem_key IS NOT NULL DO NOTHING RETURNING " +
          kPgColumns +
          "), logged AS (INSERT INTO transitions(job_id, attempt, from_state, to_state, at_ms, "
          "reason) SELECT id, attempt, 0, state, updated_ms, CASE WHEN error_code = '' THEN '' "
          "ELSE error_code || ': ' || error_message END FROM ins) SELECT " +
-         kPgColumns + ", CASE WHEN state = 1 THEN pg_notify('" + kQueuedChannel +
-         "', '') END FROM ins";
+         kPgColumns + ", CASE WHEN state = 1 THEN pg_notify('" + kQueuedChannel + "', '" + origin +
+         "') END FROM ins";
 }
 
 // The write-back of a read-modify-write: the row, and when the state or attempt changed its
 // transitions row ($30 from_state, $31 reason), and when the job became QUEUED the NOTIFY, in
 // one statement.
-std::string write_back_sql(bool logged, bool announced) {
+std::string write_back_sql(bool logged, bool announced, const std::string& origin) {
   std::string sql = std::string("WITH u AS (") + kPgUpdateSql + " RETURNING id)";
   if (logged) {
     sql +=
@@ -59,7 +59,7 @@ std::string write_back_sql(bool logged, bool announced) {
         "reason) SELECT id, $11, $30, $5, $27, $31 FROM u)";
   }
   sql += " SELECT id";
-  if (announced) sql += std::string(", pg_notify('") + kQueuedChannel + "', '')";
+  if (announced) sql += std::string(", pg_notify('") + kQueuedChannel + "', '" + origin + "')";
   return sql + " FROM u";
 }
 
@@ -156,10 +156,23 @@ std::vector<Param> row_params(const JobRecord& j) {
 
 namespace {
 
+// A store's statements that announce a queued job: their NOTIFY payload is its origin.
+struct Announcing {
+  explicit Announcing(std::string from)
+      : origin(std::move(from)),
+        insert(insert_logged_sql(origin)),
+        write_back{{write_back_sql(false, false, origin), write_back_sql(false, true, origin)},
+                   {write_back_sql(true, false, origin), write_back_sql(true, true, origin)}} {}
+
+  std::string origin;
+  std::string insert;
+  std::string write_back[2][2];  // [logged][announced]
+};
+
 // One call's connection, taken from the pool for the length of the call.
 class Session {
  public:
-  explicit Session(PgPool::Handle db) : db_(std::move(db)) {}
+  Session(PgPool::Handle db, const Announcing& sql) : db_(std::move(db)), sql_(sql) {}
 
   StatusOr<Result> exec(const std::string& sql, const std::vector<Param>& params = {}) {
     return db_->exec(sql, params);
@@ -198,7 +211,7 @@ class Session {
     if (after.state != JobState::kQueued || before.state == JobState::kQueued) {
       return absl::OkStatus();
     }
-    return exec(std::string("NOTIFY ") + kQueuedChannel).status();
+    return exec("SELECT pg_notify($1, $2)", {std::string(kQueuedChannel), sql_.origin}).status();
   }
 
   Status write_back(const JobRecord& before, const JobRecord& after) {
@@ -209,24 +222,25 @@ class Session {
       params.push_back(num(static_cast<int64_t>(before.state)));
       params.push_back(transition_reason(after));
     }
-    static const std::string kSql[2][2] = {
-        {write_back_sql(false, false), write_back_sql(false, true)},
-        {write_back_sql(true, false), write_back_sql(true, true)}};
-    return exec(kSql[logged][announced], params).status();
+    return exec(sql_.write_back[logged][announced], params).status();
   }
+
+  const Announcing& sql() const { return sql_; }
 
  private:
   PgPool::Handle db_;
+  const Announcing& sql_;
 };
 
 }  // namespace
 
 struct PgJobStore::Impl {
   std::unique_ptr<PgPool> pool;
+  Announcing sql{random_hex(8)};
 
   StatusOr<Session> session() {
     if (!pool) return absl::FailedPreconditionError("job store not open");
-    return Session(pool->take());
+    return Session(pool->take(), sql);
   }
 };
 
@@ -245,6 +259,8 @@ Status PgJobStore::open(const std::string& conninfo, int connections) {
   return pg_migrate(*db);
 }
 
+const std::string& PgJobStore::origin() const { return impl_->sql.origin; }
+
 StatusOr<int> PgJobStore::schema_version() {
   if (!impl_->pool) return absl::FailedPreconditionError("job store not open");
   PgPool::Handle db = impl_->pool->take();
@@ -256,8 +272,7 @@ StatusOr<InsertOutcome> PgJobStore::insert_job(const JobRecord& job) {
   // ON CONFLICT over the per-tenant unique index: of two front ends given one key at once,
   // the second waits for the first's commit and inserts nothing; it then reads the first's
   // job (committed, so visible to its next statement).
-  static const std::string kSql = insert_logged_sql();
-  SCANRIG_ASSIGN_OR_RETURN(Result inserted, s.exec(kSql, row_params(job)));
+  SCANRIG_ASSIGN_OR_RETURN(Result inserted, s.exec(s.sql().insert, row_params(job)));
   if (inserted.rows() == 1) return InsertOutcome{read_row(inserted, 0), true};
   SCANRIG_ASSIGN_OR_RETURN(auto existing, s.select_one("tenant = $1 AND idem_key = $2",
                                                        {job.tenant.value(), job.idempotency_key}));

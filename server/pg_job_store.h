@@ -59,6 +59,9 @@ class PgJobStore final : public JobStore {
 
   /// The schema version the database is at.
   StatusOr<int> schema_version();
+  /// The payload of this store's NOTIFYs (random, one per store object): its front end's
+  /// listener skips its own announcements (server/pg_listener.h).
+  const std::string& origin() const;
 
  private:
   struct Impl;

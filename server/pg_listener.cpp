@@ -40,7 +40,7 @@ PgListener::PgListener() = default;
 
 PgListener::~PgListener() { stop(); }
 
-Status PgListener::start(const std::string& conninfo, std::function<void()> on_change,
+Status PgListener::start(const std::string& conninfo, std::function<void(int)> on_change,
                          PgListenerSettings settings) {
   if (thread_.joinable()) return absl::FailedPreconditionError("listener already started");
   std::string why;
@@ -83,7 +83,7 @@ void PgListener::run() {
       conn_ = connect_and_listen(conninfo_, &why);
       if (conn_ == nullptr) continue;
       ++reconnects_;
-      on_change_();  // what was queued while away was not announced here
+      on_change_(0);  // what was queued while away was not announced here
     }
     if (PQstatus(pg(conn_)) != CONNECTION_OK) {
       PQfinish(pg(conn_));
@@ -98,12 +98,12 @@ void PgListener::run() {
       conn_ = nullptr;
       continue;
     }
-    bool any = false;
+    int jobs = 0;
     while (PGnotify* n = PQnotifies(pg(conn_))) {
+      if (settings_.own_origin.empty() || settings_.own_origin != n->extra) ++jobs;
       PQfreemem(n);
-      any = true;
     }
-    if (any) on_change_();
+    if (jobs > 0) on_change_(jobs);
   }
 }
 

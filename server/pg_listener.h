@@ -6,11 +6,15 @@
 // claims a job accepted by another front end at once instead of at its next poll.
 //
 //   PgListener listener;
-//   SCANRIG_RETURN_IF_ERROR(listener.start(config.database, [&] { queue.changed_elsewhere(); }));
+//   SCANRIG_RETURN_IF_ERROR(listener.start(
+//       config.database, [&](int jobs) { queue.changed_elsewhere(jobs); }, {500, store.origin()}));
 //   // ... the destructor (or stop()) ends the thread
 //
-// A lost connection is re-established every reconnect_interval_ms, and `on_change` is called
-// once after each reconnect: notifications sent while it was away are lost, the jobs are not.
+// `on_change` is told how many jobs were announced since its last call. Each announcement's
+// payload names the store that sent it (PgJobStore::origin), and those of `own_origin` are
+// not counted: the front end's own queue woke its waiters itself. A lost connection is
+// re-established every reconnect_interval_ms, and `on_change(0)` is called after each
+// reconnect: notifications sent while it was away are lost (not how many), the jobs are not.
 #include <atomic>
 #include <functional>
 #include <string>
@@ -25,6 +29,7 @@ inline constexpr const char* kQueuedChannel = "scanrig_queued";
 
 struct PgListenerSettings {
   int64_t reconnect_interval_ms = 500;
+  std::string own_origin;  ///< announcements with this payload are not counted; "": none
 };
 
 class PgListener {
@@ -36,7 +41,7 @@ class PgListener {
 
   /// Connects with the libpq connection string, LISTENs and starts the thread; an error if
   /// the first connection fails (later losses are retried).
-  Status start(const std::string& conninfo, std::function<void()> on_change,
+  Status start(const std::string& conninfo, std::function<void(int)> on_change,
                PgListenerSettings settings = {});
   void stop();
   /// Reconnections after a lost connection (tests).
@@ -46,7 +51,7 @@ class PgListener {
   void run();
 
   std::string conninfo_;
-  std::function<void()> on_change_;
+  std::function<void(int)> on_change_;
   PgListenerSettings settings_;
   void* conn_ = nullptr;  // PGconn, kept out of this header
   int wake_fd_ = -1;      // eventfd: stop() interrupts the poll

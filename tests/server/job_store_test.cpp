@@ -429,7 +429,8 @@ TEST_F(PgFrontEnds, ALeaseWaitingOnOneFrontEndWakesWhenAnotherQueuesAJob) {
   JobQueue a(*store_a, clock, settings);
   JobQueue b(*store_b, clock, settings);
   PgListener listener;
-  ASSERT_TRUE(listener.start(conninfo_, [&] { b.changed_elsewhere(); }, {50}).ok());
+  ASSERT_TRUE(
+      listener.start(conninfo_, [&](int jobs) { b.changed_elsewhere(jobs); }, {50, ""}).ok());
   const Principal client{TenantId("acme"), Role::kClient};
   SubmitSpec spec;
   spec.template_name = "mannequin";
