@@ -50,7 +50,7 @@ bool iterate(FitRun& run, Matching& matching, const IndexedLevel& level, double 
       matcher.add_reverse_candidates(x, vn, settings.min_normal_dot, use_normals);
     }
     if (rpm) {
-      tr.entropy_term_m2 = matcher.rpm_weights(t, slack_d * slack_d, settings.sinkhorn_iterations);
+      matcher.rpm_weights(t, slack_d * slack_d, settings.sinkhorn_iterations);
     } else {
       matcher.nearest_weights();
     }
@@ -107,6 +107,8 @@ bool anneal(FitRun& run) {
         run.lambda0 * (settings.final_lambda_fraction +
                        (1 - settings.final_lambda_fraction) * (rpm ? anneal_pos : 1.0));
     stop = iterate(run, matching, *level, t, lambda, tr);
+    // The weights of the temperature's last iteration are still the matcher's.
+    if (rpm && tr.iterations > 0) tr.entropy_term_m2 = matching.matcher.entropy_term(t);
     tr.matched_fraction = matching.matcher.matched_fraction();
     tr.shape_energy_m2 = lambda > 0 ? lambda * run.shape.energy(run.x) : 0;
     report.temperatures.push_back(tr);

@@ -13,6 +13,7 @@ Matcher::Matcher(size_t vertices, int k, int threads)
       stride_(k_ + kReverseSlots),
       threads_(threads),
       raw_idx_(vertices * kq_),
+      raw_points_(6 * vertices * kq_),
       raw_count_(vertices, 0),
       query_pos_(vertices),
       query_radius_(vertices, 0),
@@ -41,6 +42,12 @@ void Matcher::update_candidates(const std::vector<Vec3>& x, const std::vector<Ve
                               static_cast<float>(x[i].z)};
           const size_t found = level_->tree->knnSearch(q, kq_, &raw_idx_[i * kq_], dist.data());
           raw_count_[i] = static_cast<uint32_t>(found);
+          for (size_t a = 0; a < found; ++a) {
+            const size_t j = raw_idx_[i * kq_ + a];
+            float* to = &raw_points_[6 * (i * kq_ + a)];
+            std::copy_n(&s.xyz[3 * j], 3, to);
+            std::copy_n(&s.normal[3 * j], 3, to + 3);
+          }
           query_pos_[i] = x[i];
           query_radius_[i] = (found == kq_ && found < s.size())
                                  ? std::sqrt(static_cast<double>(dist[found - 1]))
@@ -48,9 +55,9 @@ void Matcher::update_candidates(const std::vector<Vec3>& x, const std::vector<Ve
         }
         size_t kept = 0;
         for (size_t a = 0; a < raw_count_[i]; ++a) {
-          const uint32_t j = raw_idx_[i * kq_ + a];
-          if (use_normals && dot(s.point_normal(j), vn[i]) <= min_normal_dot) continue;
-          tmp[kept++] = {squared_norm(s.point(j) - x[i]), j};
+          const float* p = &raw_points_[6 * (i * kq_ + a)];
+          if (use_normals && dot(Vec3{p[3], p[4], p[5]}, vn[i]) <= min_normal_dot) continue;
+          tmp[kept++] = {squared_norm(Vec3{p[0], p[1], p[2]} - x[i]), raw_idx_[i * kq_ + a]};
         }
         const size_t keep = std::min(kept, k_);
         std::partial_sort(tmp.begin(), tmp.begin() + static_cast<std::ptrdiff_t>(keep),
@@ -127,7 +134,7 @@ void Matcher::nearest_weights() {
   }
 }
 
-double Matcher::rpm_weights(double temperature, double slack_distance2, int sweeps) {
+void Matcher::rpm_weights(double temperature, double slack_distance2, int sweeps) {
   const size_t n = count_.size();
   for (size_t i = 0; i < n; ++i) {
     const size_t c = count_[i];
@@ -157,8 +164,11 @@ double Matcher::rpm_weights(double temperature, double slack_distance2, int swee
       for (size_t a = 0; a < count_[i]; ++a) column_[cand_[i * stride_ + a]] = 0;
   }
   normalise_rows();
+}
+
+double Matcher::entropy_term(double temperature) const {
   double entropy = 0;
-  for (size_t i = 0; i < n; ++i)
+  for (size_t i = 0; i < count_.size(); ++i)
     for (size_t a = 0; a < count_[i]; ++a) {
       const double m = m_[i * stride_ + a];
       if (m > 0) entropy += m * (std::log(m) - 1);

@@ -49,8 +49,12 @@ class Matcher {
   // their slack entry: sum_j m_ij + slack_i = 1. Columns (scan points) have the inequality
   // sum_i m_ij <= 1, i.e. a slack row entry that takes 1 - sum_i m_ij: a column is scaled only
   // when it is over-subscribed. The last sweep is a row normalisation, so the vertex
-  // constraint holds exactly. Returns the entropy term T sum m (log m - 1).
-  double rpm_weights(double temperature, double slack_distance2, int sweeps);
+  // constraint holds exactly.
+  void rpm_weights(double temperature, double slack_distance2, int sweeps);
+
+  // The entropy term of Eq. 15, T sum m (log m - 1), of the current weights: for the report,
+  // so it is asked once a temperature rather than computed at every iteration.
+  double entropy_term(double temperature) const;
 
   // Eq. 18 data force sum_j m_ij (y_j - x_i); returns sum m_ij |y_j - x_i|^2.
   // With tangential_weight < 1 the part of y_j - x_i along the scan's tangent plane at y_j is
@@ -70,6 +74,9 @@ class Matcher {
   int threads_;
   const IndexedLevel* level_ = nullptr;
   std::vector<uint32_t> raw_idx_;
+  // Each raw neighbour's position and normal (6 floats) beside its index: the cached test of a
+  // vertex's 2k neighbours reads them in sequence, not from 2k places in the level.
+  std::vector<float> raw_points_;
   std::vector<uint32_t> raw_count_;
   std::vector<Vec3> query_pos_;
   std::vector<double> query_radius_;
