@@ -176,37 +176,103 @@ Status PgConnection::error_of(PGresult* r, const std::string& sql) {
   return absl::InternalError(msg);
 }
 
+namespace {
+
+// A statement's parameters as libpq takes them.
+struct ParamArrays {
+  ParamArrays(const std::vector<PgParam>& params, int binary_param)
+      : values(params.size()), lengths(params.size(), 0), formats(params.size(), 0) {
+    for (size_t i = 0; i < params.size(); ++i) {
+      values[i] = params[i] ? params[i]->c_str() : nullptr;
+      if (static_cast<int>(i) == binary_param && params[i]) {
+        lengths[i] = static_cast<int>(params[i]->size());
+        formats[i] = 1;
+      }
+    }
+  }
+  int size() const { return static_cast<int>(values.size()); }
+
+  std::vector<const char*> values;
+  std::vector<int> lengths, formats;
+};
+
+bool succeeded(const PgResult& r) {
+  // A null result (out of memory, a lost connection) has the status PGRES_FATAL_ERROR.
+  const ExecStatusType status = PQresultStatus(r.raw());
+  return status == PGRES_COMMAND_OK || status == PGRES_TUPLES_OK;
+}
+
+}  // namespace
+
 StatusOr<PgResult> PgConnection::exec(const std::string& sql, const std::vector<PgParam>& params,
                                       const PgExecOptions& options) {
   SCANRIG_RETURN_IF_ERROR(connect());
-  const size_t n = params.size();
-  std::vector<const char*> values(n);
-  std::vector<int> lengths(n, 0), formats(n, 0);
-  for (size_t i = 0; i < n; ++i) {
-    values[i] = params[i] ? params[i]->c_str() : nullptr;
-    if (static_cast<int>(i) == options.binary_param && params[i]) {
-      lengths[i] = static_cast<int>(params[i]->size());
-      formats[i] = 1;
-    }
-  }
+  const ParamArrays p(params, options.binary_param);
   // Without parameters, the simple protocol: a migration step is several statements.
-  if (n == 0 && !options.binary_result) {
+  if (p.size() == 0 && !options.binary_result) {
     PgResult r(PQexec(conn_, sql.c_str()));
-    const ExecStatusType status = PQresultStatus(r.raw());
-    if (status != PGRES_COMMAND_OK && status != PGRES_TUPLES_OK) return error_of(r.raw(), sql);
+    if (!succeeded(r)) return error_of(r.raw(), sql);
     return r;
   }
-  SCANRIG_ASSIGN_OR_RETURN(const std::string name, prepared_name(sql, static_cast<int>(n)));
+  SCANRIG_ASSIGN_OR_RETURN(const std::string name, prepared_name(sql, p.size()));
   const int result_format = options.binary_result ? 1 : 0;
-  PgResult r(name.empty()
-                 ? PQexecParams(conn_, sql.c_str(), static_cast<int>(n), nullptr, values.data(),
-                                lengths.data(), formats.data(), result_format)
-                 : PQexecPrepared(conn_, name.c_str(), static_cast<int>(n), values.data(),
-                                  lengths.data(), formats.data(), result_format));
-  // A null result (out of memory, a lost connection) has the status PGRES_FATAL_ERROR.
-  const ExecStatusType status = PQresultStatus(r.raw());
-  if (status != PGRES_COMMAND_OK && status != PGRES_TUPLES_OK) return error_of(r.raw(), sql);
+  PgResult r(name.empty() ? PQexecParams(conn_, sql.c_str(), p.size(), nullptr, p.values.data(),
+                                         p.lengths.data(), p.formats.data(), result_format)
+                          : PQexecPrepared(conn_, name.c_str(), p.size(), p.values.data(),
+                                           p.lengths.data(), p.formats.data(), result_format));
+  if (!succeeded(r)) return error_of(r.raw(), sql);
   return r;
+}
+
+StatusOr<std::vector<PgResult>> PgConnection::exec_together(
+    const std::vector<PgStatement>& statements) {
+  SCANRIG_RETURN_IF_ERROR(connect());
+  // Prepared before the pipeline: PQprepare waits for its answer, which pipeline mode forbids.
+  std::vector<std::string> names;
+  for (const PgStatement& st : statements) {
+    std::string name;
+    if (!st.params.empty()) {
+      SCANRIG_ASSIGN_OR_RETURN(name, prepared_name(st.sql, static_cast<int>(st.params.size())));
+    }
+    names.push_back(std::move(name));
+  }
+  auto lost = [&](const char* what) {
+    broken_ = true;  // whatever state the pipeline is in, the next call starts a new session
+    return absl::UnavailableError(std::string("postgres: ") + what + ": " + PQerrorMessage(conn_));
+  };
+  if (PQenterPipelineMode(conn_) != 1) return lost("cannot enter pipeline mode");
+  for (size_t i = 0; i < statements.size(); ++i) {
+    const ParamArrays p(statements[i].params, -1);
+    const int sent = names[i].empty()
+                         ? PQsendQueryParams(conn_, statements[i].sql.c_str(), p.size(), nullptr,
+                                             p.values.data(), p.lengths.data(), p.formats.data(), 0)
+                         : PQsendQueryPrepared(conn_, names[i].c_str(), p.size(), p.values.data(),
+                                               p.lengths.data(), p.formats.data(), 0);
+    if (sent != 1) return lost("sending a pipelined statement");
+  }
+  if (PQpipelineSync(conn_) != 1) return lost("sending a pipeline");
+  // Each statement's result and a null after it, then the sync's. After an error the later
+  // statements are not run (PGRES_PIPELINE_ABORTED); the first error is the answer.
+  std::vector<PgResult> results;
+  Status first_error;
+  for (const PgStatement& st : statements) {
+    PgResult r(PQgetResult(conn_));
+    if (r.raw() == nullptr) return lost("the pipeline's answer ended early");
+    if (first_error.ok() && !succeeded(r)) first_error = error_of(r.raw(), st.sql);
+    results.push_back(std::move(r));
+    if (PQgetResult(conn_) != nullptr) return lost("more than one result for a statement");
+  }
+  PgResult sync(PQgetResult(conn_));
+  if (PQresultStatus(sync.raw()) != PGRES_PIPELINE_SYNC) return lost("no end of the pipeline");
+  if (PQexitPipelineMode(conn_) != 1) return lost("cannot leave pipeline mode");
+  if (!first_error.ok()) return first_error;
+  return results;
+}
+
+bool PgConnection::in_transaction() const {
+  if (conn_ == nullptr) return false;
+  const PGTransactionStatusType t = PQtransactionStatus(conn_);
+  return t == PQTRANS_INTRANS || t == PQTRANS_INERROR;
 }
 
 StatusOr<std::string> PgConnection::prepared_name(const std::string& sql, int params) {

@@ -52,6 +52,12 @@ class PgResult {
   PGresult* r_;
 };
 
+/// One statement of PgConnection::exec_together.
+struct PgStatement {
+  const std::string& sql;
+  const std::vector<PgParam>& params;
+};
+
 struct PgExecOptions {
   int binary_param = -1;       ///< index of a parameter sent as raw bytes (BYTEA), -1: none
   bool binary_result = false;  ///< every result column as raw bytes (a BYTEA's contents)
@@ -76,6 +82,12 @@ class PgConnection {
   StatusOr<PgResult> exec(const std::string& sql, const std::vector<PgParam>& params = {},
                           const PgExecOptions& options = {});
 
+  /// Several statements sent at once and answered at once (libpq's pipeline mode): one
+  /// round trip, e.g. BEGIN with a transaction's first statement, or its last with COMMIT.
+  /// Each runs as exec() runs one with parameters; after an error the rest are not run and
+  /// the first error is returned (an open transaction is then aborted: roll it back).
+  StatusOr<std::vector<PgResult>> exec_together(const std::vector<PgStatement>& statements);
+
   /// Runs `body` in BEGIN ... COMMIT, rolled back on any error.
   template <typename F>
   auto txn(F&& body) -> decltype(body()) {
@@ -93,6 +105,8 @@ class PgConnection {
   }
 
   bool is_open() const { return conn_ != nullptr; }
+  /// A transaction is open on the session (ROLLBACK ends it).
+  bool in_transaction() const;
 
  private:
   Status error_of(PGresult* r, const std::string& sql);

@@ -173,6 +173,49 @@ struct Announcing {
 class Session {
  public:
   Session(PgPool::Handle db, const Announcing& sql) : db_(std::move(db)), sql_(sql) {}
+  Session(Session&& o) noexcept : db_(std::move(o.db_)), sql_(o.sql_), open_(o.open_) {
+    o.open_ = false;
+  }
+  Session& operator=(Session&&) = delete;
+  // A read-modify-write left before its commit (a failed mutation, an error) is rolled back.
+  ~Session() {
+    if (open_) rollback();
+  }
+
+  // BEGIN and the SELECT of a read-modify-write (FOR UPDATE), in one round trip.
+  StatusOr<std::optional<JobRecord>> begin_select(const std::string& where,
+                                                  const std::vector<Param>& params) {
+    static const std::string kBegin = "BEGIN";
+    static const std::vector<Param> kNone;
+    const std::string sql = std::string("SELECT ") + kPgColumns + " FROM jobs WHERE " + where;
+    open_ = true;
+    SCANRIG_ASSIGN_OR_RETURN(auto r, db_->exec_together({{kBegin, kNone}, {sql, params}}));
+    if (r[1].rows() == 0) return std::optional<JobRecord>();
+    return std::optional<JobRecord>(read_row(r[1], 0));
+  }
+
+  // The write-back of the job begin_select read and COMMIT, in one round trip.
+  Status write_back_and_commit(const JobRecord& before, const JobRecord& after) {
+    static const std::string kCommit = "COMMIT";
+    static const std::vector<Param> kNone;
+    const bool logged = before.state != after.state || before.attempt != after.attempt;
+    const bool announced = after.state == JobState::kQueued && before.state != JobState::kQueued;
+    std::vector<Param> params = row_params(after);
+    if (logged) {
+      params.push_back(num(static_cast<int64_t>(before.state)));
+      params.push_back(transition_reason(after));
+    }
+    SCANRIG_RETURN_IF_ERROR(
+        db_->exec_together({{sql_.write_back[logged][announced], params}, {kCommit, kNone}})
+            .status());
+    open_ = false;
+    return absl::OkStatus();
+  }
+
+  void rollback() {
+    open_ = false;
+    if (db_->in_transaction()) (void)exec("ROLLBACK");
+  }
 
   StatusOr<Result> exec(const std::string& sql, const std::vector<Param>& params = {}) {
     return db_->exec(sql, params);
@@ -214,22 +257,12 @@ class Session {
     return exec("SELECT pg_notify($1, $2)", {std::string(kQueuedChannel), sql_.origin}).status();
   }
 
-  Status write_back(const JobRecord& before, const JobRecord& after) {
-    const bool logged = before.state != after.state || before.attempt != after.attempt;
-    const bool announced = after.state == JobState::kQueued && before.state != JobState::kQueued;
-    std::vector<Param> params = row_params(after);
-    if (logged) {
-      params.push_back(num(static_cast<int64_t>(before.state)));
-      params.push_back(transition_reason(after));
-    }
-    return exec(sql_.write_back[logged][announced], params).status();
-  }
-
   const Announcing& sql() const { return sql_; }
 
  private:
   PgPool::Handle db_;
   const Announcing& sql_;
+  bool open_ = false;  // a transaction begun by begin_select and not yet ended
 };
 
 }  // namespace
@@ -312,30 +345,26 @@ StatusOr<std::vector<JobRecord>> PgJobStore::list_jobs(const ListQuery& query) {
 
 StatusOr<JobRecord> PgJobStore::update_job(const JobId& id, const JobMutation& mutate) {
   SCANRIG_ASSIGN_OR_RETURN(Session s, impl_->session());
-  return s.txn([&]() -> StatusOr<JobRecord> {
-    SCANRIG_ASSIGN_OR_RETURN(auto job, s.select_one("id = $1 FOR UPDATE", {id.value()}));
-    if (!job) return absl::NotFoundError("job " + id.value() + " not found");
-    JobRecord updated = *job;
-    SCANRIG_RETURN_IF_ERROR(mutate(updated));
-    SCANRIG_RETURN_IF_ERROR(s.write_back(*job, updated));
-    return updated;
-  });
+  SCANRIG_ASSIGN_OR_RETURN(auto job, s.begin_select("id = $1 FOR UPDATE", {id.value()}));
+  if (!job) return absl::NotFoundError("job " + id.value() + " not found");
+  JobRecord updated = *job;
+  SCANRIG_RETURN_IF_ERROR(mutate(updated));
+  SCANRIG_RETURN_IF_ERROR(s.write_back_and_commit(*job, updated));
+  return updated;
 }
 
 StatusOr<std::optional<JobRecord>> PgJobStore::claim_next(int64_t now_ms,
                                                           const JobMutation& mutate) {
   SCANRIG_ASSIGN_OR_RETURN(Session s, impl_->session());
-  return s.txn([&]() -> StatusOr<std::optional<JobRecord>> {
-    SCANRIG_ASSIGN_OR_RETURN(auto job,
-                             s.select_one("state = 1 AND not_before_ms <= $1 ORDER BY seq LIMIT 1 "
+  SCANRIG_ASSIGN_OR_RETURN(auto job,
+                           s.begin_select("state = 1 AND not_before_ms <= $1 ORDER BY seq LIMIT 1 "
                                           "FOR UPDATE SKIP LOCKED",
                                           {num(now_ms)}));
-    if (!job) return std::optional<JobRecord>();
-    JobRecord updated = *job;
-    SCANRIG_RETURN_IF_ERROR(mutate(updated));
-    SCANRIG_RETURN_IF_ERROR(s.write_back(*job, updated));
-    return std::optional<JobRecord>(std::move(updated));
-  });
+  if (!job) return std::optional<JobRecord>();  // the empty transaction is rolled back
+  JobRecord updated = *job;
+  SCANRIG_RETURN_IF_ERROR(mutate(updated));
+  SCANRIG_RETURN_IF_ERROR(s.write_back_and_commit(*job, updated));
+  return std::optional<JobRecord>(std::move(updated));
 }
 
 StatusOr<std::vector<JobRecord>> PgJobStore::rescue_expired(int64_t now_ms, int limit,
