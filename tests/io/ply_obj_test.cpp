@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstring>
 #include <limits>
 
@@ -79,6 +80,15 @@ TEST(Ply, PointCloudWithoutFaces) {
   EXPECT_EQ(back->cloud.normals, c.normals);
 }
 
+// Appends v's bytes to s, most significant first when big_endian.
+template <typename T>
+void put_value(std::string& s, T v, bool big_endian) {
+  char b[sizeof v];
+  std::memcpy(b, &v, sizeof v);
+  if (big_endian) std::reverse(b, b + sizeof v);
+  s.append(b, sizeof v);
+}
+
 std::string be_ply() {
   // Big-endian, double xyz, a quad with ushort count and uint indices, an extra element.
   std::string s =
@@ -86,11 +96,7 @@ std::string be_ply() {
       "property double x\r\nproperty double y\r\nproperty double z\r\nproperty float quality\r\n"
       "element face 1\r\nproperty ushort intensity\r\nproperty list ushort uint vertex_index\r\n"
       "element edge 1\r\nproperty int vertex1\r\nproperty int vertex2\r\nend_header\r\n";
-  auto put = [&](auto v) {
-    char b[sizeof v];
-    std::memcpy(b, &v, sizeof v);
-    for (int i = sizeof v - 1; i >= 0; --i) s.push_back(b[i]);
-  };
+  auto put = [&](auto v) { put_value(s, v, true); };
   const double xyz[4][3] = {{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {0, 1, 0}};
   for (int i = 0; i < 4; ++i) {
     for (double v : xyz[i]) put(v);
@@ -115,6 +121,62 @@ TEST(Ply, ReadsBigEndianPolygonsAndExtraProperties) {
   EXPECT_EQ(m.faces[1], (Face{0, 2, 3}));
   ASSERT_TRUE(m.scalars.count("quality")) << "a float vertex property becomes a scalar";
   EXPECT_EQ(m.scalars.at("quality")[3], 1.5);
+}
+
+// The common scanner layout (float xyz, uchar colours, a float scalar; uchar count, int
+// indices), in either byte order; `bad_index` makes the last face refer to vertex 7 of 4.
+std::string common_layout_ply(bool big_endian, bool bad_index = false) {
+  std::string s = std::string("ply\nformat ") +
+                  (big_endian ? "binary_big_endian" : "binary_little_endian") +
+                  " 1.0\nelement vertex 4\nproperty float x\nproperty float y\n"
+                  "property float z\nproperty uchar red\nproperty uchar green\n"
+                  "property uchar blue\nproperty float quality\nelement face 3\n"
+                  "property list uchar int vertex_indices\nend_header\n";
+  auto put = [&](auto v) { put_value(s, v, big_endian); };
+  const float xyz[4][3] = {{0, 0, 0}, {1, 0, 0.25f}, {1, 1, 0}, {0, 1, -0.5f}};
+  for (int i = 0; i < 4; ++i) {
+    for (float v : xyz[i]) put(v);
+    for (int c = 0; c < 3; ++c) put(static_cast<uint8_t>(40 * i + c));
+    put(static_cast<float>(i) * 0.5f);
+  }
+  put(uint8_t{4});  // a quad
+  for (int32_t i : {0, 1, 2, 3}) put(i);
+  put(uint8_t{3});  // repeats a vertex: dropped
+  for (int32_t i : {0, 0, 1}) put(i);
+  put(uint8_t{3});
+  for (int32_t i : {3, 2, bad_index ? 7 : 1}) put(i);
+  return s;
+}
+
+TEST(Ply, CommonBinaryLayoutReadsTheSameInBothByteOrders) {
+  // Little-endian takes the reader's offset path, big-endian its general one.
+  const auto little = read_ply(common_layout_ply(false));
+  const auto big = read_ply(common_layout_ply(true));
+  ASSERT_TRUE(little.ok()) << little.status();
+  ASSERT_TRUE(big.ok()) << big.status();
+  const TriangleMesh& a = little->mesh;
+  const TriangleMesh& b = big->mesh;
+  ASSERT_EQ(a.vertex_count(), 4);
+  EXPECT_EQ(a.positions, b.positions);
+  EXPECT_EQ(a.positions[3], (Vec3{0, 1, -0.5}));
+  ASSERT_EQ(a.colors.size(), 4u);
+  ASSERT_EQ(b.colors.size(), 4u);
+  for (size_t i = 0; i < 4; ++i) {
+    EXPECT_EQ(a.colors[i].r, b.colors[i].r);
+    EXPECT_EQ(a.colors[i].g, b.colors[i].g);
+    EXPECT_EQ(a.colors[i].b, b.colors[i].b);
+  }
+  EXPECT_EQ(a.colors[2].g, 81);
+  EXPECT_EQ(a.scalars.at("quality"), b.scalars.at("quality"));
+  EXPECT_EQ(a.faces, b.faces);
+  ASSERT_EQ(a.face_count(), 3) << "the quad fanned, the degenerate triangle dropped";
+  EXPECT_EQ(a.faces[2], (Face{3, 2, 1}));
+  // An error in that layout is worded as the general reader words it.
+  const auto bad = read_ply(common_layout_ply(false, true));
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(std::string(bad.status().message()).find("PLY face 2 refers to vertex 7"),
+            std::string::npos)
+      << bad.status();
 }
 
 TEST(Ply, RejectsMalformedInputWithAMessage) {
