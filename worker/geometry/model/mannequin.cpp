@@ -14,6 +14,7 @@
 
 #include "absl/strings/str_cat.h"
 #include "core/stopwatch.h"
+#include "mesh/isotropic_remesh.h"
 #include "model/landmarks.h"
 
 #include "model/mannequin_detail.h"
@@ -258,7 +259,7 @@ std::vector<LandmarkDefinition> landmark_definitions(const MeshData& m, const Sk
 
 Template build_mannequin(const MannequinShape& shape) {
   Stopwatch watch;
-  const SoupMesh soup = largest_component(marching_tetrahedra(shape, 0.015));
+  const SoupMesh soup = largest_component(polygonise_body(shape, 0.015));
   const double polygonise_ms = 1e3 * watch.lap();
   // A variant's garment adds surface: vertices in proportion, so the spacing stays (the robe's
   // tube about 200, a web about 60 per unit of reach along the arm).
@@ -267,7 +268,9 @@ Template build_mannequin(const MannequinShape& shape) {
   for (const double reach : shape.arm_web_reach) {
     target_vertices += static_cast<int>(std::lround(60 * reach));
   }
-  const MeshData m = remesh(shape, soup, target_vertices);
+  const RemeshSurface surface{[&](Vec3 p) { return project_to_surface(shape, p); },
+                              [&](Vec3 p) { return edge_length_field(shape, p); }};
+  const MeshData m = remesh_isotropic(soup, target_vertices, surface);
   const double remesh_ms = 1e3 * watch.lap();
 
   Template t;

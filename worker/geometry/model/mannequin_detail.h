@@ -1,6 +1,6 @@
 #pragma once
 // The mannequin's pieces (model/mannequin.h has the template): its anatomy, the implicit body
-// and its polygonisation (mannequin_body.cpp), the isotropic remesh (mannequin_remesh.cpp) and
+// and its polygonisation (mannequin_body.cpp; the remesh is mesh/isotropic_remesh.h) and
 // the skin weights (mannequin_weights.cpp); mannequin.cpp rigs and labels the result. Internal
 // to the model module.
 #include <array>
@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "core/vec.h"
+#include "mesh/polygonise.h"
 #include "mesh/triangle_mesh.h"
 #include "model/mannequin.h"
 #include "model/skeleton.h"
@@ -92,25 +93,13 @@ Vec3 project_to_surface(const MannequinShape& shape, Vec3 p);
 /// their distances, so the field is smooth across the joints.
 double edge_length_field(const MannequinShape& shape, Vec3 p);
 
-struct SoupMesh {
-  std::vector<Vec3> positions;
-  std::vector<Face> faces;
-};
+/// The polygonised body (mesh/polygonise.h) and the remeshed one share one type.
+using SoupMesh = PolygonSoup;
+using MeshData = PolygonSoup;
 
-/// The zero set of the piecewise-linear interpolant of body_sdf on the Kuhn triangulation of a
-/// regular grid of spacing h: closed and 2-manifold.
-SoupMesh marching_tetrahedra(const MannequinShape& shape, double h);
-/// Keeps the faces of the largest vertex-connected component and drops unused vertices.
-SoupMesh largest_component(const SoupMesh& in);
-
-struct MeshData {
-  std::vector<Vec3> positions;
-  std::vector<Face> faces;
-};
-
-/// Isotropic remeshing of the soup to about `target_vertices`, edge lengths from
-/// edge_length_field, vertices kept on the implicit surface.
-MeshData remesh(const MannequinShape& shape, const SoupMesh& soup, int target_vertices);
+/// The zero set of body_sdf sampled on a grid of spacing h over the mannequin's box
+/// (mesh/polygonise.h marching_tetrahedra): closed and 2-manifold.
+PolygonSoup polygonise_body(const MannequinShape& shape, double h);
 
 /// One-hot part labels diffused over the mesh graph, the 4 largest kept; a variant's garment
 /// has its own blended weights, kept out of the diffusion.

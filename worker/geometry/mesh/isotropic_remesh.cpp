@@ -1,6 +1,6 @@
-// The mannequin's isotropic remesh on OpenMesh: split, collapse, flip to valence 6, tangential
-// relaxation onto the implicit surface, Delaunay flips (model/mannequin_detail.h).
-#include "model/mannequin_detail.h"
+// Isotropic remeshing on OpenMesh: split, collapse, flip to valence 6, tangential relaxation
+// onto the surface, Delaunay flips (mesh/isotropic_remesh.h).
+#include "mesh/isotropic_remesh.h"
 
 #include <spdlog/spdlog.h>
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
@@ -12,8 +12,10 @@
 #include <utility>
 #include <vector>
 
-namespace scanrig::mannequin_detail {
+namespace scanrig {
 namespace {
+
+constexpr double kPi = 3.14159265358979323846;
 
 // ---- Isotropic remeshing on OpenMesh ---------------------------------------------------------
 struct RemeshTraits : public OpenMesh::DefaultTraits {
@@ -31,13 +33,13 @@ OpenMesh::Vec3d to_om(Vec3 p) { return {p.x, p.y, p.z}; }
 
 class Remesher {
  public:
-  Remesher(const MannequinShape& shape, OMesh* mesh, double scale)
-      : shape_(shape), mesh_(*mesh), scale_(scale) {
+  Remesher(const RemeshSurface& surface, OMesh* mesh, double scale)
+      : surface_(surface), mesh_(*mesh), scale_(scale) {
     mesh_.add_property(size_);
     update_sizes();
   }
 
-  double target(Vec3 p) const { return scale_ * edge_length_field(shape_, p); }
+  double target(Vec3 p) const { return scale_ * surface_.edge_length_m(p); }
   // The edge's target length: the mean of its ends' cached sizes (the field is smooth, and
   // evaluating it costs every part's distance).
   double target(OMesh::VertexHandle a, OMesh::VertexHandle b) const {
@@ -55,7 +57,7 @@ class Remesher {
       const auto h = mesh_.halfedge_handle(e, 0);
       const auto a = mesh_.from_vertex_handle(h), b = mesh_.to_vertex_handle(h);
       if (distance(pos(a), pos(b)) > 4.0 / 3.0 * target(a, b)) {
-        const Vec3 m = project_to_surface(shape_, 0.5 * (pos(a) + pos(b)));
+        const Vec3 m = surface_.project(0.5 * (pos(a) + pos(b)));
         const auto v = mesh_.split(e, to_om(m));
         mesh_.property(size_, v) = target(m);
       }
@@ -142,7 +144,7 @@ class Remesher {
       c = c / n;
       const Vec3 nv = to_vec(mesh_.normal(v));
       const Vec3 delta = c - p;
-      next[v.idx()] = project_to_surface(shape_, p + delta - dot(delta, nv) * nv);
+      next[v.idx()] = surface_.project(p + delta - dot(delta, nv) * nv);
     }
     for (const auto v : mesh_.vertices()) mesh_.set_point(v, to_om(next[v.idx()]));
     update_sizes();
@@ -197,7 +199,7 @@ class Remesher {
     return dot(normalized(g0), n_old) > 0.2 && dot(normalized(g1), n_old) > 0.2;
   }
 
-  const MannequinShape& shape_;
+  const RemeshSurface& surface_;
   OMesh& mesh_;
   double scale_;
   OpenMesh::VPropHandleT<double> size_;
@@ -205,7 +207,8 @@ class Remesher {
 
 }  // namespace
 
-MeshData remesh(const MannequinShape& shape, const SoupMesh& soup, int target_vertices) {
+PolygonSoup remesh_isotropic(const PolygonSoup& soup, int target_vertices,
+                             const RemeshSurface& surface) {
   OMesh mesh;
   std::vector<OMesh::VertexHandle> vh(soup.positions.size());
   for (size_t i = 0; i < soup.positions.size(); ++i)
@@ -214,7 +217,7 @@ MeshData remesh(const MannequinShape& shape, const SoupMesh& soup, int target_ve
   for (const Face& f : soup.faces) {
     if (!mesh.add_face(vh[f[0]], vh[f[1]], vh[f[2]]).is_valid()) ++rejected;
   }
-  if (rejected > 0) spdlog::warn("mannequin: {} polygoniser faces were not manifold", rejected);
+  if (rejected > 0) spdlog::warn("remesh: {} polygoniser faces were not manifold", rejected);
 
   // Global scale of the sizing field for the vertex budget: an isotropic mesh with edge length
   // s has about 4 A / (sqrt(3) s^2) faces on area A, and V ~ F / 2 on a closed surface.
@@ -226,14 +229,14 @@ MeshData remesh(const MannequinShape& shape, const SoupMesh& soup, int target_ve
     int k = 0;
     for (const auto v : mesh.fv_range(f)) t[k++] = to_vec(mesh.point(v));
     const double area = 0.5 * norm(cross(t[1] - t[0], t[2] - t[0]));
-    const double s = edge_length_field(shape, (t[0] + t[1] + t[2]) / 3.0);
+    const double s = surface.edge_length_m((t[0] + t[1] + t[2]) / 3.0);
     density += 8.0 * area / (s * s);
   }
   const double predicted = 0.5 * 4.0 / std::sqrt(3.0) * density;
   const double scale = std::sqrt(predicted / target_vertices);
-  spdlog::debug("mannequin: sizing scale {:.3f}", scale);
+  spdlog::debug("remesh: sizing scale {:.3f}", scale);
 
-  Remesher r(shape, &mesh, scale);
+  Remesher r(surface, &mesh, scale);
   for (int it = 0; it < 12; ++it) {
     r.split_long_edges();
     r.collapse_short_edges();
@@ -247,7 +250,7 @@ MeshData remesh(const MannequinShape& shape, const SoupMesh& soup, int target_ve
   r.delaunay_flips();
   mesh.garbage_collection();
 
-  MeshData out;
+  PolygonSoup out;
   out.positions.reserve(mesh.n_vertices());
   for (const auto v : mesh.vertices()) out.positions.push_back(to_vec(mesh.point(v)));
   for (const auto f : mesh.faces()) {
@@ -259,4 +262,4 @@ MeshData remesh(const MannequinShape& shape, const SoupMesh& soup, int target_ve
   return out;
 }
 
-}  // namespace scanrig::mannequin_detail
+}  // namespace scanrig
