@@ -33,8 +33,8 @@ OpenMesh::Vec3d to_om(Vec3 p) { return {p.x, p.y, p.z}; }
 
 class Remesher {
  public:
-  Remesher(const RemeshSurface& surface, OMesh* mesh, double scale)
-      : surface_(surface), mesh_(*mesh), scale_(scale) {
+  Remesher(const RemeshSurface& surface, OMesh* mesh, double scale, size_t max_vertices)
+      : surface_(surface), mesh_(*mesh), scale_(scale), max_vertices_(max_vertices) {
     mesh_.add_property(size_);
     update_sizes();
   }
@@ -50,8 +50,10 @@ class Remesher {
   }
   Vec3 pos(OMesh::VertexHandle v) const { return to_vec(mesh_.point(v)); }
 
+  // Stops at max_vertices_: a surface that will not hold its projection (a sliver, a field
+  // flat where the midpoint lands) would otherwise be split without end.
   void split_long_edges() {
-    for (size_t i = 0; i < mesh_.n_edges(); ++i) {
+    for (size_t i = 0; i < mesh_.n_edges() && mesh_.n_vertices() < max_vertices_; ++i) {
       const OMesh::EdgeHandle e(static_cast<int>(i));
       if (mesh_.status(e).deleted()) continue;
       const auto h = mesh_.halfedge_handle(e, 0);
@@ -202,6 +204,7 @@ class Remesher {
   const RemeshSurface& surface_;
   OMesh& mesh_;
   double scale_;
+  size_t max_vertices_;
   OpenMesh::VPropHandleT<double> size_;
 };
 
@@ -236,7 +239,7 @@ PolygonSoup remesh_isotropic(const PolygonSoup& soup, int target_vertices,
   const double scale = std::sqrt(predicted / target_vertices);
   spdlog::debug("remesh: sizing scale {:.3f}", scale);
 
-  Remesher r(surface, &mesh, scale);
+  Remesher r(surface, &mesh, scale, soup.positions.size() + 8 * static_cast<size_t>(target_vertices));
   for (int it = 0; it < 12; ++it) {
     r.split_long_edges();
     r.collapse_short_edges();
