@@ -30,7 +30,7 @@ TriangleMesh joined(const TriangleMesh& a, const TriangleMesh& b) {
 TEST(Wrap, ASphereIsWrappedOnItsSurface) {
   const TriangleMesh sphere = icosphere(5, 0.3);
   WrapReport report;
-  const auto wrap = wrap_scan(sphere, {.target_vertices = 800}, &report);
+  const auto wrap = wrap_scan(sphere, {.lift_m = 0, .target_vertices = 800}, &report);
   ASSERT_TRUE(wrap.ok()) << wrap.status();
   const TopologyReport topo = analyze_topology(*wrap);
   EXPECT_TRUE(topo.closed_manifold());
@@ -48,6 +48,18 @@ TEST(Wrap, ASphereIsWrappedOnItsSurface) {
   for (size_t v = 0; v < wrap->positions.size(); ++v) {
     EXPECT_GT(dot(wrap->normals[v], normalized(wrap->positions[v])), 0.5) << "faces outwards";
   }
+}
+
+TEST(Wrap, TheLiftMovesTheWrapOutwards) {
+  const TriangleMesh sphere = icosphere(5, 0.3);
+  WrapReport report;
+  const auto wrap = wrap_scan(sphere, {.lift_m = 0.012, .target_vertices = 800}, &report);
+  ASSERT_TRUE(wrap.ok()) << wrap.status();
+  double mean = 0;
+  for (const Vec3& p : wrap->positions) {
+    mean += (norm(p) - 0.3) / static_cast<double>(wrap->positions.size());
+  }
+  EXPECT_NEAR(mean, 0.012, 0.25 * report.voxel_m);
 }
 
 TEST(Wrap, AHoleInTheScanDoesNotLetTheOutsideIn) {
@@ -69,8 +81,7 @@ TEST(Wrap, ANarrowGapIsBridgedAndAWideOneIsNot) {
   const TriangleMesh ball = icosphere(4, 0.15);
   const auto bridged_at = [&](double gap_m) {
     const double x = 0.15 + gap_m / 2;
-    const TriangleMesh pair =
-        joined(translated(ball, {-x, 0, 0}), translated(ball, {x, 0, 0}));
+    const TriangleMesh pair = joined(translated(ball, {-x, 0, 0}), translated(ball, {x, 0, 0}));
     const auto wrap = wrap_scan(pair, {.closing_radius_m = 0.03, .target_vertices = 800});
     EXPECT_TRUE(wrap.ok()) << wrap.status();
     if (!wrap.ok()) return false;

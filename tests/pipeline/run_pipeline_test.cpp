@@ -8,6 +8,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 #include <nlohmann/json.hpp>
 
@@ -260,13 +261,14 @@ fs::path write_garment_subject(GarmentKind garment, uint64_t seed, const std::st
 // The pipeline to level 3 (no export) on the subject in `dir`, into dir/out_name, with the
 // garment variants on or off; its report.json.
 json run_on_garment_subject(const fs::path& dir, bool variants, const std::string& out_name,
-                            bool vector_displacement = false) {
+                            bool vector_displacement = false, bool wrap = false) {
   json settings = json::parse(testing::kFastPipelineSettings);
   settings["vector_displacement"]["enabled"] = vector_displacement;
   settings["max_level"] = 3;
   settings["export"]["glb"] = false;
   settings["export"]["pictures"] = false;
   settings["garment"]["enabled"] = variants;
+  settings["garment"]["try_wrap"] = wrap;
   PipelineRequest request;
   request.scan_path = (dir / "subject" / "scan.ply").string();  // with the region labels
   request.landmarks_path = (dir / "subject" / "landmarks.json").string();
@@ -316,6 +318,41 @@ TEST(RunPipeline, RobeSubjectGetsTheRobeVariant) {
   ASSERT_TRUE(animatable.ok()) << animatable.status();
   EXPECT_EQ(animatable->template_name, "mannequin_robe");
   EXPECT_LT(animatable->unpose_residual_m, 1e-5) << "the variant's skin unposes the fitted mesh";
+}
+
+// The scan's wrap as one more candidate (pipeline/wrap_control.h): a genus-0 control mesh on
+// the robe, rigged from the fitted body, compared like the variants; whichever is chosen, the
+// result animates (a chosen wrap is read back from the result folder).
+TEST(RunPipeline, RobeSubjectTriesTheWrapAndTheChoiceAnimates) {
+  const fs::path dir = write_garment_subject(GarmentKind::kRobe, 3, "run_pipeline_robe_wrap");
+  ASSERT_FALSE(dir.empty());
+  const json report = run_on_garment_subject(dir, true, "out", false, /*wrap=*/true);
+  const json& garment = report["garment"];
+  const json* wrap = nullptr;
+  for (const json& t : garment["tried"]) {
+    if (t["variant"] == "wrap") wrap = &t;
+  }
+  ASSERT_NE(wrap, nullptr) << garment.dump();
+  ASSERT_TRUE(wrap->contains("template")) << "the wrap was built: " << wrap->dump();
+  EXPECT_EQ((*wrap)["template"], "mannequin_wrap");
+  EXPECT_LT((*wrap)["unpose_residual_m"].get<double>(), 1e-5) << "its skin unposes it";
+  // The synthetic robe is a sheet with the legs inside, open at the hem: the legs the scan sees
+  // under it are no part of the wrap and go to the residual layer (12.7 % of the area, seed 3).
+  EXPECT_LT((*wrap)["residual_area_fraction"].get<double>(),
+            garment["body_residual_area_fraction"].get<double>())
+      << "the wrap holds more of the robe than the body";
+  std::printf("chosen %s; wrap fit rms %.2f mm, residual %.2f %%; L3 forward %.3f mm\n",
+              garment["variant"].get<std::string>().c_str(),
+              1e3 * (*wrap)["fit_rms_m"].get<double>(),
+              100 * (*wrap)["residual_area_fraction"].get<double>(),
+              1e3 * report["levels"][3]["metrics"]["forward"]["mean_m"].get<double>());
+  const StatusOr<AnimatableResult> animatable = load_animatable_result((dir / "out").string());
+  ASSERT_TRUE(animatable.ok()) << animatable.status();
+  EXPECT_LT(animatable->unpose_residual_m, 1e-5);
+  if (garment["variant"] == "wrap") {
+    EXPECT_EQ(animatable->template_name, "mannequin_wrap");
+    EXPECT_TRUE(fs::exists(dir / "out" / "mannequin_wrap.glb"));
+  }
 }
 
 // A cape over the left arm: the body leaves the cloth between arm and torso to the residual

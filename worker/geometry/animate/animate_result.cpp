@@ -143,8 +143,11 @@ StatusOr<AnimatableResult> load_animatable_result(const std::string& result_dir,
   const json* garment = report.contains("garment") ? &report["garment"] : nullptr;
   const bool variant = garment && garment->is_object() && garment->contains("variant") &&
                        (*garment)["variant"].is_string() && (*garment)["variant"] != "body";
+  // The scan's wrap (pipeline/wrap_control.h) cannot be rebuilt without the scan: the run wrote
+  // it beside the report, as the template <template>_wrap.
+  const bool wrap = variant && (*garment)["variant"] == "wrap";
   MannequinShape shape;
-  if (variant) {
+  if (variant && !wrap) {
     if (garment->contains("hem_rest_height_m")) {
       if (!(*garment)["hem_rest_height_m"].is_number()) {
         return absl::InvalidArgumentError("report.json garment.hem_rest_height_m: not a number");
@@ -166,9 +169,10 @@ StatusOr<AnimatableResult> load_animatable_result(const std::string& result_dir,
                                                      "' has no hem height and no arm web"));
     }
   }
-  SCANRIG_ASSIGN_OR_RETURN(const Template tmpl, variant
-                                                    ? load_garment_variant(template_name, shape)
-                                                    : load_template(template_name, makehuman_dir));
+  SCANRIG_ASSIGN_OR_RETURN(const Template tmpl,
+                           wrap      ? read_template(dir.string(), template_name + "_wrap")
+                           : variant ? load_garment_variant(template_name, shape)
+                                     : load_template(template_name, makehuman_dir));
   std::vector<double> v;
   for (const json& x : report["pose"]["vector"]) {
     if (!x.is_number()) return absl::InvalidArgumentError("report.json pose.vector: not numbers");

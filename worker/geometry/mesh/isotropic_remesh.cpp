@@ -239,7 +239,8 @@ PolygonSoup remesh_isotropic(const PolygonSoup& soup, int target_vertices,
   const double scale = std::sqrt(predicted / target_vertices);
   spdlog::debug("remesh: sizing scale {:.3f}", scale);
 
-  Remesher r(surface, &mesh, scale, soup.positions.size() + 8 * static_cast<size_t>(target_vertices));
+  Remesher r(surface, &mesh, scale,
+             soup.positions.size() + 8 * static_cast<size_t>(target_vertices));
   for (int it = 0; it < 12; ++it) {
     r.split_long_edges();
     r.collapse_short_edges();

@@ -116,7 +116,9 @@ class GridField {
     const int k = std::clamp(static_cast<int>(std::floor(q.z)), 0, g_.nz - 2);
     const double u = std::clamp(q.x - i, 0.0, 1.0), v = std::clamp(q.y - j, 0.0, 1.0),
                  w = std::clamp(q.z - k, 0.0, 1.0);
-    const auto at = [&](int a, int b, int c) { return double{g_.values[g_.index(i + a, j + b, k + c)]}; };
+    const auto at = [&](int a, int b, int c) {
+      return double{g_.values[g_.index(i + a, j + b, k + c)]};
+    };
     const double x00 = at(0, 0, 0) * (1 - u) + at(1, 0, 0) * u;
     const double x10 = at(0, 1, 0) * (1 - u) + at(1, 1, 0) * u;
     const double x01 = at(0, 0, 1) * (1 - u) + at(1, 0, 1) * u;
@@ -172,6 +174,9 @@ Status WrapSettings::validate() const {
     return absl::InvalidArgumentError(
         absl::StrCat("wrap: target_vertices is ", target_vertices, "; must be 100 to 100000"));
   }
+  if (!(lift_m >= 0 && lift_m < closing_radius_m)) {
+    return absl::InvalidArgumentError("wrap: lift_m must be in [0, closing_radius_m)");
+  }
   if (max_grid_nodes < 1000) return absl::InvalidArgumentError("wrap: max_grid_nodes < 1000");
   return absl::OkStatus();
 }
@@ -225,10 +230,10 @@ StatusOr<TriangleMesh> wrap_scan(const TriangleMesh& scan, const WrapSettings& s
   };
   const auto face_distance = [&](int32_t f, Vec3 p) {
     const Face& t = scan.faces[f];
-    return norm(point_triangle_closest(p, scan.positions[t[0]], scan.positions[t[1]],
-                                       scan.positions[t[2]])
-                    .point -
-                p);
+    return norm(
+        point_triangle_closest(p, scan.positions[t[0]], scan.positions[t[1]], scan.positions[t[2]])
+            .point -
+        p);
   };
 
   // 1. The nodes within 1.5 spacings of a scan triangle, each with its closest triangle; every
@@ -301,17 +306,17 @@ StatusOr<TriangleMesh> wrap_scan(const TriangleMesh& scan, const WrapSettings& s
   }
   const int64_t outside_nodes = static_cast<int64_t>(queue.size());
 
-  // 3. The closing: r minus the distance to the region farther than r from the scan (negative
-  // inside). That distance is measured to the nearest outside node q, less q's own margin
-  // past r, so the outside's quantised border does not push the wrap out.
+  // 3. The closing, lifted: r - lift minus the distance to the region farther than r from the
+  // scan (negative inside). That distance is measured to the nearest outside node q, less q's own
+  // margin past r, so the outside's quantised border does not push the wrap out.
   {
     const std::vector<int64_t> feature = nearest_node(outside, n[0], n[1], n[2]);
     grid.values.resize(total);
     for (int64_t id = 0; id < total; ++id) {
       const int64_t q = feature[id];
-      const double to_region = std::max(0.0, distance(node_point(id), node_point(q)) -
-                                                 (double{dist[q]} - r));
-      grid.values[id] = static_cast<float>(r - to_region);
+      const double to_region =
+          std::max(0.0, distance(node_point(id), node_point(q)) - (double{dist[q]} - r));
+      grid.values[id] = static_cast<float>(r - settings.lift_m - to_region);
     }
   }
 
@@ -322,8 +327,7 @@ StatusOr<TriangleMesh> wrap_scan(const TriangleMesh& scan, const WrapSettings& s
         "wrap: the scan encloses no volume (its closing leaves no surface)");
   }
   const GridField field(grid);
-  const RemeshSurface surface{[&](Vec3 p) { return field.project(p); },
-                              [](Vec3) { return 1.0; }};
+  const RemeshSurface surface{[&](Vec3 p) { return field.project(p); }, [](Vec3) { return 1.0; }};
   const PolygonSoup remeshed = remesh_isotropic(soup, settings.target_vertices, surface);
   TriangleMesh out;
   out.positions = remeshed.positions;

@@ -25,8 +25,12 @@
 namespace scanrig {
 
 struct WrapSettings {
-  double voxel_m = 0.008;            ///< grid spacing h
-  double closing_radius_m = 0.03;    ///< r: gaps narrower than 2 r are bridged
+  double voxel_m = 0.008;          ///< grid spacing h
+  double closing_radius_m = 0.03;  ///< r: gaps narrower than 2 r are bridged
+  /// The wrap lies this far outside the closing. At zero, the closing of a sheet thinner than
+  /// a spacing (a fold's edge, a finger) is a lace of handles; a spacing of lift keeps every
+  /// part a solid at least twice that thick (Zenobia: genus 408 at 0, 0 at 8 mm).
+  double lift_m = 0.008;
   int target_vertices = 1600;        ///< of the remeshed wrap
   int64_t max_grid_nodes = 8000000;  ///< the spacing grows for a box that needs more
   Status validate() const;

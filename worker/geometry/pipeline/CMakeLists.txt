@@ -1,7 +1,7 @@
 # The stages chained: what `scanrig run` and the worker's job runner execute. The level table
 # comes out typed as the job's contract has it (scanrig_contract: plain C++, no gRPC).
 scanrig_library(scanrig_pipeline
-  SOURCES run.cpp report_json.cpp export.cpp verdict.cpp garment_choice.cpp
+  SOURCES run.cpp report_json.cpp export.cpp verdict.cpp garment_choice.cpp wrap_control.cpp
   DEPS scanrig_core scanrig_render scanrig_settings scanrig_contract
   PRIVATE_DEPS scanrig_io scanrig_model scanrig_register scanrig_fit scanrig_map
                scanrig_map_image_io scanrig_imageio scanrig_reconstruct scanrig_metrics scanrig_animate_export

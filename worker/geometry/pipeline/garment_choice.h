@@ -65,6 +65,18 @@ struct GarmentChoiceSettings {
   /// Register the variant with the knees it covers on the hip-ankle lines (robe_landmarks);
   /// else with the scan's own knee landmarks.
   bool straighten_covered_knees = true;
+  /// Also try a control mesh wrapped around the scan (pipeline/wrap_control.h) when the
+  /// evidence finds cloth between the legs or between an arm and the torso.
+  bool try_wrap = false;
+  /// The wrap's closing radius: gaps narrower than twice it are bridged (mesh/wrap.h).
+  double wrap_closing_radius_m = 0.03;
+  /// The wrap's grid spacing.
+  double wrap_voxel_m = 0.008;
+  /// The wrap lies this far outside the closing (at least a grid spacing keeps thin cloth a
+  /// solid of that thickness: at zero the closing of a fold's edge is lace of handles).
+  double wrap_lift_m = 0.008;
+  /// The wrap's vertex count.
+  int wrap_vertices = 1600;
 
   Status validate() const;
 };

@@ -34,6 +34,24 @@ Status GarmentChoiceSettings::validate() const {
     return absl::InvalidArgumentError(absl::StrCat(
         "garment settings: max_fit_distance_ratio must be positive, got ", max_fit_distance_ratio));
   }
+  if (!(wrap_voxel_m >= 0.002 && wrap_voxel_m <= 0.05)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "garment settings: wrap_voxel_m must be in [0.002, 0.05] m, got ", wrap_voxel_m));
+  }
+  if (!(wrap_closing_radius_m >= 2 * wrap_voxel_m && wrap_closing_radius_m <= 0.3)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "garment settings: wrap_closing_radius_m must be at least twice wrap_voxel_m and at "
+        "most 0.3 m, got ",
+        wrap_closing_radius_m));
+  }
+  if (!(wrap_lift_m >= 0 && wrap_lift_m < wrap_closing_radius_m)) {
+    return absl::InvalidArgumentError(absl::StrCat(
+        "garment settings: wrap_lift_m must be in [0, wrap_closing_radius_m), got ", wrap_lift_m));
+  }
+  if (wrap_vertices < 500 || wrap_vertices > 20000) {
+    return absl::InvalidArgumentError(
+        absl::StrCat("garment settings: wrap_vertices must be 500 to 20000, got ", wrap_vertices));
+  }
   return absl::OkStatus();
 }
 

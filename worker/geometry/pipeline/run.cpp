@@ -39,6 +39,7 @@
 #include "pipeline/report_json.h"
 #include "pipeline/settings.h"
 #include "pipeline/verdict.h"
+#include "pipeline/wrap_control.h"
 #include "reconstruct/reconstruct.h"
 #include "register/register.h"
 
@@ -263,6 +264,19 @@ FitSettings fit_settings_for(const Template& tmpl, const FitSettings& requested)
   return s;
 }
 
+// Fit and map a registered control mesh (pass.registered set).
+Status fit_and_map(const Template& tmpl, const TriangleMesh& scan, const PointCloud& points,
+                   const PipelineSettings& settings, const StageControl& control,
+                   ControlPass& pass) {
+  SCANRIG_ASSIGN_OR_RETURN(pass.fitted, fit(pass.registered.mesh, points,
+                                            fit_settings_for(tmpl, settings.fit), control));
+  SCANRIG_ASSIGN_OR_RETURN(pass.mapped, map_scan(pass.fitted.mesh, scan, settings.map, control));
+  SCANRIG_ASSIGN_OR_RETURN(
+      pass.residual, extract_residual_layer(scan, pass.mapped.scan_coordinates, pass.fitted.mesh,
+                                            settings.residual));
+  return absl::OkStatus();
+}
+
 StatusOr<ControlPass> register_fit_and_map(const Template& tmpl, const LandmarkSet& landmarks,
                                            const TriangleMesh& scan, const PointCloud& points,
                                            const PipelineSettings& settings,
@@ -272,17 +286,13 @@ StatusOr<ControlPass> register_fit_and_map(const Template& tmpl, const LandmarkS
   register_scan.mesh = &scan;
   SCANRIG_ASSIGN_OR_RETURN(pass.registered, register_to_landmarks(tmpl, landmarks, register_scan,
                                                                   settings.registration, control));
-  SCANRIG_ASSIGN_OR_RETURN(pass.fitted, fit(pass.registered.mesh, points,
-                                            fit_settings_for(tmpl, settings.fit), control));
-  SCANRIG_ASSIGN_OR_RETURN(pass.mapped, map_scan(pass.fitted.mesh, scan, settings.map, control));
-  SCANRIG_ASSIGN_OR_RETURN(
-      pass.residual, extract_residual_layer(scan, pass.mapped.scan_coordinates, pass.fitted.mesh,
-                                            settings.residual));
+  SCANRIG_RETURN_IF_ERROR(fit_and_map(tmpl, scan, points, settings, control, pass));
   return pass;
 }
 
 // A variant's garments as the report names them: "robe", "web_l", "web_r", joined by "+".
-std::string garment_kind(const MannequinShape& shape) {
+std::string garment_kind(const MannequinShape& shape, bool wrap = false) {
+  if (wrap) return "wrap";
   std::vector<std::string> garments;
   if (shape.robe_hem_height_m > 0) garments.push_back("robe");
   if (shape.arm_web_reach[0] > 0) garments.push_back("web_l");
@@ -543,6 +553,7 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
     MannequinShape shape;
     Template tmpl;
     ControlPass pass;
+    bool wrap = false;  ///< the scan's wrap (pipeline/wrap_control.h), not a mannequin shape
   };
   std::vector<VariantPass> variants;
   json tried = json::array();
@@ -579,6 +590,34 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
                      {"fit_rms_m", pass.fitted.report.final_distances.rms_m}});
     variants.push_back({shape, *std::move(variant), std::move(pass)});
   }
+  if (settings.garment.try_wrap && settings.garment.enabled && evidence.any_indicated()) {
+    control.report("map", 0.5, "wrap");
+    TriangleMesh skinned_body = tmpl.mesh;
+    skinned_body.positions = fitted.mesh.positions;
+    StatusOr<WrapControl> wrap =
+        wrap_control(tmpl, registered.pose, skinned_body, scan.mesh, settings.garment);
+    if (!wrap.ok()) {
+      tried.push_back({{"variant", "wrap"}, {"reason", std::string(wrap.status().message())}});
+    } else {
+      ControlPass pass;
+      pass.registered = registered;
+      pass.registered.mesh = wrap->posed;
+      SCANRIG_RETURN_IF_ERROR(
+          fit_and_map(wrap->tmpl, scan.mesh, scan_points, settings, control, pass));
+      if (control.cancelled()) return cancelled();
+      tried.push_back({{"variant", "wrap"},
+                       {"template", wrap->tmpl.name},
+                       {"provenance", wrap->tmpl.provenance},
+                       {"template_vertices", wrap->tmpl.mesh.vertex_count()},
+                       {"wrap_seconds", wrap->wrap_seconds},
+                       {"rig_seconds", wrap->rig_seconds},
+                       {"unpose_residual_m", wrap->unpose_residual_m},
+                       {"fit_rms_m", pass.fitted.report.final_distances.rms_m},
+                       {"fit_mean_m", pass.fitted.report.final_distances.mean_m},
+                       {"residual_area_fraction", pass.residual.report.area_fraction}});
+      variants.push_back({MannequinShape{}, std::move(wrap->tmpl), std::move(pass), true});
+    }
+  }
   if (!tried.empty()) {
     std::vector<ControlMeasures> measures;
     for (const VariantPass& v : variants) {
@@ -605,16 +644,24 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
     garment["body_fit_rms_m"] = fitted.report.final_distances.rms_m;
     garment["seconds"] = variant_time.seconds();
     garment["reason"] = absl::StrCat(
-        pick.variant < 0 ? "kept the body"
-                         : absl::StrCat("chose the ", garment_kind(variants[pick.variant].shape),
-                                        " (of those kept, the closest fit)"),
+        pick.variant < 0
+            ? "kept the body"
+            : absl::StrCat("chose the ",
+                           garment_kind(variants[pick.variant].shape, variants[pick.variant].wrap),
+                           " (of those kept, the closest fit)"),
         "; ", absl::StrJoin(reasons, "; "));
     if (pick.variant >= 0) {
       VariantPass& chosen = variants[pick.variant];
-      garment["variant"] = garment_kind(chosen.shape);
+      garment["variant"] = garment_kind(chosen.shape, chosen.wrap);
       garment["variant_template"] = chosen.tmpl.name;
       garment["hem_rest_height_m"] = chosen.shape.robe_hem_height_m;
       garment["arm_web_reach"] = chosen.shape.arm_web_reach;
+      if (chosen.wrap) {
+        // `scanrig animate` reads it back (animate/animate_result.h): it cannot be rebuilt.
+        out.record(chosen.tmpl.name + ".glb");
+        out.record(chosen.tmpl.name + ".template.json");
+        SCANRIG_RETURN_IF_ERROR(write_template(chosen.tmpl, out.path("").string()));
+      }
       tmpl = std::move(chosen.tmpl);
       ControlPass& pass = chosen.pass;
       registered = std::move(pass.registered);

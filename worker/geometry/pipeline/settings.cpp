@@ -201,7 +201,12 @@ FieldTable garment_fields(GarmentChoiceSettings& s) {
       .number("arm_reach_quantile", &s.arm_reach_quantile)
       .number("max_residual_ratio", &s.max_residual_ratio)
       .number("max_fit_distance_ratio", &s.max_fit_distance_ratio)
-      .number("straighten_covered_knees", &s.straighten_covered_knees);
+      .number("straighten_covered_knees", &s.straighten_covered_knees)
+      .number("try_wrap", &s.try_wrap)
+      .number("wrap_closing_radius_m", &s.wrap_closing_radius_m)
+      .number("wrap_voxel_m", &s.wrap_voxel_m)
+      .number("wrap_lift_m", &s.wrap_lift_m)
+      .number("wrap_vertices", &s.wrap_vertices);
   return t;
 }
 
