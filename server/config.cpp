@@ -72,6 +72,26 @@ Status write_private(const std::string& path, const std::string& content) {
 
 }  // namespace
 
+StatusOr<std::vector<std::string>> embedded_worker_tls_args(const ServerConfig& config) {
+  if (config.tls_cert_file.empty()) return std::vector<std::string>{};
+  if (config.tls_embedded_ca_file.empty()) {
+    return absl::FailedPreconditionError(
+        "the front end serves TLS: the workers it starts need tls.embedded_workers.ca_file, "
+        "the CA that signed tls.cert_file");
+  }
+  std::vector<std::string> args = {"--tls-ca", config.tls_embedded_ca_file};
+  if (!config.tls_client_ca_file.empty()) {
+    if (config.tls_embedded_cert_file.empty()) {
+      return absl::FailedPreconditionError(
+          "tls.client_ca_file asks workers for a certificate: the workers the front end starts "
+          "need tls.embedded_workers.cert_file and key_file");
+    }
+    args.insert(args.end(), {"--tls-cert", config.tls_embedded_cert_file, "--tls-key",
+                             config.tls_embedded_key_file});
+  }
+  return args;
+}
+
 StatusOr<Role> parse_role(std::string_view name) {
   if (name == "client") return Role::kClient;
   if (name == "operator") return Role::kOperator;
@@ -112,6 +132,10 @@ Status ServerConfig::validate() const {
   }
   if (tls_cert_file.empty() != tls_key_file.empty()) {
     return absl::InvalidArgumentError("tls: set both cert_file and key_file, or neither");
+  }
+  if (tls_embedded_cert_file.empty() != tls_embedded_key_file.empty()) {
+    return absl::InvalidArgumentError(
+        "tls.embedded_workers: set both cert_file and key_file, or neither");
   }
   if (tokens.empty()) return absl::InvalidArgumentError("tokens: no token is configured");
   for (const auto& t : tokens) {
@@ -166,13 +190,25 @@ StatusOr<ServerConfig> load_config(const std::string& path) {
   c.data_dir = resolve(base, c.data_dir);
   if (j.contains("tls")) {
     const json& t = j["tls"];
-    SCANRIG_RETURN_IF_ERROR(only_known(t, {"cert_file", "key_file", "client_ca_file"}, "tls"));
+    SCANRIG_RETURN_IF_ERROR(
+        only_known(t, {"cert_file", "key_file", "client_ca_file", "embedded_workers"}, "tls"));
     SCANRIG_RETURN_IF_ERROR(read_field(t, "cert_file", c.tls_cert_file, "tls"));
     SCANRIG_RETURN_IF_ERROR(read_field(t, "key_file", c.tls_key_file, "tls"));
     SCANRIG_RETURN_IF_ERROR(read_field(t, "client_ca_file", c.tls_client_ca_file, "tls"));
     c.tls_cert_file = resolve(base, c.tls_cert_file);
     c.tls_key_file = resolve(base, c.tls_key_file);
     c.tls_client_ca_file = resolve(base, c.tls_client_ca_file);
+    if (t.contains("embedded_workers")) {
+      const json& e = t["embedded_workers"];
+      const std::string where = "tls.embedded_workers";
+      SCANRIG_RETURN_IF_ERROR(only_known(e, {"ca_file", "cert_file", "key_file"}, where));
+      SCANRIG_RETURN_IF_ERROR(read_field(e, "ca_file", c.tls_embedded_ca_file, where));
+      SCANRIG_RETURN_IF_ERROR(read_field(e, "cert_file", c.tls_embedded_cert_file, where));
+      SCANRIG_RETURN_IF_ERROR(read_field(e, "key_file", c.tls_embedded_key_file, where));
+      c.tls_embedded_ca_file = resolve(base, c.tls_embedded_ca_file);
+      c.tls_embedded_cert_file = resolve(base, c.tls_embedded_cert_file);
+      c.tls_embedded_key_file = resolve(base, c.tls_embedded_key_file);
+    }
   }
   if (j.contains("http")) {
     const json& h = j["http"];

@@ -9,7 +9,9 @@
 //    "blob_dir": "",               // "" = data_dir/blobs; a folder front ends may share
 //    "blob_store": "files",        // or "postgres": blobs in `database` (docs/blob_stores.md)
 //    "tls": {"cert_file": "server.crt", "key_file": "server.key",   // optional; both or none
-//            "client_ca_file": ""},                        // optional: require client certs
+//            "client_ca_file": "",                         // optional: require client certs
+//            "embedded_workers": {"ca_file": "ca.pem",     // what the workers --workers
+//                                 "cert_file": "", "key_file": ""}},   // starts connect with
 //    "tokens": [{"token": "s3cret", "tenant": "booth-7", "role": "client"},   // client |
 //               {"token": "w0rker", "tenant": "ops", "role": "worker"}],     // operator | worker
 //    "tokens_file": "secret/tokens.json",   // optional: more tokens, the same array in a file
@@ -71,6 +73,12 @@ struct ServerConfig {
   std::string tls_key_file;
   /// PEM; when set, workers must present a certificate it signed (mTLS on worker_listen).
   std::string tls_client_ca_file;
+  /// For the workers `scanrig-server --workers N` starts, when TLS is on: the PEM root they
+  /// trust (the CA that signed tls_cert_file, for the worker address as they dial it) and,
+  /// when tls_client_ca_file is set, the client certificate and key they present.
+  std::string tls_embedded_ca_file;
+  std::string tls_embedded_cert_file;
+  std::string tls_embedded_key_file;
   std::vector<TokenEntry> tokens;
   std::vector<TemplateEntry> templates = {
       {"mannequin", "generated humanoid control model (skeleton + ~1000-vertex skinned mesh)"},
@@ -109,6 +117,12 @@ StatusOr<ServerConfig> load_config(const std::string& path);
 /// to client.token and worker.token beside it (mode 0600).
 Status write_local_config(const std::string& path, const std::string& data_dir,
                           const std::string& listen);
+
+/// The TLS options (`--tls-ca`, `--tls-cert`, `--tls-key`) of the workers the front end starts
+/// and supervises; none when TLS is off. FailedPrecondition naming the missing tls setting when
+/// they could not connect (TLS without embedded_workers.ca_file, or a client CA without a
+/// client certificate for them).
+StatusOr<std::vector<std::string>> embedded_worker_tls_args(const ServerConfig& config);
 
 StatusOr<Role> parse_role(std::string_view name);
 std::string_view role_name(Role role);

@@ -267,10 +267,19 @@ int main(int argc, char** argv) {
       (*front_end)->drain();
       return 1;
     }
-    supervisor = std::make_unique<WorkerSupervisor>(
-        std::vector<std::string>{worker_exe, "--server", (*front_end)->worker_address(), "--runner",
-                                 runner_exe, "--log-level", log_level},
-        token, config->data_dir + "/work", workers);
+    auto tls_args = embedded_worker_tls_args(*config);
+    if (!tls_args.ok()) {
+      std::fprintf(stderr, "scanrig-server: --workers: %s\n",
+                   std::string(tls_args.status().message()).c_str());
+      (*front_end)->drain();
+      return 1;
+    }
+    std::vector<std::string> argv_base = {worker_exe, "--server", (*front_end)->worker_address(),
+                                          "--runner", runner_exe, "--log-level",
+                                          log_level};
+    argv_base.insert(argv_base.end(), tls_args->begin(), tls_args->end());
+    supervisor = std::make_unique<WorkerSupervisor>(std::move(argv_base), token,
+                                                    config->data_dir + "/work", workers);
     supervisor->start(original);
   }
   std::printf(

@@ -152,7 +152,12 @@ Cluster::Cluster(ClusterOptions options) : options_(options) {
     make_certificates(tls_dir());
     tls = R"( "tls": {"cert_file": ")" + tls_dir() + R"(/server.pem", "key_file": ")" + tls_dir() +
           R"(/server.key")" +
-          (options_.mtls ? R"(, "client_ca_file": ")" + tls_dir() + R"(/ca.pem")" : "") + "},\n";
+          (options_.mtls ? R"(, "client_ca_file": ")" + tls_dir() + R"(/ca.pem")" : "") +
+          R"(, "embedded_workers": {"ca_file": ")" + tls_dir() + R"(/ca.pem")" +
+          (options_.mtls ? R"(, "cert_file": ")" + tls_dir() + R"(/worker.pem", "key_file": ")" +
+                               tls_dir() + R"(/worker.key")"
+                         : "") +
+          "}},\n";
   }
   address_ = "127.0.0.1:" + std::to_string(free_port());
   worker_address_ = "127.0.0.1:" + std::to_string(free_port());

@@ -50,6 +50,7 @@ struct ClusterOptions {
   int embedded_workers = 0;
   /// TLS on both ports with a CA and certificates made by `openssl` in the cluster's folder
   /// (tls_dir()/ca.pem, server.pem, worker.pem); `mtls` also asks workers for a certificate.
+  /// The embedded workers are given the CA (and with `mtls` worker.pem) by the config.
   bool tls = false;
   bool mtls = false;
   /// The HTTP/JSON gateway on a free port (http_address()), 8 threads, CORS for

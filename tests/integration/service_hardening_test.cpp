@@ -369,5 +369,23 @@ TEST(ServiceHardening, TlsAndWorkerClientCertificates) {
   EXPECT_EQ(c.get_job(id).state(), v1::JOB_STATE_SUCCEEDED);
 }
 
+// The workers a TLS front end starts itself connect with the CA the config names for them and,
+// with a client CA configured, show their client certificate: no other worker runs here, so
+// the job succeeds only if an embedded worker was served.
+TEST(ServiceHardening, EmbeddedWorkersOfATlsFrontEndConnectWithTheirCertificates) {
+  const Subject& subject = small_subject();
+  ClusterOptions o;
+  o.mtls = true;
+  o.embedded_workers = 1;
+  o.pipeline_until = "decode";
+  Cluster c(o);
+  c.start_server();
+  const CliResult r = c.cli({"submit", subject.scan, "--landmarks", subject.landmarks, "--wait",
+                             "--tls-ca", c.tls_dir() + "/ca.pem"});
+  EXPECT_EQ(r.exit_code, 0) << "a job on the embedded worker of a TLS front end: " << r.out << r.err
+                            << slurp(c.dir() + "/server.log");
+  c.stop_server(SIGTERM);
+}
+
 }  // namespace
 }  // namespace scanrig::testing

@@ -76,6 +76,51 @@ TEST_F(ConfigTest, UnknownKeysAreRefusedAtEveryLevel) {
   }
 }
 
+// The workers `scanrig-server --workers` starts are told how to reach a TLS front end, and a
+// front end that could not give them what they need says which setting is missing.
+TEST_F(ConfigTest, EmbeddedWorkersGetTheTlsOptionsTheFrontEndNeeds) {
+  const std::string tokens = std::string(R"("tokens": [)") + kToken + "]";
+  auto plain = load(R"({"data_dir": "d", )" + tokens + "}");
+  ASSERT_TRUE(plain.ok()) << plain.status();
+  auto none = embedded_worker_tls_args(*plain);
+  ASSERT_TRUE(none.ok()) << none.status();
+  EXPECT_TRUE(none->empty()) << "no TLS options for a plaintext front end";
+
+  auto mtls = load(R"({"data_dir": "d", "tls": {"cert_file": "s.pem", "key_file": "s.key",
+      "client_ca_file": "ca.pem", "embedded_workers": {"ca_file": "ca.pem",
+      "cert_file": "w.pem", "key_file": "w.key"}}, )" +
+                   tokens + "}");
+  ASSERT_TRUE(mtls.ok()) << mtls.status();
+  auto args = embedded_worker_tls_args(*mtls);
+  ASSERT_TRUE(args.ok()) << args.status();
+  const std::vector<std::string> expected = {"--tls-ca",   (dir_ / "ca.pem").string(),
+                                             "--tls-cert", (dir_ / "w.pem").string(),
+                                             "--tls-key",  (dir_ / "w.key").string()};
+  EXPECT_EQ(*args, expected) << "paths relative to the config's folder";
+
+  auto no_ca = load(R"({"data_dir": "d", "tls": {"cert_file": "s.pem", "key_file": "s.key"}, )" +
+                    tokens + "}");
+  ASSERT_TRUE(no_ca.ok()) << no_ca.status();
+  auto refused = embedded_worker_tls_args(*no_ca);
+  EXPECT_EQ(refused.status().code(), absl::StatusCode::kFailedPrecondition) << refused.status();
+  EXPECT_NE(refused.status().message().find("tls.embedded_workers.ca_file"), std::string::npos)
+      << refused.status();
+
+  auto no_cert = load(R"({"data_dir": "d", "tls": {"cert_file": "s.pem", "key_file": "s.key",
+      "client_ca_file": "ca.pem", "embedded_workers": {"ca_file": "ca.pem"}}, )" +
+                      tokens + "}");
+  ASSERT_TRUE(no_cert.ok()) << no_cert.status();
+  auto no_client_cert = embedded_worker_tls_args(*no_cert);
+  EXPECT_EQ(no_client_cert.status().code(), absl::StatusCode::kFailedPrecondition);
+  EXPECT_NE(no_client_cert.status().message().find("embedded_workers.cert_file"), std::string::npos)
+      << no_client_cert.status();
+
+  auto half = load(R"({"data_dir": "d", "tls": {"cert_file": "s.pem", "key_file": "s.key",
+      "embedded_workers": {"ca_file": "ca.pem", "cert_file": "w.pem"}}, )" +
+                   tokens + "}");
+  EXPECT_EQ(half.status().code(), absl::StatusCode::kInvalidArgument) << "cert without key";
+}
+
 TEST_F(ConfigTest, AMissingOrMalformedTokensFileIsAnError) {
   auto missing = load(R"({"data_dir": "d", "tokens_file": "absent.json"})");
   EXPECT_EQ(missing.status().code(), absl::StatusCode::kNotFound) << missing.status();
