@@ -31,7 +31,7 @@ const std::vector<CommandModule>& command_modules() {
        {"synth", "template", "run", "animate"}},
       {"libscanrig_cli_service.so",
        SCANRIG_CLI_SERVICE_MODULE,
-       {"submit", "status", "watch", "list", "cancel", "fetch"}},
+       {"submit", "status", "watch", "list", "cancel", "erase-tenant", "fetch"}},
   };
   return modules;
 }

@@ -340,6 +340,27 @@ int cancel_job(const ServiceEndpoint& ep, const std::string& job_id) {
   return kExitOk;
 }
 
+int erase_tenant(const ServiceEndpoint& ep, const std::string& tenant) {
+  auto stub = stub_for(ep);
+  v1::EraseTenantFilesRequest request;
+  request.set_tenant(tenant);
+  v1::EraseTenantFilesResponse response;
+  const grpc::Status st = rpc::with_retry(
+      [&](grpc::ClientContext& ctx) { return stub->EraseTenantFiles(&ctx, request, &response); },
+      call_options(ep));
+  if (!st.ok()) return rpc_error("erase-tenant", st);
+  std::printf(
+      "tenant %s: scans and artifacts of %lld finished job(s) deleted; %lld blob(s) (%lld bytes) "
+      "removed, %lld too recent left to the storage sweep; %lld job(s) not finished left as "
+      "they are\n",
+      tenant.c_str(), static_cast<long long>(response.jobs_erased()),
+      static_cast<long long>(response.blobs_deleted()),
+      static_cast<long long>(response.bytes_freed()),
+      static_cast<long long>(response.blobs_spared_recent()),
+      static_cast<long long>(response.jobs_live()));
+  return kExitOk;
+}
+
 int fetch_job(const ServiceEndpoint& ep, const std::string& job_id, const std::string& out_dir) {
   const char* cmd = "fetch";
   auto stub = stub_for(ep);

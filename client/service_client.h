@@ -33,6 +33,8 @@ int watch_job(const ServiceEndpoint& ep, const std::string& job_id);
 /// `state` is "" or a state name (queued, running, succeeded, failed, cancelled).
 int list_jobs(const ServiceEndpoint& ep, const std::string& state, int limit);
 int cancel_job(const ServiceEndpoint& ep, const std::string& job_id);
+/// Operators: deletes the scans and artifacts of every finished job of `tenant` now.
+int erase_tenant(const ServiceEndpoint& ep, const std::string& tenant);
 /// Downloads every artifact into out_dir, verifying size and SHA-256.
 int fetch_job(const ServiceEndpoint& ep, const std::string& job_id, const std::string& out_dir);
 

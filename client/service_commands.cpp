@@ -1,5 +1,5 @@
-// scanrig submit / status / watch / list / cancel / fetch: the service commands. Parsing only;
-// the calls are in client/service_client.cpp.
+// scanrig submit / status / watch / list / cancel / erase-tenant / fetch: the service
+// commands. Parsing only; the calls are in client/service_client.cpp.
 #include <CLI/CLI.hpp>
 #include <cstdlib>
 #include <memory>
@@ -76,6 +76,14 @@ void add_service_commands(CLI::App& app, CommandResult& result) {
   c->add_option("job", *job, "job id")->required();
   add_endpoint_options(c, *ep);
   c->callback([=, &result] { result.exit_code = cancel_job(*ep, *job); });
+
+  auto tenant = std::make_shared<std::string>();
+  CLI::App* e = app.add_subcommand(
+      "erase-tenant",
+      "operators: delete the scans and artifacts of every finished job of a tenant now");
+  e->add_option("tenant", *tenant, "the tenant, as the server's tokens name it")->required();
+  add_endpoint_options(e, *ep);
+  e->callback([=, &result] { result.exit_code = erase_tenant(*ep, *tenant); });
 
   CLI::App* f = app.add_subcommand("fetch", "download a finished job's artifacts (verified)");
   f->add_option("job", *job, "job id")->required();

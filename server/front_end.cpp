@@ -243,7 +243,7 @@ StatusOr<std::unique_ptr<FrontEnd>> FrontEnd::start(const ServerConfig& config) 
   m.metrics = std::make_unique<FrontEndMetrics>(m.registry, *m.store, *m.queue, m.clock);
   ServiceDeps deps{*m.queue,           *m.blobs,     *m.auth,    m.config,  *m.uploads,
                    *m.watches,         *m.downloads, *m.storage, *m.cutter, *m.watch_hub,
-                   *m.upload_sessions, m.draining,   *m.metrics};
+                   *m.upload_sessions, m.draining,   *m.metrics, *m.store,  m.clock};
   m.job_service = make_job_service(deps);
   m.worker_service = make_worker_service(deps);
 

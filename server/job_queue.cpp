@@ -133,7 +133,8 @@ StatusOr<ArtifactRecord> JobQueue::artifact(const Principal& who, const JobId& i
   }
   if (job.files_deleted_ms > 0) {
     return absl::NotFoundError("job " + job.id.value() +
-                               "'s scan and artifacts were deleted by the retention policy");
+                               "'s scan and artifacts were deleted (the retention policy or an "
+                               "operator's request)");
   }
   auto it = std::find_if(job.artifacts.begin(), job.artifacts.end(),
                          [&](const ArtifactRecord& a) { return a.name == name; });

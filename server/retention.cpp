@@ -66,6 +66,17 @@ Status expire_jobs(JobStore& store, const RetentionSettings& settings, int64_t n
   }
 }
 
+// Deletes every blob no stored job keeps and that is older than the grace.
+StatusOr<CollectReport> collect_unreferenced(JobStore& store, BlobStore& blobs,
+                                             const RetentionSettings& settings, int64_t now_ms) {
+  // The references are read after now_ms: whatever a job named before then is in the list,
+  // and what was committed for a job named after it is younger than the grace.
+  SCANRIG_ASSIGN_OR_RETURN(std::vector<BlobDigest> referenced, store.referenced_blobs());
+  std::unordered_set<std::string> keep;
+  for (const BlobDigest& d : referenced) keep.insert(d.value());
+  return blobs.collect(keep, now_ms - settings.blob_grace_ms);
+}
+
 }  // namespace
 
 Status RetentionSettings::validate() const {
@@ -89,12 +100,40 @@ StatusOr<StorageSweepReport> sweep_storage(JobStore& store, BlobStore& blobs,
                                            const RetentionSettings& settings, int64_t now_ms) {
   StorageSweepReport report;
   SCANRIG_RETURN_IF_ERROR(expire_jobs(store, settings, now_ms, report));
-  // The references are read after now_ms: whatever a job named before then is in the list,
-  // and what was committed for a job named after it is younger than the grace.
-  SCANRIG_ASSIGN_OR_RETURN(std::vector<BlobDigest> referenced, store.referenced_blobs());
-  std::unordered_set<std::string> keep;
-  for (const BlobDigest& d : referenced) keep.insert(d.value());
-  SCANRIG_ASSIGN_OR_RETURN(report.blobs, blobs.collect(keep, now_ms - settings.blob_grace_ms));
+  SCANRIG_ASSIGN_OR_RETURN(report.blobs, collect_unreferenced(store, blobs, settings, now_ms));
+  return report;
+}
+
+StatusOr<TenantErasureReport> erase_tenant_files(JobStore& store, BlobStore& blobs,
+                                                 const RetentionSettings& settings,
+                                                 const TenantId& tenant, int64_t now_ms) {
+  TenantErasureReport report;
+  ListQuery page;
+  page.tenant = tenant;
+  page.limit = 500;
+  while (true) {
+    SCANRIG_ASSIGN_OR_RETURN(std::vector<JobRecord> jobs, store.list_jobs(page));
+    if (jobs.empty()) break;
+    for (const JobRecord& listed : jobs) {
+      // A terminal state is final, so a job listed as finished is still finished below; one
+      // listed as live is left even if it has finished since (the operator asks again).
+      if (!is_terminal(listed.state)) {
+        ++report.jobs_live;
+        continue;
+      }
+      if (listed.files_deleted_ms > 0) continue;
+      bool erased = false;
+      auto updated = store.update_job(listed.id, [&](JobRecord& j) {
+        erased = j.files_deleted_ms == 0;
+        if (erased) j.files_deleted_ms = now_ms;
+        return absl::OkStatus();
+      });
+      if (!updated.ok() && !absl::IsNotFound(updated.status())) return updated.status();
+      report.jobs_files_deleted += updated.ok() && erased ? 1 : 0;
+    }
+    page.before_seq = jobs.back().seq;
+  }
+  SCANRIG_ASSIGN_OR_RETURN(report.blobs, collect_unreferenced(store, blobs, settings, now_ms));
   return report;
 }
 

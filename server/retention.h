@@ -1,6 +1,7 @@
 #pragma once
-// Retention: a finished job's scan and artifacts are deleted after a configured age, and later
-// its record; blobs no stored job keeps are collected. One sweep does both, and the front end
+// Retention: a finished job's scan and artifacts are deleted after a configured age (or when
+// an operator asks for a tenant's), and later its record; blobs no stored job keeps are
+// collected. One sweep does both, and the front end
 // runs it every retention.sweep_interval_ms while uploads and jobs go on (docs/architecture.md,
 // "Storage").
 //
@@ -57,5 +58,21 @@ struct StorageSweepReport {
 /// One sweep at `now_ms` (Unix time, ms: blob files are dated by the system clock).
 StatusOr<StorageSweepReport> sweep_storage(JobStore& store, BlobStore& blobs,
                                            const RetentionSettings& settings, int64_t now_ms);
+
+struct TenantErasureReport {
+  int64_t jobs_files_deleted = 0;  ///< finished jobs whose scan and artifacts this call let go
+  int64_t jobs_live = 0;           ///< the tenant's jobs not finished yet: left as they are
+  CollectReport blobs;
+};
+
+/// An operator's request to delete a tenant's files now: every finished job of `tenant` has
+/// its scan and artifacts deleted as files_ms would (the record stays; downloads are refused
+/// from then on), then the blobs nothing keeps are collected as a sweep collects them. A blob
+/// another job still keeps (another tenant's same scan) stays; one written less than
+/// blob_grace_ms ago (a job that has just finished) goes at a later sweep. Jobs still QUEUED
+/// or RUNNING are counted and left: cancel them and ask again.
+StatusOr<TenantErasureReport> erase_tenant_files(JobStore& store, BlobStore& blobs,
+                                                 const RetentionSettings& settings,
+                                                 const TenantId& tenant, int64_t now_ms);
 
 }  // namespace scanrig::service

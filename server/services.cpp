@@ -98,6 +98,27 @@ class JobServiceImpl final : public JobServiceBase {
     return grpc::Status::OK;
   }
 
+  grpc::Status EraseTenantFiles(grpc::ServerContext* ctx, const v1::EraseTenantFilesRequest* req,
+                                v1::EraseTenantFilesResponse* response) override {
+    auto who = authorize(ctx, d_.auth, {Role::kOperator});
+    if (!who.ok()) return to_grpc(who.status());
+    if (req->tenant().empty()) return {grpc::StatusCode::INVALID_ARGUMENT, "tenant is empty"};
+    auto erased = erase_tenant_files(d_.store, d_.blobs, d_.config.retention,
+                                     TenantId(req->tenant()), d_.clock.now_ms());
+    if (!erased.ok()) return to_grpc(erased.status());
+    spdlog::info(
+        "operator {} erased the files of tenant {}: {} finished job(s), {} blob(s) ({} bytes) "
+        "deleted, {} job(s) not finished left",
+        who->tenant.value(), req->tenant(), erased->jobs_files_deleted, erased->blobs.deleted,
+        erased->blobs.bytes_freed, erased->jobs_live);
+    response->set_jobs_erased(erased->jobs_files_deleted);
+    response->set_jobs_live(erased->jobs_live);
+    response->set_blobs_deleted(erased->blobs.deleted);
+    response->set_bytes_freed(erased->blobs.bytes_freed);
+    response->set_blobs_spared_recent(erased->blobs.spared_recent);
+    return grpc::Status::OK;
+  }
+
   // ---- resumable uploads: thin over UploadSessions, shared with the HTTP gateway ----
 
   grpc::Status CreateUpload(grpc::ServerContext* ctx, const v1::CreateUploadRequest* req,

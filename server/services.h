@@ -12,6 +12,7 @@
 #include "scanrig/v1/job_service.grpc.pb.h"
 #include "scanrig/v1/worker_service.grpc.pb.h"
 #include "server/blob_store.h"
+#include "server/clock.h"
 #include "server/config.h"
 #include "server/front_end_metrics.h"
 #include "server/idle_cutter.h"
@@ -39,6 +40,8 @@ struct ServiceDeps {
   UploadSessions& upload_sessions;
   std::atomic<bool>& draining;
   FrontEndMetrics& metrics;
+  JobStore& store;     ///< an operator's erasure of a tenant's files (server/retention.h)
+  const Clock& clock;  ///< the front end's, as the queue's and the storage sweep's
 };
 
 std::unique_ptr<scanrig::v1::JobService::Service> make_job_service(ServiceDeps deps);

@@ -1,6 +1,7 @@
 // The front end's storage with real processes: quotas refuse an upload before it is stored,
 // a full disk (the front end's RLIMIT_FSIZE) leaves no partial blob and no job, and the
-// retention sweep and blob collector run beside live jobs without taking what they need
+// retention sweep and blob collector run beside live jobs without taking what they need, and an
+// operator's erasure of a tenant's files takes only what is that tenant's alone
 // (server/storage_budget.h, server/retention.h).
 #include <gtest/gtest.h>
 #include <signal.h>
@@ -136,10 +137,66 @@ TEST(ServiceStorage, RetentionAndCollectionBesideLiveJobs) {
   EXPECT_TRUE(emptied) << c.blob_count() << " blob(s) left after every job's files expired";
   const CliResult f = c.cli({"fetch", ids.front(), "--out", c.dir() + "/fetched"});
   EXPECT_EQ(f.exit_code, 1);
-  EXPECT_NE(f.err.find("deleted by the retention policy"), std::string::npos) << f.err;
+  EXPECT_NE(f.err.find("were deleted (the retention policy"), std::string::npos) << f.err;
   EXPECT_EQ(c.stop_server(SIGTERM), 0);
   const std::string log = slurp(c.dir() + "/server.out") + slurp(c.dir() + "/server.log");
   EXPECT_NE(log.find("storage sweep:"), std::string::npos) << "the sweep reports what it did";
+}
+
+// An operator erases one tenant's files: its finished jobs' scans and artifacts go at once
+// (the erasure collects itself here: no grace), a blob another job keeps stays, a job not
+// finished is left and still runs, and a client may not ask.
+TEST(ServiceStorage, OperatorErasesATenantsFilesAndNothingAnotherJobKeeps) {
+  const Subject& subject = small_subject();
+  ClusterOptions o;
+  o.pipeline_until = "decode";
+  o.retention_json = R"({"sweep_interval_ms": 600000, "blob_grace_ms": 0})";
+  Cluster c(o);
+  c.start_server();
+  c.start_worker(0);
+  auto submit = [&](const std::string& scan, const std::string& token) {
+    const CliResult r = c.cli({"submit", scan, "--landmarks", subject.landmarks}, token);
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return first_line(r.out);
+  };
+  const std::string a_done = submit(subject.scan, c.client_token());
+  // A scan only this job names, which the pre-check refuses: a FAILED job's blob to erase.
+  const std::string a_failed =
+      submit(draco_like_file(c, "only-a.drc", 4096, 'a'), c.client_token());
+  const std::string b_done = submit(subject.scan, c.other_tenant_token());
+  const std::vector<v1::Job> done = c.wait_terminal({a_done, a_failed, b_done}, 120);
+  ASSERT_EQ(done.size(), 3u);
+  EXPECT_EQ(done[0].state(), v1::JOB_STATE_SUCCEEDED) << done[0].error().message();
+  EXPECT_EQ(done[1].state(), v1::JOB_STATE_FAILED);
+  EXPECT_EQ(done[2].state(), v1::JOB_STATE_SUCCEEDED) << done[2].error().message();
+  c.kill_worker(0);
+  const std::string a_queued = submit(subject.scan, c.client_token());
+  const int64_t blobs_before = c.blob_count();
+
+  const CliResult by_client = c.cli({"erase-tenant", "tenant-a"});
+  EXPECT_EQ(by_client.exit_code, 1) << by_client.out;
+  EXPECT_NE(by_client.err.find("PERMISSION_DENIED"), std::string::npos) << by_client.err;
+
+  const CliResult erased = c.cli({"erase-tenant", "tenant-a"}, c.operator_token());
+  ASSERT_EQ(erased.exit_code, 0) << erased.err;
+  EXPECT_NE(erased.out.find("of 2 finished job(s) deleted"), std::string::npos) << erased.out;
+  EXPECT_NE(erased.out.find("1 job(s) not finished"), std::string::npos) << erased.out;
+  EXPECT_LT(c.blob_count(), blobs_before) << "the failed job's scan, which nothing else keeps";
+  const CliResult again = c.cli({"erase-tenant", "tenant-a"}, c.operator_token());
+  EXPECT_NE(again.out.find("of 0 finished job(s) deleted"), std::string::npos) << again.out;
+
+  const CliResult a_fetch = c.cli({"fetch", a_done, "--out", c.dir() + "/a"});
+  EXPECT_EQ(a_fetch.exit_code, 1);
+  EXPECT_NE(a_fetch.err.find("were deleted"), std::string::npos) << a_fetch.err;
+  const CliResult b_fetch =
+      c.cli({"fetch", b_done, "--out", c.dir() + "/b"}, c.other_tenant_token());
+  EXPECT_EQ(b_fetch.exit_code, 0) << "the other tenant's artifacts stay: " << b_fetch.err;
+
+  c.start_worker(1);
+  const std::vector<v1::Job> later = c.wait_terminal({a_queued}, 120);
+  ASSERT_EQ(later.size(), 1u);
+  EXPECT_EQ(later[0].state(), v1::JOB_STATE_SUCCEEDED)
+      << "the job left queued keeps its scan: " << later[0].error().message();
 }
 
 }  // namespace
