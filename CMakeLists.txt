@@ -4,6 +4,7 @@ project(scanrig VERSION 0.1.0 LANGUAGES CXX)
 # ---- Options -------------------------------------------------------------------------------
 option(SCANRIG_WERROR "Treat compiler warnings as errors in scanrig's own targets" ON)
 option(SCANRIG_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(SCANRIG_TSAN "Build with ThreadSanitizer (not with SCANRIG_SANITIZE; tests/tsan.supp)" OFF)
 option(SCANRIG_BUILD_TESTS "Build the unit and integration tests" ON)
 option(SCANRIG_BUILD_BENCHMARKS "Build the benchmark executables (tests/bench)" ON)
 option(SCANRIG_FUZZ "Build the libFuzzer targets of tests/fuzz (needs clang; deploy/fuzz.sh)" OFF)
@@ -41,6 +42,19 @@ if(SCANRIG_SANITIZE)
   # libceres.a uses glibc's (16-byte aligned on x86-64): the two instantiations of the same inline
   # functions then pair one's malloc with the other's free. Keep ours on glibc's too.
   add_compile_definitions(EIGEN_MALLOC_ALREADY_ALIGNED=1)
+endif()
+if(SCANRIG_TSAN)
+  if(SCANRIG_SANITIZE)
+    message(FATAL_ERROR "SCANRIG_TSAN and SCANRIG_SANITIZE exclude each other: one build folder each")
+  endif()
+  # -g1: line tables only, so a report names the lines without the cost of full debug info.
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer -g1)
+  add_link_options(-fsanitize=thread)
+  # As under SCANRIG_SANITIZE, the instrumentation misleads GCC 12's flow analysis (a
+  # std::optional<TenantId> in ListQuery "maybe uninitialized"); TSan's run is the check.
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU")
+    add_compile_options(-Wno-maybe-uninitialized)
+  endif()
 endif()
 if(SCANRIG_FUZZ)
   # Coverage instrumentation in every library, not only in the fuzz entry points: libFuzzer is

@@ -38,6 +38,20 @@ std::string slurp(const std::string& path) {
   return s.str();
 }
 
+namespace {
+
+// The front end and the worker the cluster runs: this build's, or those of the folder
+// $SCANRIG_TEST_SERVICE_BUILD names (a sanitizer build's server/ and worker/, so that its
+// front end and worker run these tests while the CLI and the runner stay this build's).
+std::string service_exe(const char* built, const char* relative) {
+  const char* other = std::getenv("SCANRIG_TEST_SERVICE_BUILD");
+  return other && *other ? std::string(other) + "/" + relative : std::string(built);
+}
+std::string server_exe() { return service_exe(SCANRIG_SERVER_EXE, "server/scanrig-server"); }
+std::string worker_exe() { return service_exe(SCANRIG_WORKER_EXE, "worker/scanrig-worker"); }
+
+}  // namespace
+
 int free_port() {
   const int fd = socket(AF_INET, SOCK_STREAM, 0);
   sockaddr_in addr{};
@@ -243,11 +257,11 @@ void Cluster::start_server() {
   std::error_code ec;
   fs::remove(dir_ + "/data/server.addr", ec);
   fs::remove(dir_ + "/data/http.addr", ec);
-  std::vector<std::string> argv = {SCANRIG_SERVER_EXE, "--config", dir_ + "/config.json",
-                                   "--log-level", "info"};
+  std::vector<std::string> argv = {server_exe(), "--config", dir_ + "/config.json", "--log-level",
+                                   "info"};
   if (options_.embedded_workers > 0) {
     argv.insert(argv.end(), {"--workers", std::to_string(options_.embedded_workers), "--worker-exe",
-                             SCANRIG_WORKER_EXE, "--runner-exe", SCANRIG_RUNNER_EXE});
+                             worker_exe(), "--runner-exe", SCANRIG_RUNNER_EXE});
   }
   server_ =
       spawn(argv, {}, dir_ + "/server.out", dir_ + "/server.log", options_.server_file_size_limit);
@@ -281,7 +295,7 @@ pid_t Cluster::start_worker(int index, const std::vector<std::string>& extra,
   // `extra` may name the front ends itself (a target naming several).
   const bool own_server = std::find(extra.begin(), extra.end(), "--server") != extra.end();
   std::vector<std::string> argv = {
-      SCANRIG_WORKER_EXE,
+      worker_exe(),
       "--server",
       own_server ? *(std::find(extra.begin(), extra.end(), "--server") + 1) : worker_address_,
       "--runner",

@@ -66,6 +66,7 @@ TEST(ChildRunner, CpuLimitKillsASpinningChild) {
 }
 
 TEST(ChildRunner, AddressSpaceLimitStopsAHugeAllocation) {
+  if (!address_space_limit_applies()) GTEST_SKIP() << "a sanitizer build sets no RLIMIT_AS";
   ChildLimits limits;
   limits.address_space_bytes = 64ll << 20;
   // awk builds a 200 MB string: with 64 MiB of address space it cannot.

@@ -14,6 +14,14 @@
 
 namespace scanrig::worker {
 
+bool address_space_limit_applies() {
+#if defined(__SANITIZE_ADDRESS__) || defined(__SANITIZE_THREAD__)
+  return false;
+#else
+  return true;
+#endif
+}
+
 std::string ChildExit::describe() const {
   if (exited) return "exit status " + std::to_string(code);
   if (signaled) {
@@ -67,7 +75,7 @@ StatusOr<std::unique_ptr<ChildProcess>> ChildProcess::start(const std::vector<st
     sigset_t none;
     sigemptyset(&none);
     sigprocmask(SIG_SETMASK, &none, nullptr);
-    if (limits.address_space_bytes > 0) {
+    if (limits.address_space_bytes > 0 && address_space_limit_applies()) {
       const rlimit as{static_cast<rlim_t>(limits.address_space_bytes),
                       static_cast<rlim_t>(limits.address_space_bytes)};
       setrlimit(RLIMIT_AS, &as);

@@ -28,9 +28,15 @@
 
 namespace scanrig::worker {
 
+/// False in builds with AddressSanitizer or ThreadSanitizer (SCANRIG_SANITIZE, SCANRIG_TSAN):
+/// their runtime reserves terabytes of address space for shadow memory, so a runner built with
+/// them cannot start under any useful RLIMIT_AS, and those builds (tests only) set none.
+bool address_space_limit_applies();
+
 struct ChildLimits {
-  /// RLIMIT_AS in bytes (0 = none). Must leave room for the shared libraries and thread stacks
-  /// of the pipeline (OpenImageIO alone maps ~130 MB); 4 GiB fits a 20-million-triangle scan.
+  /// RLIMIT_AS in bytes (0 = none; see address_space_limit_applies()). Must leave room for the
+  /// shared libraries and thread stacks of the pipeline (OpenImageIO alone maps ~130 MB); 4 GiB
+  /// fits a 20-million-triangle scan.
   int64_t address_space_bytes = 4ll << 30;
   /// RLIMIT_CPU in seconds (0 = none): SIGXCPU at the soft limit, SIGKILL one second later.
   int64_t cpu_seconds = 900;
