@@ -66,8 +66,9 @@ struct GarmentChoiceSettings {
   /// else with the scan's own knee landmarks.
   bool straighten_covered_knees = true;
   /// Also try a control mesh wrapped around the scan (pipeline/wrap_control.h) when the
-  /// evidence finds cloth between the legs or between an arm and the torso.
-  bool try_wrap = false;
+  /// evidence finds cloth between the legs or between an arm and the torso; it replaces the
+  /// choice above when its level 2 (with its residual layer) is closer to the scan both ways.
+  bool try_wrap = true;
   /// The wrap's closing radius: gaps narrower than twice it are bridged (mesh/wrap.h).
   double wrap_closing_radius_m = 0.03;
   /// The wrap's grid spacing.

@@ -433,6 +433,14 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
     to_scan_later = std::async(
         std::launch::async, [&mesh = scan.mesh] { return SurfaceDistanceEvaluator::create(mesh); });
   }
+  // Taken from the future by the first stage that measures against the scan.
+  std::optional<SurfaceDistanceEvaluator> to_scan;
+  const auto scan_evaluator = [&]() -> StatusOr<const SurfaceDistanceEvaluator*> {
+    if (!to_scan) {
+      SCANRIG_ASSIGN_OR_RETURN(to_scan, to_scan_later.get());
+    }
+    return &*to_scan;
+  };
 
   // ---- register (section 3) ----------------------------------------------------------------
   control.report("register", 0);
@@ -590,7 +598,10 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
                      {"fit_rms_m", pass.fitted.report.final_distances.rms_m}});
     variants.push_back({shape, *std::move(variant), std::move(pass)});
   }
-  if (settings.garment.try_wrap && settings.garment.enabled && evidence.any_indicated()) {
+  // The wrap is compared apart, by the error it leaves (below).
+  std::optional<VariantPass> wrap_pass;
+  if (settings.garment.try_wrap && settings.garment.enabled && evidence.any_indicated() &&
+      evaluate_levels) {
     control.report("map", 0.5, "wrap");
     TriangleMesh skinned_body = tmpl.mesh;
     skinned_body.positions = fitted.mesh.positions;
@@ -615,7 +626,8 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
                        {"fit_rms_m", pass.fitted.report.final_distances.rms_m},
                        {"fit_mean_m", pass.fitted.report.final_distances.mean_m},
                        {"residual_area_fraction", pass.residual.report.area_fraction}});
-      variants.push_back({MannequinShape{}, std::move(wrap->tmpl), std::move(pass), true});
+      wrap_pass.emplace(
+          VariantPass{MannequinShape{}, std::move(wrap->tmpl), std::move(pass), true});
     }
   }
   if (!tried.empty()) {
@@ -629,6 +641,7 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
                              measures, settings.garment);
     std::vector<std::string> reasons;
     for (size_t i = 0, c = 0; i < tried.size(); ++i) {
+      if (tried[i]["variant"] == "wrap") continue;
       if (!tried[i].contains("template")) {
         reasons.push_back(absl::StrCat(tried[i]["variant"].get<std::string>(), ": ",
                                        tried[i]["reason"].get<std::string>()));
@@ -640,18 +653,54 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
           absl::StrCat(tried[i]["variant"].get<std::string>(), ": ", pick.choices[c].reason));
       ++c;
     }
+    std::string choice =
+        pick.variant < 0 ? "kept the body"
+                         : absl::StrCat("chose the ", garment_kind(variants[pick.variant].shape),
+                                        " (of those kept, the closest fit)");
+    // The wrap against that choice, by what the avatar would carry: level 2 with its residual
+    // layer, measured both ways against the scan. Its fit cannot be compared with a limb
+    // model's (it starts on the scan), and its residual layer can be larger (legs seen under
+    // an open robe are no part of a closing) while its surface lies far closer to the scan.
+    bool use_wrap = false;
+    if (wrap_pass) {
+      SCANRIG_ASSIGN_OR_RETURN(const SurfaceDistanceEvaluator* evaluator, scan_evaluator());
+      const auto two_way_mean = [&](const FitResult& f, const MapResult& m,
+                                    const ResidualLayer& r) -> StatusOr<double> {
+        SCANRIG_ASSIGN_OR_RETURN(ReconstructedMesh rec, reconstruct_level(f.mesh, m.image, 2));
+        const TriangleMesh mesh = r.mesh.faces.empty() ? rec.mesh : with_layer(rec.mesh, r.mesh);
+        SCANRIG_ASSIGN_OR_RETURN(const MetricReport e,
+                                 evaluator->evaluate(mesh, settings.metrics, control));
+        return e.forward.mean_m + e.backward.mean_m;
+      };
+      const ControlPass& w = wrap_pass->pass;
+      SCANRIG_ASSIGN_OR_RETURN(const double wrap_error,
+                               two_way_mean(w.fitted, w.mapped, w.residual));
+      const ControlPass* other = pick.variant < 0 ? nullptr : &variants[pick.variant].pass;
+      SCANRIG_ASSIGN_OR_RETURN(const double other_error,
+                               other ? two_way_mean(other->fitted, other->mapped, other->residual)
+                                     : two_way_mean(fitted, mapped, residual));
+      use_wrap = wrap_error < other_error;
+      const std::string other_name =
+          pick.variant < 0 ? "body" : garment_kind(variants[pick.variant].shape);
+      const std::string why = absl::StrCat(
+          "level 2 with its residual layer, mean error both ways summed: ", 1e3 * wrap_error,
+          " mm against ", 1e3 * other_error, " mm with the ", other_name);
+      for (json& t : tried) {
+        if (t["variant"] == "wrap" && t.contains("template")) {
+          t["reason"] = why;
+          t["two_way_l2_mean_m"] = wrap_error;
+          t["chosen"] = use_wrap;
+        }
+      }
+      if (use_wrap) choice = "chose the wrap (" + why + ")";
+      reasons.push_back("wrap: " + why);
+    }
     garment["tried"] = tried;
     garment["body_fit_rms_m"] = fitted.report.final_distances.rms_m;
     garment["seconds"] = variant_time.seconds();
-    garment["reason"] = absl::StrCat(
-        pick.variant < 0
-            ? "kept the body"
-            : absl::StrCat("chose the ",
-                           garment_kind(variants[pick.variant].shape, variants[pick.variant].wrap),
-                           " (of those kept, the closest fit)"),
-        "; ", absl::StrJoin(reasons, "; "));
-    if (pick.variant >= 0) {
-      VariantPass& chosen = variants[pick.variant];
+    garment["reason"] = absl::StrCat(choice, "; ", absl::StrJoin(reasons, "; "));
+    if (use_wrap || pick.variant >= 0) {
+      VariantPass& chosen = use_wrap ? *wrap_pass : variants[pick.variant];
       garment["variant"] = garment_kind(chosen.shape, chosen.wrap);
       garment["variant_template"] = chosen.tmpl.name;
       garment["hem_rest_height_m"] = chosen.shape.robe_hem_height_m;
@@ -741,9 +790,8 @@ StatusOr<PipelineOutcome> run_pipeline(const PipelineRequest& request,
     });
   }
   // The scan's acceleration structure, area table and labels, built once for every level.
-  std::optional<SurfaceDistanceEvaluator> to_scan;
   if (evaluate_levels) {
-    SCANRIG_ASSIGN_OR_RETURN(to_scan, to_scan_later.get());
+    SCANRIG_RETURN_IF_ERROR(scan_evaluator().status());
   }
   auto evaluate_level = [&](const std::string& name, TriangleMesh& level_mesh,
                             bool heat_map) -> Status {
