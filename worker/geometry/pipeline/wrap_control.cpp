@@ -113,11 +113,11 @@ StatusOr<WrapControl> wrap_control(const Template& body, const Pose& pose,
   out.genus = wrap_report.genus;
   out.wrap_seconds = watch.lap();
   if (wrap_report.genus != 0) {
-    return absl::FailedPreconditionError(absl::StrCat("the wrap has genus ", wrap_report.genus,
-                                                      " (the chart needs genus 0; a closing radius "
-                                                      "larger than ",
-                                                      settings.wrap_closing_radius_m,
-                                                      " m would bridge its handles)"));
+    // A larger radius does not reliably help: on the dancing girl, genus 4 at 3 cm, 2 at 5 cm
+    // and 8 at 8 cm (closing more concavities opens other tunnels).
+    return absl::FailedPreconditionError(absl::StrCat(
+        "the wrap has genus ", wrap_report.genus,
+        " (handles where an arm or a fold makes a loop; the pelt chart needs genus 0)"));
   }
   if (!fitted_body.has_skin()) {
     // The fitted mesh is the template's topology; its skin is the template's.

@@ -36,8 +36,7 @@ struct WrapControl {
 };
 
 /// Errors: FailedPrecondition when the wrap has handles (genus > 0: the pelt chart needs a
-/// sphere; a larger closing radius bridges them) or cannot be unposed or charted; what
-/// wrap_scan reports.
+/// sphere) or cannot be unposed or charted; what wrap_scan reports.
 StatusOr<WrapControl> wrap_control(const Template& body, const Pose& pose,
                                    const TriangleMesh& fitted_body, const TriangleMesh& scan,
                                    const GarmentChoiceSettings& settings);
