@@ -108,7 +108,14 @@ TEST(ServiceMetrics, FrontEndAndWorkerEndpointsCountAJobThroughBoth) {
       << after;
   EXPECT_EQ(sample(after, R"(scanrig_stage_duration_seconds_count{stage="upload"})"), 1);
 
-  const std::string w = scrape(wk);
+  // The worker counts the attempt once Complete has returned, which can be after the front end
+  // shows the job SUCCEEDED: give it a moment (a slowed worker, as under ASan, is seen later).
+  std::string w = scrape(wk);
+  for (int i = 0; i < 50 && sample(w, R"(scanrig_worker_attempts_total{outcome="succeeded"})") < 1;
+       ++i) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(100));
+    w = scrape(wk);
+  }
   EXPECT_EQ(sample(w, R"(scanrig_worker_attempts_total{outcome="succeeded"})"), 1) << w;
   EXPECT_EQ(sample(w, R"(scanrig_worker_attempts_total{outcome="failed"})"), 0);
   EXPECT_EQ(sample(w, "scanrig_worker_attempt_duration_seconds_count"), 1);
