@@ -1,5 +1,7 @@
 #include "imageio/image_file.h"
 
+#include "absl/strings/str_cat.h"
+
 #include <algorithm>
 #include <filesystem>
 
@@ -84,10 +86,7 @@ namespace {
 // attribute's value at the size the file states, so a 54-byte file stating a huge one (found by
 // fuzz_displacement) took 2 GB. Refused unless every attribute (name, type, int32 size, value)
 // fits in the file and the header ends before the file does.
-Status check_exr_header(const std::string& path) {
-  const StatusOr<std::string> bytes = read_file(path);
-  if (!bytes.ok()) return bytes.status();
-  const std::string& b = *bytes;
+Status check_exr_header(const std::string& path, const std::string& b) {
   const Status bad = absl::InvalidArgumentError("image " + path + ": malformed OpenEXR header");
   if (b.size() < 8 || b.compare(0, 4, "\x76\x2f\x31\x01", 4) != 0) return absl::OkStatus();
   size_t at = 8;  // magic, version and flags
@@ -106,6 +105,35 @@ Status check_exr_header(const std::string& path) {
   return bad;
 }
 
+// A PNG file's chunks, walked before libpng reads them: libpng allocates a text chunk at the
+// length the file states, so a 480-byte file stating a 1.98 GB tEXt chunk (found by
+// fuzz_displacement) took 2 GB. Refused unless every chunk up to IEND fits in the file.
+Status check_png_chunks(const std::string& path, const std::string& b) {
+  if (b.size() < 8 || b.compare(0, 8, "\x89PNG\r\n\x1a\n", 8) != 0) return absl::OkStatus();
+  size_t at = 8;
+  while (b.size() - at >= 12) {
+    uint32_t length = 0;
+    for (int k = 0; k < 4; ++k) length = (length << 8) | static_cast<uint8_t>(b[at + k]);
+    const std::string type = b.substr(at + 4, 4);
+    if (length > b.size() - at - 12) {
+      return absl::InvalidArgumentError(
+          absl::StrCat("image ", path, ": malformed PNG: chunk '", type, "' states ", length,
+                       " bytes, the file has ", b.size() - at - 12, " left"));
+    }
+    at += 12 + static_cast<size_t>(length);
+    if (type == "IEND") break;
+  }
+  return absl::OkStatus();
+}
+
+// The headers the image libraries would allocate from, checked against the file's size.
+Status check_headers(const std::string& path) {
+  const StatusOr<std::string> bytes = read_file(path);
+  if (!bytes.ok()) return bytes.status();
+  SCANRIG_RETURN_IF_ERROR(check_exr_header(path, *bytes));
+  return check_png_chunks(path, *bytes);
+}
+
 }  // namespace
 
 StatusOr<ImageBuffer> read_image_file(const std::string& path, PixelType type,
@@ -113,7 +141,7 @@ StatusOr<ImageBuffer> read_image_file(const std::string& path, PixelType type,
   if (!std::filesystem::exists(path)) {
     return absl::NotFoundError("image " + path + " does not exist");
   }
-  SCANRIG_RETURN_IF_ERROR(check_exr_header(path));
+  SCANRIG_RETURN_IF_ERROR(check_headers(path));
   const Plugin& p = plugin();
   SCANRIG_RETURN_IF_ERROR(p.status);
   std::error_code ec;
