@@ -87,6 +87,18 @@ TEST(ImageIo, PngAndExrRoundTripWithMetadataAndEditing) {
   std::filesystem::remove_all(dir);
 }
 
+// Writes `size` bytes to TempDir()/name and reads them as a displacement image.
+StatusOr<DisplacementImage> read_written_bytes(const std::string& name, const unsigned char* bytes,
+                                               size_t size) {
+  const std::string path = (temp_dir() / name).string();
+  std::FILE* f = std::fopen(path.c_str(), "wb");
+  EXPECT_NE(f, nullptr);
+  if (f == nullptr) return absl::InternalError("cannot write " + path);
+  std::fwrite(bytes, 1, size, f);
+  std::fclose(f);
+  return read_displacement_image(path);
+}
+
 // Found by fuzz_displacement: 53 bytes of OpenEXR header whose attribute states more bytes than
 // the file has; OpenEXR allocated it (2 GB) before failing. Refused before OpenEXR reads it.
 TEST(ImageIo, ExrHeaderStatingMoreThanTheFileIsRefusedBeforeReading) {
@@ -95,12 +107,7 @@ TEST(ImageIo, ExrHeaderStatingMoreThanTheFileIsRefusedBeforeReading) {
                                  0x67, 0x00, 0x13, 0x00, 0x00, 0x76, 0x2f, 0x31, 0x01, 0x02, 0x00,
                                  0x00, 0x00, 0x63, 0x61, 0x70, 0x44, 0x61, 0x74, 0x65, 0x00, 0x73,
                                  0x74, 0x72, 0x69, 0x6e, 0x67, 0x00, 0x13, 0x00, 0x00};
-  const std::string path = (temp_dir() / "hostile.exr").string();
-  std::FILE* f = std::fopen(path.c_str(), "wb");
-  ASSERT_NE(f, nullptr);
-  std::fwrite(bytes, 1, sizeof bytes, f);
-  std::fclose(f);
-  const auto r = read_displacement_image(path);
+  const auto r = read_written_bytes("hostile.exr", bytes, sizeof bytes);
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(std::string(r.status().message()).find("malformed OpenEXR header"), std::string::npos)
@@ -118,12 +125,7 @@ TEST(ImageIo, PngChunkStatingMoreThanTheFileIsRefusedBeforeReading) {
       0xb6, 0xce, 0x76, 0x00, 0x00, 0x8e, 0x74, 0x45, 0x58, 0x74, 0x44, 0x65, 0x73,
       0x63, 0x72, 0x69, 0x70, 0x74, 0x69, 0x6f, 0x00, 0x00, 0x00, 0xe7, 0x61, 0x6e,
   };
-  const std::string path = (temp_dir() / "hostile.png").string();
-  std::FILE* f = std::fopen(path.c_str(), "wb");
-  ASSERT_NE(f, nullptr);
-  std::fwrite(bytes, 1, sizeof bytes, f);
-  std::fclose(f);
-  const auto r = read_displacement_image(path);
+  const auto r = read_written_bytes("hostile.png", bytes, sizeof bytes);
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.status().code(), absl::StatusCode::kInvalidArgument);
   EXPECT_NE(std::string(r.status().message()).find("malformed PNG: chunk 'tEXt'"),

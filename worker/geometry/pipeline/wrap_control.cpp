@@ -133,8 +133,7 @@ StatusOr<WrapControl> wrap_control(const Template& body, const Pose& pose,
                            make_animatable_result(wrap, posed, pose, DisplacementImage{}));
   out.unpose_residual_m = rest.unpose_residual_m;
   wrap.mesh = std::move(rest.rest_control);
-  SCANRIG_ASSIGN_OR_RETURN(const PeltReport pelt, apply_humanoid_pelt_uv(&wrap));
-  (void)pelt;
+  SCANRIG_RETURN_IF_ERROR(apply_humanoid_pelt_uv(&wrap).status());
   SCANRIG_ASSIGN_OR_RETURN(wrap.landmarks, wrap_landmarks(body, wrap.mesh));
   wrap.provenance = absl::StrCat(
       "scanrig wrap of the scan (closing radius ", settings.wrap_closing_radius_m, " m, grid ",
